@@ -1,0 +1,238 @@
+//! The 3-D view: builds a [`Scene`] for the current frame from the document
+//! and hands it to the renderer through an `egui_wgpu` paint callback.
+
+use super::document::Document;
+use crate::domain::Format;
+use crate::render::{Camera, Primitive, Scene, SceneRenderer};
+use eframe::{egui, egui_wgpu, wgpu};
+use glam::{DVec3, Vec3};
+
+const OBSERVED: [u8; 4] = [120, 190, 255, 255];
+const PREVIEW: [u8; 4] = [255, 160, 40, 255];
+const ACCEPTED: [u8; 4] = [90, 220, 120, 255];
+const GHOST: [u8; 4] = [200, 200, 200, 110];
+const BONE: [u8; 4] = [230, 230, 230, 255];
+const SELECTED: [u8; 4] = [255, 255, 80, 255];
+
+/// Which other version of the take to show as a faint overlay.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GhostMode {
+    Off,
+    Original,
+    Truth,
+}
+
+pub struct Viewport {
+    pub camera: Camera,
+    pub follow_root: bool,
+    pub ghost: GhostMode,
+    framed: bool,
+}
+
+impl Default for Viewport {
+    fn default() -> Self {
+        Viewport { camera: Camera::default(), follow_root: false, ghost: GhostMode::Off, framed: false }
+    }
+}
+
+fn v(p: DVec3) -> Vec3 {
+    p.as_vec3()
+}
+
+impl Viewport {
+    /// Look at the whole take (first frame's observed points).
+    pub fn frame_take(&mut self, doc: &Document) {
+        let Some(take) = doc.take.as_ref() else { return };
+        self.camera.up = match take.provenance.format {
+            Format::Bvh | Format::AsfAmc => Vec3::Y,
+            _ => Vec3::Z,
+        };
+        let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+        let step = (take.frames() / 50).max(1);
+        for t in &take.tracks {
+            for f in (0..take.frames()).step_by(step) {
+                if t.valid[f] {
+                    lo = lo.min(v(t.positions[f]));
+                    hi = hi.max(v(t.positions[f]));
+                }
+            }
+        }
+        if lo.x <= hi.x {
+            self.camera.frame_box(lo, hi);
+        }
+        self.framed = true;
+    }
+
+    /// Build this frame's primitives: O(tracks), never O(frames).
+    pub fn scene(&self, doc: &Document, frame: usize, selected: Option<usize>) -> Scene {
+        let mut s = Scene::default();
+        let up = self.camera.up;
+        s.add_grid(up, 3000.0, 250.0, [90, 90, 90, 255]);
+        let Some(take) = doc.take.as_ref() else { return s };
+        let frame = frame.min(take.frames().saturating_sub(1));
+        let parents = take.skeleton.as_ref().map(|sk| sk.track_parents());
+        let ghost = match self.ghost {
+            GhostMode::Off => None,
+            GhostMode::Original => doc.original.as_ref(),
+            GhostMode::Truth => doc.truth.as_ref(),
+        };
+        // where each track is shown this frame, and in what colour
+        let shown: Vec<Option<(DVec3, [u8; 4])>> = take
+            .tracks
+            .iter()
+            .enumerate()
+            .map(|(i, t)| {
+                if let Some(p) = doc.preview_at(i, frame) {
+                    Some((p, PREVIEW))
+                } else if t.valid[frame] {
+                    let was_missing = doc.original.as_ref().is_some_and(|o| !o.tracks[i].valid[frame]);
+                    Some((t.positions[frame], if was_missing { ACCEPTED } else { OBSERVED }))
+                } else {
+                    None
+                }
+            })
+            .collect();
+        if let (Some(parents), Some(g)) = (&parents, ghost) {
+            for (i, p) in parents.iter().enumerate() {
+                if let Some(p) = p
+                    && g.tracks[i].valid[frame]
+                    && g.tracks[*p].valid[frame]
+                {
+                    s.primitives.push(Primitive::line(
+                        v(g.tracks[i].positions[frame]),
+                        v(g.tracks[*p].positions[frame]),
+                        2.0,
+                        GHOST,
+                    ));
+                }
+            }
+        }
+        if let Some(g) = ghost {
+            for t in &g.tracks {
+                if t.valid[frame] {
+                    s.primitives.push(Primitive::point(v(t.positions[frame]), 7.0, GHOST));
+                }
+            }
+        }
+        if let Some(parents) = &parents {
+            for (i, p) in parents.iter().enumerate() {
+                if let (Some(p), Some((a, _)), Some(Some((b, _)))) = (p, shown[i], p.map(|p| shown[p])) {
+                    let _ = p;
+                    s.primitives.push(Primitive::line(v(a), v(b), 2.5, BONE));
+                }
+            }
+        }
+        for (i, sh) in shown.iter().enumerate() {
+            if let Some((p, c)) = sh {
+                let (size, c) = if Some(i) == selected { (12.0, SELECTED) } else { (8.0, *c) };
+                s.primitives.push(Primitive::point(v(*p), size, c));
+            }
+        }
+        s
+    }
+
+    /// Draw the view; returns the track clicked, if any.
+    pub fn ui(&mut self, ui: &mut egui::Ui, doc: &Document, frame: usize, selected: Option<usize>) -> Option<usize> {
+        if !self.framed {
+            self.frame_take(doc);
+        }
+        let (rect, resp) = ui.allocate_exact_size(ui.available_size(), egui::Sense::click_and_drag());
+        if resp.dragged_by(egui::PointerButton::Primary) {
+            let d = resp.drag_delta();
+            self.camera.orbit(d.x, d.y);
+        }
+        if resp.dragged_by(egui::PointerButton::Secondary) || resp.dragged_by(egui::PointerButton::Middle) {
+            let d = resp.drag_delta();
+            self.camera.pan(d.x, d.y, rect.height());
+        }
+        if resp.hovered() {
+            let scroll = ui.input(|i| i.smooth_scroll_delta.y);
+            if scroll != 0.0 {
+                self.camera.zoom((-scroll * 0.002).exp());
+            }
+        }
+        if self.follow_root
+            && let Some(take) = doc.take.as_ref()
+            && let Some(t) = take.tracks.first()
+            && t.valid.get(frame).copied().unwrap_or(false)
+        {
+            self.camera.target = v(t.positions[frame]);
+        }
+        ui.painter().rect_filled(rect, 0.0, egui::Color32::from_gray(28));
+        let scene = self.scene(doc, frame, selected);
+        let ppp = ui.ctx().pixels_per_point();
+        let cb = SceneCallback { camera: self.camera, scene, viewport_px: [rect.width() * ppp, rect.height() * ppp] };
+        ui.painter().add(egui_wgpu::Callback::new_paint_callback(rect, cb));
+
+        // labels on hover and click to select: project this frame's points
+        let take = doc.take.as_ref()?;
+        let frame = frame.min(take.frames().saturating_sub(1));
+        let pointer = resp.hover_pos();
+        let mut nearest: Option<(usize, f32, egui::Pos2)> = None;
+        if let Some(ptr) = pointer {
+            for (i, t) in take.tracks.iter().enumerate() {
+                let p = doc.preview_at(i, frame).or(t.valid[frame].then(|| t.positions[frame]));
+                if let Some(p) = p
+                    && let Some((x, y)) = self.camera.project(v(p), rect.width(), rect.height())
+                {
+                    let sp = rect.min + egui::vec2(x, y);
+                    let d = sp.distance(ptr);
+                    if d < 12.0 && nearest.is_none_or(|(_, nd, _)| d < nd) {
+                        nearest = Some((i, d, sp));
+                    }
+                }
+            }
+        }
+        if let Some((i, _, sp)) = nearest {
+            ui.painter().text(
+                sp + egui::vec2(8.0, -8.0),
+                egui::Align2::LEFT_BOTTOM,
+                &take.tracks[i].name,
+                egui::FontId::proportional(13.0),
+                egui::Color32::WHITE,
+            );
+        }
+        if resp.clicked() { nearest.map(|(i, _, _)| i) } else { None }
+    }
+}
+
+/// Plain data for one frame's draw; the GPU resources live in the renderer's
+/// callback resources.
+struct SceneCallback {
+    camera: Camera,
+    scene: Scene,
+    viewport_px: [f32; 2],
+}
+
+impl egui_wgpu::CallbackTrait for SceneCallback {
+    fn prepare(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        _screen: &egui_wgpu::ScreenDescriptor,
+        _encoder: &mut wgpu::CommandEncoder,
+        resources: &mut egui_wgpu::CallbackResources,
+    ) -> Vec<wgpu::CommandBuffer> {
+        if let Some(r) = resources.get_mut::<SceneRenderer>() {
+            r.prepare(device, queue, &self.camera, self.viewport_px, &self.scene);
+        }
+        Vec::new()
+    }
+
+    fn paint(
+        &self,
+        _info: egui::PaintCallbackInfo,
+        pass: &mut wgpu::RenderPass<'static>,
+        resources: &egui_wgpu::CallbackResources,
+    ) {
+        if let Some(r) = resources.get::<SceneRenderer>() {
+            r.paint(pass);
+        }
+    }
+}
+
+/// Create the renderer once, in the renderer's callback resources.
+pub fn install(rs: &egui_wgpu::RenderState, depth: Option<wgpu::TextureFormat>) {
+    let r = SceneRenderer::new(&rs.device, rs.target_format, depth);
+    rs.renderer.write().callback_resources.insert(r);
+}

@@ -1,0 +1,308 @@
+//! The `gapless` command line: every failure prints `error: <file>: <what>`
+//! and exits 1; nothing is written unless the command succeeds.
+
+use crate::domain::corrupt::{Protocol, corrupt};
+use crate::domain::{GapStats, LengthUnit, Take, find_gaps};
+use crate::fill::{self, Edges, FillOptions, Progress};
+use crate::io::{self, ReadOptions};
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::json;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::AtomicBool;
+
+#[derive(Parser)]
+#[command(name = "gapless", version, about = "Fill gaps in motion-capture takes")]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(clap::Args, Clone)]
+struct ReadArgs {
+    /// ASF skeleton for an AMC file (default: the .asf beside it)
+    #[arg(long)]
+    skeleton: Option<PathBuf>,
+    /// Length unit of BVH files: mm, cm, m or in (BVH does not say)
+    #[arg(long, default_value = "cm")]
+    bvh_unit: String,
+}
+
+impl ReadArgs {
+    fn options(&self) -> Result<ReadOptions, String> {
+        let unit = LengthUnit::parse(&self.bvh_unit).ok_or_else(|| format!("unknown unit '{}'", self.bvh_unit))?;
+        Ok(ReadOptions { skeleton: self.skeleton.clone(), bvh_unit: Some(unit) })
+    }
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Open the editor (on the bundled sample when no file is given)
+    Edit { file: Option<PathBuf> },
+    /// Describe a take: format, frames, rate, tracks, missing data, gaps
+    Info {
+        file: PathBuf,
+        /// One JSON object instead of text
+        #[arg(long)]
+        json: bool,
+        #[command(flatten)]
+        read: ReadArgs,
+    },
+    /// Fill gaps and write the result (format from OUT's extension)
+    Fill {
+        input: PathBuf,
+        #[arg(short, long)]
+        output: PathBuf,
+        /// linear or spline
+        #[arg(long, default_value = "linear")]
+        method: String,
+        /// Only fill gaps up to this many frames
+        #[arg(long)]
+        max_gap: Option<usize>,
+        /// Gaps at the start or end of a track: leave them, or hold the nearest sample
+        #[arg(long, value_enum, default_value_t = Edges::Leave)]
+        edges: Edges,
+        /// Allow OUT to be the input file
+        #[arg(long)]
+        in_place: bool,
+        #[command(flatten)]
+        read: ReadArgs,
+    },
+    /// Convert between BVH, ASF/AMC, C3D and TRC
+    Convert {
+        input: PathBuf,
+        #[arg(short, long)]
+        output: PathBuf,
+        #[arg(long)]
+        in_place: bool,
+        #[command(flatten)]
+        read: ReadArgs,
+    },
+    /// Simulate missing data on a complete take (writes OUT and OUT.mask.json)
+    Corrupt {
+        input: PathBuf,
+        #[arg(short, long)]
+        output: PathBuf,
+        /// random:PERCENT, continuous:FRAMES or occlusion:PERCENT
+        #[arg(long)]
+        protocol: String,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[command(flatten)]
+        read: ReadArgs,
+    },
+}
+
+/// An error for the user: the file it concerns and what went wrong.
+pub struct CliError(String);
+
+impl<E: std::fmt::Display> From<E> for CliError {
+    fn from(e: E) -> CliError {
+        CliError(e.to_string())
+    }
+}
+
+fn file_err(path: &Path, what: impl std::fmt::Display) -> CliError {
+    CliError(format!("{}: {what}", path.display()))
+}
+
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(CliError(msg)) => {
+            eprintln!("error: {msg}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<(), CliError> {
+    match cli.command {
+        None => crate::app::run(None).map_err(CliError),
+        Some(Command::Edit { file }) => crate::app::run(file).map_err(CliError),
+        Some(Command::Info { file, json, read }) => info(&file, json, &read),
+        Some(Command::Fill { input, output, method, max_gap, edges, in_place, read }) => {
+            let opts = FillOptions { edges, max_gap };
+            fill_cmd(&input, &output, &method, &opts, in_place, &read)
+        }
+        Some(Command::Convert { input, output, in_place, read }) => {
+            check_output(&input, &output, in_place)?;
+            let take = read_take(&input, &read)?;
+            write(&output, &take)?;
+            println!("wrote {}", output.display());
+            Ok(())
+        }
+        Some(Command::Corrupt { input, output, protocol, seed, read }) => {
+            let protocol: Protocol = protocol.parse().map_err(|e| file_err(&input, e))?;
+            corrupt_cmd(&input, &output, protocol, seed, &read)
+        }
+    }
+}
+
+fn read_take(path: &Path, read: &ReadArgs) -> Result<Take, CliError> {
+    let opts = read.options().map_err(|e| file_err(path, e))?;
+    Ok(io::read_take(path, &opts)?)
+}
+
+fn write(path: &Path, take: &Take) -> Result<(), CliError> {
+    for w in io::write_take(path, take)? {
+        eprintln!("warning: {}: {w}", path.display());
+    }
+    Ok(())
+}
+
+/// Refuse to overwrite the input unless asked.
+fn check_output(input: &Path, output: &Path, in_place: bool) -> Result<(), CliError> {
+    let same = match (input.canonicalize(), output.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => input == output,
+    };
+    if same && !in_place {
+        return Err(file_err(output, "is the input file; pass --in-place to overwrite it"));
+    }
+    Ok(())
+}
+
+/// Everything `info` says, as JSON (the text form prints the same fields).
+pub fn info_json(take: &Take) -> serde_json::Value {
+    let stats = GapStats::of_take(take);
+    let per_track: Vec<_> = take.tracks.iter().map(|t| json!({"name": t.name, "missing": t.missing_count()})).collect();
+    json!({
+        "file": take.provenance.path,
+        "format": take.provenance.format.name(),
+        "frames": take.frames(),
+        "frame_rate": take.frame_rate,
+        "duration_s": take.duration_s(),
+        "units": take.provenance.unit.label(),
+        "tracks": take.tracks.len(),
+        "track_names": take.tracks.iter().map(|t| t.name.clone()).collect::<Vec<_>>(),
+        "skeleton_joints": take.skeleton.as_ref().map(|s| s.joints.len()),
+        "missing_samples": stats.missing_samples,
+        "missing_percent": 100.0 * stats.missing_samples as f64 / (take.frames() * take.tracks.len()).max(1) as f64,
+        "gaps": stats.gaps,
+        "longest_gap": stats.longest,
+        "gap_histogram": stats.histogram.iter().map(|(k, v)| json!({"frames": k, "gaps": v})).collect::<Vec<_>>(),
+        "missing_per_track": per_track,
+        "notes": take.provenance.notes,
+    })
+}
+
+fn info(path: &Path, as_json: bool, read: &ReadArgs) -> Result<(), CliError> {
+    let take = read_take(path, read)?;
+    let j = info_json(&take);
+    if as_json {
+        println!("{j}");
+        return Ok(());
+    }
+    println!("file:       {}", path.display());
+    println!("format:     {}", j["format"].as_str().unwrap_or(""));
+    println!("frames:     {} at {} Hz ({:.2} s)", take.frames(), take.frame_rate, take.duration_s());
+    println!("units:      {}", take.provenance.unit.label());
+    println!("tracks:     {}", take.tracks.len());
+    if let Some(s) = &take.skeleton {
+        println!("skeleton:   {} joints, {} channels", s.joints.len(), s.channel_count());
+    }
+    let stats = GapStats::of_take(&take);
+    println!(
+        "missing:    {} samples ({:.2} %) in {} gaps on {} tracks, longest {}",
+        stats.missing_samples,
+        j["missing_percent"].as_f64().unwrap_or(0.0),
+        stats.gaps,
+        stats.tracks_with_gaps,
+        stats.longest
+    );
+    println!("gap lengths (frames):");
+    for (k, v) in &stats.histogram {
+        println!("  {k:>7}: {v}");
+    }
+    for n in &take.provenance.notes {
+        println!("note:       {n}");
+    }
+    Ok(())
+}
+
+fn progress_bar(len: u64, what: &str) -> ProgressBar {
+    let pb = ProgressBar::new(len);
+    pb.set_style(
+        ProgressStyle::with_template("{msg} [{bar:40}] {percent}% eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    pb.set_message(what.to_string());
+    pb
+}
+
+fn fill_cmd(
+    input: &Path,
+    output: &Path,
+    method: &str,
+    opts: &FillOptions,
+    in_place: bool,
+    read: &ReadArgs,
+) -> Result<(), CliError> {
+    check_output(input, output, in_place)?;
+    let m = fill::method_by_name(method).ok_or_else(|| {
+        file_err(input, format!("unknown method '{method}': choose one of {}", fill::METHOD_NAMES.join(", ")))
+    })?;
+    let mut take = read_take(input, read)?;
+    let gaps = fill::select_gaps(&take, opts);
+    let pb = progress_bar(1000, m.name());
+    let cancel = AtomicBool::new(false);
+    let report = |f: f32| pb.set_position((f * 1000.0) as u64);
+    let result =
+        m.fill(&take, &gaps, &Progress { report: &report, cancel: &cancel }).map_err(|e| file_err(input, e))?;
+    pb.finish_and_clear();
+    fill::apply(&mut take, &result);
+    write(output, &take)?;
+    let left = find_gaps(&take);
+    println!(
+        "filled {} gaps ({} samples) with {}; {} gaps ({} samples) left; wrote {}",
+        result.fills.len(),
+        result.samples(),
+        m.name(),
+        left.len(),
+        left.iter().map(|g| g.len).sum::<usize>(),
+        output.display()
+    );
+    Ok(())
+}
+
+fn corrupt_cmd(input: &Path, output: &Path, protocol: Protocol, seed: u64, read: &ReadArgs) -> Result<(), CliError> {
+    check_output(input, output, false)?;
+    match crate::domain::Format::from_path(output) {
+        Some(crate::domain::Format::C3d | crate::domain::Format::Trc) => {}
+        _ => return Err(file_err(output, "missing data can only be written to .c3d or .trc")),
+    }
+    let mut take = read_take(input, read)?;
+    let before = take.missing_samples();
+    let gaps = corrupt(&mut take, protocol, seed);
+    let mask_path = mask_path(output);
+    let mask = json!({
+        "source": input.display().to_string(),
+        "protocol": protocol.to_string(),
+        "seed": seed,
+        "frames": take.frames(),
+        "tracks": take.tracks.iter().map(|t| t.name.clone()).collect::<Vec<_>>(),
+        "removed": gaps.iter().map(|g| [g.track, g.start, g.len]).collect::<Vec<_>>(),
+    });
+    write(output, &take)?;
+    io::write_atomic(&mask_path, serde_json::to_string_pretty(&mask)?.as_bytes())?;
+    println!(
+        "removed {} samples in {} gaps ({} were already missing); wrote {} and {}",
+        take.missing_samples() - before,
+        gaps.len(),
+        before,
+        output.display(),
+        mask_path.display()
+    );
+    Ok(())
+}
+
+/// `OUT.mask.json` beside a corrupted output.
+pub fn mask_path(output: &Path) -> PathBuf {
+    let mut s = output.as_os_str().to_owned();
+    s.push(".mask.json");
+    PathBuf::from(s)
+}

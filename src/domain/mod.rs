@@ -1,0 +1,11 @@
+//! The domain: takes, skeletons, gaps and kinematics. No GUI in here: the CLI,
+//! the tests and the benchmarks use it headless.
+
+pub mod corrupt;
+pub mod gaps;
+pub mod skeleton;
+pub mod take;
+
+pub use gaps::{Gap, GapStats, find_gaps, mask_gaps};
+pub use skeleton::Skeleton;
+pub use take::{Format, LengthUnit, Provenance, Take, Track};

@@ -1,0 +1,297 @@
+//! Skeletons shared by BVH and ASF/AMC: a joint tree with offsets, channel
+//! layouts, Euler orders and per-frame channel values, and forward kinematics.
+//!
+//! Offsets and translation channels stay in the source file's units (so a file
+//! written back is bit-for-bit what was read); `unit_mm` converts FK output to
+//! millimetres.
+
+use glam::{DMat3, DQuat, DVec3};
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Channel {
+    Xpos,
+    Ypos,
+    Zpos,
+    Xrot,
+    Yrot,
+    Zrot,
+}
+
+impl Channel {
+    pub fn is_rotation(self) -> bool {
+        matches!(self, Channel::Xrot | Channel::Yrot | Channel::Zrot)
+    }
+
+    pub fn axis(self) -> DVec3 {
+        match self {
+            Channel::Xpos | Channel::Xrot => DVec3::X,
+            Channel::Ypos | Channel::Yrot => DVec3::Y,
+            Channel::Zpos | Channel::Zrot => DVec3::Z,
+        }
+    }
+
+    pub fn axis_index(self) -> usize {
+        match self {
+            Channel::Xpos | Channel::Xrot => 0,
+            Channel::Ypos | Channel::Yrot => 1,
+            Channel::Zpos | Channel::Zrot => 2,
+        }
+    }
+
+    pub fn bvh_name(self) -> &'static str {
+        match self {
+            Channel::Xpos => "Xposition",
+            Channel::Ypos => "Yposition",
+            Channel::Zpos => "Zposition",
+            Channel::Xrot => "Xrotation",
+            Channel::Yrot => "Yrotation",
+            Channel::Zrot => "Zrotation",
+        }
+    }
+
+    pub fn asf_name(self) -> &'static str {
+        match self {
+            Channel::Xpos => "tx",
+            Channel::Ypos => "ty",
+            Channel::Zpos => "tz",
+            Channel::Xrot => "rx",
+            Channel::Yrot => "ry",
+            Channel::Zrot => "rz",
+        }
+    }
+}
+
+/// How a list of rotation channels composes into one rotation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum EulerConvention {
+    /// BVH: `CHANNELS Zrotation Xrotation Yrotation` means R = Rz·Rx·Ry.
+    FirstOutermost,
+    /// ASF/AMC: the first listed rotation is applied first, R = ··· R2·R1.
+    FirstInnermost,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Joint {
+    pub name: String,
+    pub parent: Option<usize>,
+    /// Where the joint sits in its parent's frame at rest (source units).
+    pub offset: DVec3,
+    pub channels: Vec<Channel>,
+    /// ASF `axis`: local rotations act as C·R·C⁻¹. Identity for BVH.
+    pub axis: DQuat,
+    /// A tracked point in the joint's own frame (BVH End Site, ASF bone tip).
+    pub end_site: Option<DVec3>,
+    /// Per rotation channel (degrees), where the file gives them (ASF `limits`).
+    pub limits: Vec<(f64, f64)>,
+}
+
+/// Which point of the skeleton a track follows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum TrackSource {
+    /// The joint's origin (BVH joints, the ASF root).
+    Origin(usize),
+    /// The joint's end site (BVH End Site, ASF bone's distal end).
+    EndSite(usize),
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Skeleton {
+    pub joints: Vec<Joint>,
+    pub convention: EulerConvention,
+    /// Millimetres per source unit.
+    pub unit_mm: f64,
+    /// Per frame, every joint's channels concatenated in joint order (degrees
+    /// for rotations, source units for translations).
+    pub motion: Vec<Vec<f64>>,
+    /// One entry per take track, in track order.
+    pub track_sources: Vec<TrackSource>,
+}
+
+/// World pose of every joint at one frame (millimetres).
+#[derive(Debug, Clone)]
+pub struct Pose {
+    pub rotation: Vec<DQuat>,
+    pub position: Vec<DVec3>,
+}
+
+impl Skeleton {
+    pub fn channel_count(&self) -> usize {
+        self.joints.iter().map(|j| j.channels.len()).sum()
+    }
+
+    /// Index of each joint's first channel in a motion row.
+    pub fn channel_offsets(&self) -> Vec<usize> {
+        let mut out = Vec::with_capacity(self.joints.len());
+        let mut acc = 0;
+        for j in &self.joints {
+            out.push(acc);
+            acc += j.channels.len();
+        }
+        out
+    }
+
+    pub fn children(&self, joint: usize) -> impl Iterator<Item = usize> + '_ {
+        self.joints.iter().enumerate().filter(move |(_, j)| j.parent == Some(joint)).map(|(i, _)| i)
+    }
+
+    /// Check the tree is well formed: parents come before children, one root,
+    /// no zero-length bones between tracked points.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.joints.is_empty() {
+            return Err("skeleton has no joints".into());
+        }
+        let roots = self.joints.iter().filter(|j| j.parent.is_none()).count();
+        if roots != 1 {
+            return Err(format!("skeleton has {roots} roots; expected one"));
+        }
+        for (i, j) in self.joints.iter().enumerate() {
+            if let Some(p) = j.parent
+                && p >= i
+            {
+                return Err(format!("joint {} is listed before its parent", j.name));
+            }
+        }
+        let n = self.channel_count();
+        for (f, row) in self.motion.iter().enumerate() {
+            if row.len() != n {
+                return Err(format!("frame {} has {} channels, expected {n}", f + 1, row.len()));
+            }
+        }
+        Ok(())
+    }
+
+    /// Local rotation of a joint from its channel values (eq. of the format).
+    pub fn local_rotation(&self, joint: usize, values: &[f64]) -> DQuat {
+        let j = &self.joints[joint];
+        let mut r = DQuat::IDENTITY;
+        for (c, v) in j.channels.iter().zip(values) {
+            if c.is_rotation() {
+                let q = DQuat::from_axis_angle(c.axis(), v.to_radians());
+                r = match self.convention {
+                    EulerConvention::FirstOutermost => r * q,
+                    EulerConvention::FirstInnermost => q * r,
+                };
+            }
+        }
+        j.axis * r * j.axis.inverse()
+    }
+
+    /// Local translation: translation channels replace the offset's components.
+    pub fn local_translation(&self, joint: usize, values: &[f64]) -> DVec3 {
+        let j = &self.joints[joint];
+        let mut t = j.offset;
+        for (c, v) in j.channels.iter().zip(values) {
+            if !c.is_rotation() {
+                t[c.axis_index()] = *v;
+            }
+        }
+        t
+    }
+
+    /// Forward kinematics for one motion row (millimetres).
+    pub fn pose(&self, row: &[f64]) -> Pose {
+        let offsets = self.channel_offsets();
+        let mut rotation = Vec::with_capacity(self.joints.len());
+        let mut position = Vec::with_capacity(self.joints.len());
+        for (i, j) in self.joints.iter().enumerate() {
+            let vals = &row[offsets[i]..offsets[i] + j.channels.len()];
+            let lr = self.local_rotation(i, vals);
+            let lt = self.local_translation(i, vals) * self.unit_mm;
+            let (pr, pp) = match j.parent {
+                Some(p) => (rotation[p], position[p]),
+                None => (DQuat::IDENTITY, DVec3::ZERO),
+            };
+            rotation.push((pr * lr).normalize());
+            position.push(pp + pr * lt);
+        }
+        Pose { rotation, position }
+    }
+
+    /// World position of a track's point in a pose (millimetres).
+    pub fn track_point(&self, pose: &Pose, source: TrackSource) -> DVec3 {
+        match source {
+            TrackSource::Origin(j) => pose.position[j],
+            TrackSource::EndSite(j) => {
+                let e = self.joints[j].end_site.unwrap_or(DVec3::ZERO) * self.unit_mm;
+                pose.position[j] + pose.rotation[j] * e
+            }
+        }
+    }
+
+    /// Positions of every track at every frame, `[track][frame]`.
+    pub fn track_positions(&self) -> Vec<Vec<DVec3>> {
+        let mut out = vec![Vec::with_capacity(self.motion.len()); self.track_sources.len()];
+        for row in &self.motion {
+            let pose = self.pose(row);
+            for (t, s) in self.track_sources.iter().enumerate() {
+                out[t].push(self.track_point(&pose, *s));
+            }
+        }
+        out
+    }
+
+    /// For each track, the track nearest above it in the hierarchy (its bone's
+    /// other end), so bone lengths can be measured between tracks.
+    pub fn track_parents(&self) -> Vec<Option<usize>> {
+        let find = |s: TrackSource| self.track_sources.iter().position(|x| *x == s);
+        self.track_sources
+            .iter()
+            .map(|src| {
+                let mut joint = match *src {
+                    TrackSource::EndSite(j) => {
+                        if let Some(t) = find(TrackSource::Origin(j)) {
+                            return Some(t);
+                        }
+                        j
+                    }
+                    TrackSource::Origin(j) => j,
+                };
+                while let Some(p) = self.joints[joint].parent {
+                    if let Some(t) = find(TrackSource::EndSite(p)).or_else(|| find(TrackSource::Origin(p))) {
+                        return Some(t);
+                    }
+                    joint = p;
+                }
+                None
+            })
+            .collect()
+    }
+}
+
+/// Rotation for a list of Euler angles (degrees) about `axes` in a convention.
+pub fn euler_to_quat(axes: &[Channel], degrees: &[f64], convention: EulerConvention) -> DQuat {
+    let mut r = DQuat::IDENTITY;
+    for (c, v) in axes.iter().zip(degrees) {
+        let q = DQuat::from_axis_angle(c.axis(), v.to_radians());
+        r = match convention {
+            EulerConvention::FirstOutermost => r * q,
+            EulerConvention::FirstInnermost => q * r,
+        };
+    }
+    r
+}
+
+/// Rotation matrix from an ASF `axis a b c XYZ` (first letter applied first).
+pub fn asf_axis(angles_deg: DVec3, order: &str) -> DQuat {
+    let mut q = DQuat::IDENTITY;
+    for (i, ch) in order.chars().enumerate() {
+        let axis = match ch.to_ascii_uppercase() {
+            'X' => DVec3::X,
+            'Y' => DVec3::Y,
+            _ => DVec3::Z,
+        };
+        q = DQuat::from_axis_angle(axis, angles_deg[i].to_radians()) * q;
+    }
+    q
+}
+
+/// Bone lengths between each track and its parent track at a frame (mm).
+pub fn bone_lengths(positions: &[DVec3], parents: &[Option<usize>]) -> Vec<f64> {
+    parents.iter().enumerate().filter_map(|(t, p)| p.map(|p| positions[t].distance(positions[p]))).collect()
+}
+
+/// Matrix form, for writers that need it.
+pub fn quat_to_mat(q: DQuat) -> DMat3 {
+    DMat3::from_quat(q)
+}

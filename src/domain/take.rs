@@ -1,0 +1,166 @@
+//! The take: tracks of 3-D positions with a validity mask, a frame rate, an
+//! optional skeleton and where it came from. Positions are held in
+//! millimetres; readers and writers convert at the boundary.
+
+use super::skeleton::Skeleton;
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+/// Length units a file may use. Internally every position is in millimetres.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum LengthUnit {
+    Millimetre,
+    Centimetre,
+    Metre,
+    Inch,
+    /// ASF's `:units length L`: one unit is 1/L inch.
+    AsfLength(f64),
+}
+
+impl LengthUnit {
+    /// How many millimetres one unit is.
+    pub fn to_mm(self) -> f64 {
+        match self {
+            LengthUnit::Millimetre => 1.0,
+            LengthUnit::Centimetre => 10.0,
+            LengthUnit::Metre => 1000.0,
+            LengthUnit::Inch => 25.4,
+            LengthUnit::AsfLength(l) => 25.4 / l,
+        }
+    }
+
+    /// Parse a C3D/TRC unit string ("mm", "cm", "m", "in").
+    pub fn parse(s: &str) -> Option<LengthUnit> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "mm" | "millimeter" | "millimetre" | "millimeters" => Some(LengthUnit::Millimetre),
+            "cm" | "centimeter" | "centimetre" => Some(LengthUnit::Centimetre),
+            "m" | "meter" | "metre" | "meters" => Some(LengthUnit::Metre),
+            "in" | "inch" | "inches" => Some(LengthUnit::Inch),
+            _ => None,
+        }
+    }
+
+    pub fn label(self) -> String {
+        match self {
+            LengthUnit::Millimetre => "mm".into(),
+            LengthUnit::Centimetre => "cm".into(),
+            LengthUnit::Metre => "m".into(),
+            LengthUnit::Inch => "in".into(),
+            LengthUnit::AsfLength(l) => format!("asf-length {l} (1/{l} in)"),
+        }
+    }
+}
+
+/// The file format a take was read from (or is written to).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Format {
+    Bvh,
+    AsfAmc,
+    C3d,
+    Trc,
+}
+
+impl Format {
+    pub fn name(self) -> &'static str {
+        match self {
+            Format::Bvh => "bvh",
+            Format::AsfAmc => "amc",
+            Format::C3d => "c3d",
+            Format::Trc => "trc",
+        }
+    }
+
+    /// The format that a path's extension names.
+    pub fn from_path(path: &std::path::Path) -> Option<Format> {
+        let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+        match ext.as_str() {
+            "bvh" => Some(Format::Bvh),
+            "amc" => Some(Format::AsfAmc),
+            "c3d" => Some(Format::C3d),
+            "trc" => Some(Format::Trc),
+            _ => None,
+        }
+    }
+}
+
+/// Where a take came from, so exports can say so and keep the original's layout.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Provenance {
+    pub path: String,
+    pub format: Format,
+    /// The unit of the source file; writers of the same format use it again.
+    pub unit: LengthUnit,
+    /// Notes a reader wants to pass on (e.g. "analog channels dropped").
+    pub notes: Vec<String>,
+}
+
+/// One named joint or marker: positions in millimetres and a validity mask.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Track {
+    pub name: String,
+    pub positions: Vec<DVec3>,
+    /// `true` where the sample was observed (or accepted as filled).
+    pub valid: Vec<bool>,
+}
+
+impl Track {
+    pub fn new(name: impl Into<String>, frames: usize) -> Track {
+        Track { name: name.into(), positions: vec![DVec3::ZERO; frames], valid: vec![false; frames] }
+    }
+
+    pub fn missing_count(&self) -> usize {
+        self.valid.iter().filter(|v| !**v).count()
+    }
+}
+
+/// A take: everything Gapless knows about one recording.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Take {
+    pub frame_rate: f64,
+    pub tracks: Vec<Track>,
+    pub skeleton: Option<Skeleton>,
+    pub provenance: Provenance,
+}
+
+impl Take {
+    pub fn frames(&self) -> usize {
+        self.tracks.first().map_or(0, |t| t.positions.len())
+    }
+
+    pub fn duration_s(&self) -> f64 {
+        if self.frame_rate > 0.0 { self.frames() as f64 / self.frame_rate } else { 0.0 }
+    }
+
+    pub fn missing_samples(&self) -> usize {
+        self.tracks.iter().map(Track::missing_count).sum()
+    }
+
+    pub fn track_index(&self, name: &str) -> Option<usize> {
+        self.tracks.iter().position(|t| t.name == name)
+    }
+
+    /// Check invariants every reader must leave true; a failure names what broke.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.frame_rate.is_finite() && self.frame_rate > 0.0) {
+            return Err(format!("frame rate {} is not a positive number", self.frame_rate));
+        }
+        if self.tracks.is_empty() {
+            return Err("no tracks".into());
+        }
+        let n = self.frames();
+        if n == 0 {
+            return Err("zero frames".into());
+        }
+        for t in &self.tracks {
+            if t.positions.len() != n || t.valid.len() != n {
+                return Err(format!("track {} has {} frames, expected {n}", t.name, t.positions.len()));
+            }
+            for (f, (p, v)) in t.positions.iter().zip(&t.valid).enumerate() {
+                if *v && !p.is_finite() {
+                    return Err(format!("track {} frame {} is not finite", t.name, f + 1));
+                }
+            }
+        }
+        Ok(())
+    }
+}

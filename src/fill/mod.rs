@@ -1,0 +1,120 @@
+//! Fills: every method proposes positions for a set of gaps; applying the
+//! proposal is a separate step, so a failed or cancelled fill changes nothing.
+//! Observed samples are never changed.
+
+pub mod interp;
+
+use crate::domain::{Gap, Take, find_gaps};
+use glam::DVec3;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// What to do with gaps at the start or end of a track (no sample on one side).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum Edges {
+    /// Leave them missing: there is nothing to interpolate towards.
+    #[default]
+    Leave,
+    /// Hold the nearest observed sample.
+    Hold,
+}
+
+#[derive(Debug, Clone, Default)]
+pub struct FillOptions {
+    pub edges: Edges,
+    /// Only gaps up to this many frames.
+    pub max_gap: Option<usize>,
+}
+
+/// Proposed positions for one gap, frame by frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GapFill {
+    pub gap: Gap,
+    pub positions: Vec<DVec3>,
+}
+
+#[derive(Debug, Clone, Default)]
+pub struct FillResult {
+    pub fills: Vec<GapFill>,
+}
+
+impl FillResult {
+    pub fn samples(&self) -> usize {
+        self.fills.iter().map(|f| f.gap.len).sum()
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum FillError {
+    Cancelled,
+    Failed(String),
+}
+
+impl std::fmt::Display for FillError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            FillError::Cancelled => write!(f, "cancelled"),
+            FillError::Failed(m) => write!(f, "{m}"),
+        }
+    }
+}
+
+impl std::error::Error for FillError {}
+
+/// Progress in 0..=1 and a cancel flag, shared with whoever runs the fill.
+pub struct Progress<'a> {
+    pub report: &'a (dyn Fn(f32) + Sync),
+    pub cancel: &'a AtomicBool,
+}
+
+impl Progress<'_> {
+    pub fn check(&self, fraction: f32) -> Result<(), FillError> {
+        (self.report)(fraction);
+        if self.cancel.load(Ordering::Relaxed) { Err(FillError::Cancelled) } else { Ok(()) }
+    }
+}
+
+/// A gap-filling method. Implementations read the take and return proposals.
+pub trait FillMethod: Send + Sync {
+    fn name(&self) -> &'static str;
+    fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError>;
+}
+
+/// The gaps a fill will work on under `opts`.
+pub fn select_gaps(take: &Take, opts: &FillOptions) -> Vec<Gap> {
+    let n = take.frames();
+    find_gaps(take)
+        .into_iter()
+        .filter(|g| opts.edges == Edges::Hold || g.is_interior(n))
+        .filter(|g| opts.max_gap.is_none_or(|m| g.len <= m))
+        // a track with no observed sample at all has nothing to fill from
+        .filter(|g| g.len < n)
+        .collect()
+}
+
+/// Write accepted fills into the take, marking the samples valid.
+pub fn apply(take: &mut Take, result: &FillResult) {
+    for f in &result.fills {
+        let t = &mut take.tracks[f.gap.track];
+        for (k, p) in f.positions.iter().enumerate() {
+            t.positions[f.gap.start + k] = *p;
+            t.valid[f.gap.start + k] = true;
+        }
+    }
+}
+
+/// The classical fills by name, as the CLI and the editor list them.
+pub fn method_by_name(name: &str) -> Option<Box<dyn FillMethod>> {
+    match name {
+        "linear" => Some(Box::new(interp::Linear)),
+        "spline" => Some(Box::new(interp::Spline::default())),
+        _ => None,
+    }
+}
+
+pub const METHOD_NAMES: [&str; 2] = ["linear", "spline"];
+
+/// Run a method with no progress display and no cancel.
+pub fn fill_quiet(method: &dyn FillMethod, take: &Take, gaps: &[Gap]) -> Result<FillResult, FillError> {
+    let cancel = AtomicBool::new(false);
+    method.fill(take, gaps, &Progress { report: &|_| {}, cancel: &cancel })
+}

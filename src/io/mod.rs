@@ -1,0 +1,149 @@
+//! Readers and writers. Every failure is an [`IoError`] naming the file (and
+//! the line or byte offset where known); no reader panics, and writers write
+//! atomically so a failed export leaves nothing half-written.
+
+pub mod asf_amc;
+pub mod bvh;
+pub mod c3d;
+pub mod trc;
+
+use crate::domain::{Format, LengthUnit, Take};
+use std::fmt;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// A reader or writer failure with its location.
+#[derive(Debug, Clone)]
+pub struct IoError {
+    pub file: PathBuf,
+    pub line: Option<usize>,
+    pub byte: Option<u64>,
+    pub msg: String,
+}
+
+impl IoError {
+    pub fn new(file: &Path, msg: impl Into<String>) -> IoError {
+        IoError { file: file.to_path_buf(), line: None, byte: None, msg: msg.into() }
+    }
+
+    pub fn at_line(file: &Path, line: usize, msg: impl Into<String>) -> IoError {
+        IoError { line: Some(line), ..IoError::new(file, msg) }
+    }
+
+    pub fn at_byte(file: &Path, byte: u64, msg: impl Into<String>) -> IoError {
+        IoError { byte: Some(byte), ..IoError::new(file, msg) }
+    }
+}
+
+impl fmt::Display for IoError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.file.display())?;
+        if let Some(l) = self.line {
+            write!(f, ":{l}")?;
+        }
+        if let Some(b) = self.byte {
+            write!(f, " (byte {b})")?;
+        }
+        write!(f, ": {}", self.msg)
+    }
+}
+
+impl std::error::Error for IoError {}
+
+pub type IoResult<T> = Result<T, IoError>;
+
+/// Options a user can give a reader.
+#[derive(Debug, Clone, Default)]
+pub struct ReadOptions {
+    /// ASF skeleton for an AMC file; found beside it when absent.
+    pub skeleton: Option<PathBuf>,
+    /// Unit of BVH files, which do not say (centimetres when absent).
+    pub bvh_unit: Option<LengthUnit>,
+}
+
+/// Read any supported file, chosen by extension.
+pub fn read_take(path: &Path, opts: &ReadOptions) -> IoResult<Take> {
+    let format = Format::from_path(path)
+        .ok_or_else(|| IoError::new(path, "unknown file type: expected .bvh, .amc (with .asf), .c3d or .trc"))?;
+    let bytes = std::fs::read(path).map_err(|e| IoError::new(path, format!("cannot read: {e}")))?;
+    let take = match format {
+        Format::Bvh => bvh::read(path, &bytes, opts.bvh_unit.unwrap_or(LengthUnit::Centimetre))?,
+        Format::AsfAmc => {
+            let asf = match &opts.skeleton {
+                Some(p) => p.clone(),
+                None => asf_amc::find_skeleton(path)?,
+            };
+            let asf_bytes =
+                std::fs::read(&asf).map_err(|e| IoError::new(&asf, format!("cannot read skeleton: {e}")))?;
+            asf_amc::read(&asf, &asf_bytes, path, &bytes)?
+        }
+        Format::C3d => c3d::read(path, &bytes)?,
+        Format::Trc => trc::read(path, &bytes)?,
+    };
+    take.validate().map_err(|m| IoError::new(path, m))?;
+    Ok(take)
+}
+
+/// Write a take in the format its extension names.
+pub fn write_take(path: &Path, take: &Take) -> IoResult<Vec<String>> {
+    let format = Format::from_path(path)
+        .ok_or_else(|| IoError::new(path, "unknown output type: expected .bvh, .amc, .c3d or .trc"))?;
+    let mut warnings = Vec::new();
+    let bytes = match format {
+        Format::C3d => c3d::write(take, &mut warnings),
+        Format::Trc => trc::write(take, path),
+        Format::Bvh => bvh::write(take).map_err(|m| IoError::new(path, m))?,
+        Format::AsfAmc => asf_amc::write_amc(take).map_err(|m| IoError::new(path, m))?,
+    };
+    write_atomic(path, &bytes)?;
+    Ok(warnings)
+}
+
+/// Write through a temporary file in the same folder, then rename over.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> IoResult<()> {
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = path.file_name().ok_or_else(|| IoError::new(path, "no file name"))?;
+    let tmp = dir.join(format!(".{}.{}.tmp", name.to_string_lossy(), std::process::id()));
+    let result = (|| -> std::io::Result<()> {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(IoError::new(path, format!("cannot write: {e}")));
+    }
+    Ok(())
+}
+
+/// Run a third-party parser, turning a panic inside it into an error.
+pub(crate) fn no_panic<T>(path: &Path, what: &str, f: impl FnOnce() -> T) -> IoResult<T> {
+    let hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(|_| {}));
+    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
+    std::panic::set_hook(hook);
+    r.map_err(|e| {
+        let detail = e
+            .downcast_ref::<String>()
+            .cloned()
+            .or_else(|| e.downcast_ref::<&str>().map(|s| s.to_string()))
+            .unwrap_or_default();
+        IoError::new(path, format!("{what} failed on malformed input ({detail})"))
+    })
+}
+
+/// Parse a float that must be finite.
+pub(crate) fn parse_finite(path: &Path, line: usize, s: &str) -> IoResult<f64> {
+    let v: f64 = s.parse().map_err(|_| IoError::at_line(path, line, format!("'{s}' is not a number")))?;
+    if !v.is_finite() {
+        return Err(IoError::at_line(path, line, format!("'{s}' is not a finite number")));
+    }
+    Ok(v)
+}
+
+/// Shortest text that reads back as the same f32 (full precision).
+pub(crate) fn fmt_f32(v: f64) -> String {
+    let f = v as f32;
+    if f == 0.0 { "0".to_string() } else { format!("{f}") }
+}

@@ -1,0 +1,30 @@
+//! Gapless: motion-capture gap filling.
+//!
+//! Layers, from the bottom: [`domain`] (takes, skeletons, gaps), [`io`]
+//! (readers and writers), [`fill`] (classical fills), [`render`] (wgpu, no UI knowledge) and [`app`] (the egui editor).
+
+pub mod app;
+pub mod cli;
+pub mod domain;
+pub mod fill;
+pub mod io;
+pub mod render;
+
+/// The bundled sample takes (real data, see `assets/samples/README.md`).
+pub mod samples {
+    use std::path::PathBuf;
+
+    pub fn dir() -> PathBuf {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/samples")
+    }
+
+    /// A c3d.org Sample26 capture with real occlusion gaps.
+    pub fn c3d() -> PathBuf {
+        dir().join("Walking_Hybrid_1_2.c3d")
+    }
+
+    /// A CMU take (subject 02, walk, 343 frames).
+    pub fn cmu_amc() -> PathBuf {
+        dir().join("02_01.amc")
+    }
+}

@@ -1,0 +1,126 @@
+//! The command line on the bundled samples: info, fill, convert, corrupt.
+
+mod common;
+
+use gapless::io::{ReadOptions, read_take};
+
+#[test]
+fn info_json_has_the_documented_keys() {
+    let o = common::gapless().args(["info", "--json"]).arg(gapless::samples::c3d()).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for k in ["format", "frames", "frame_rate", "tracks", "missing_samples", "gaps"] {
+        assert!(j.get(k).is_some(), "missing key {k}");
+    }
+    assert_eq!(j["format"], "c3d");
+    assert_eq!(j["missing_samples"], 2048);
+    assert_eq!(j["gaps"], 38);
+    assert_eq!(j["frame_rate"], 240.0);
+    let hist: u64 = j["gap_histogram"].as_array().unwrap().iter().map(|b| b["gaps"].as_u64().unwrap()).sum();
+    assert_eq!(hist, 38);
+    let text = common::gapless().arg("info").arg(gapless::samples::cmu_amc()).output().unwrap();
+    let s = String::from_utf8_lossy(&text.stdout);
+    assert!(s.contains("tracks:     31") && s.contains("skeleton:   31 joints"), "{s}");
+}
+
+#[test]
+fn fill_refuses_to_overwrite_its_input() {
+    let d = tempfile::tempdir().unwrap();
+    let input = d.path().join("in.c3d");
+    std::fs::copy(gapless::samples::c3d(), &input).unwrap();
+    let before = std::fs::read(&input).unwrap();
+    let o = common::gapless().arg("fill").arg(&input).arg("-o").arg(&input).output().unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--in-place"));
+    assert_eq!(std::fs::read(&input).unwrap(), before);
+    let o = common::gapless().arg("fill").arg(&input).arg("-o").arg(&input).arg("--in-place").output().unwrap();
+    assert!(o.status.success());
+    assert_ne!(std::fs::read(&input).unwrap(), before);
+}
+
+/// Linear interpolation written independently of the library: per sample,
+/// find the nearest observed frames before and after.
+fn independent_linear(valid: &[bool], x: &[f64], f: usize) -> Option<f64> {
+    let a = (0..f).rev().find(|&k| valid[k])?;
+    let b = (f + 1..valid.len()).find(|&k| valid[k])?;
+    Some(x[a] + (x[b] - x[a]) * (f - a) as f64 / (b - a) as f64)
+}
+
+#[test]
+fn corrupt_then_fill_linear_matches_an_independent_linear_fill() {
+    let d = tempfile::tempdir().unwrap();
+    let corrupted = d.path().join("c.trc");
+    let o = common::gapless()
+        .arg("corrupt")
+        .arg(gapless::samples::cmu_amc())
+        .arg("-o")
+        .arg(&corrupted)
+        .args(["--protocol", "occlusion:10", "--seed", "7"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mask: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(gapless::cli::mask_path(&corrupted)).unwrap()).unwrap();
+    assert_eq!(mask["protocol"], "occlusion:10");
+    let c = read_take(&corrupted, &ReadOptions::default()).unwrap();
+    let missing = c.missing_samples();
+    let total = c.frames() * c.tracks.len();
+    assert!((0.08..0.2).contains(&(missing as f64 / total as f64)), "{missing} of {total}");
+    let filled = d.path().join("f.trc");
+    let o = common::gapless()
+        .arg("fill")
+        .arg(&corrupted)
+        .arg("-o")
+        .arg(&filled)
+        .args(["--method", "linear"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).starts_with("filled "));
+    let f = read_take(&filled, &ReadOptions::default()).unwrap();
+    let mut checked = 0;
+    for (tc, tf) in c.tracks.iter().zip(&f.tracks) {
+        for axis in 0..3 {
+            let x: Vec<f64> = tc.positions.iter().map(|p| p[axis]).collect();
+            for fr in 0..c.frames() {
+                if tc.valid[fr] {
+                    assert_eq!(tf.positions[fr][axis] as f32, x[fr] as f32, "observed samples never change");
+                } else if let Some(want) = independent_linear(&tc.valid, &x, fr) {
+                    assert!(tf.valid[fr]);
+                    assert!((tf.positions[fr][axis] - want).abs() < 1e-3, "{} {fr}", tc.name);
+                    checked += 1;
+                } else {
+                    assert!(!tf.valid[fr], "edge gaps are left by default");
+                }
+            }
+        }
+    }
+    assert!(checked > 1000);
+}
+
+#[test]
+fn continuous_protocol_removes_forearm_points_in_pairs() {
+    let mut t = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
+    let gaps = gapless::domain::corrupt::corrupt(&mut t, "continuous:1000".parse().unwrap(), 3);
+    assert!(gaps.iter().all(|g| g.len == 100));
+    let missing = t.missing_samples();
+    assert!((1000..=1100).contains(&missing), "{missing}");
+    let (lr, lw) = (t.track_index("lradius").unwrap(), t.track_index("lwrist").unwrap());
+    assert_eq!(t.tracks[lr].valid, t.tracks[lw].valid);
+}
+
+#[test]
+fn convert_amc_to_c3d_and_trc() {
+    let d = tempfile::tempdir().unwrap();
+    for ext in ["c3d", "trc"] {
+        let out = d.path().join(format!("walk.{ext}"));
+        let o = common::gapless().arg("convert").arg(gapless::samples::cmu_amc()).arg("-o").arg(&out).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let a = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
+        let b = read_take(&out, &ReadOptions::default()).unwrap();
+        assert_eq!(b.tracks.len(), 31);
+        for (ta, tb) in a.tracks.iter().zip(&b.tracks) {
+            assert!(ta.positions[10].distance(tb.positions[10]) < 1e-3, "{}", ta.name);
+        }
+    }
+}

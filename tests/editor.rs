@@ -1,0 +1,140 @@
+//! Editor flows driven headless with egui_kittest: open → select a gap →
+//! fill → preview → accept → undo → redo → export, and compare mode.
+
+mod common;
+
+use eframe::egui;
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use gapless::app::GaplessApp;
+use gapless::io::{ReadOptions, read_take};
+
+fn harness(app: GaplessApp) -> Harness<'static, GaplessApp> {
+    Harness::builder().with_size([1400.0, 900.0]).build_ui_state(|ui, app: &mut GaplessApp| app.show(ui), app)
+}
+
+fn wait_for_fill(h: &mut Harness<'_, GaplessApp>) {
+    for _ in 0..500 {
+        h.step();
+        if h.state().job.is_none() {
+            return;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    panic!("fill did not finish");
+}
+
+#[test]
+fn open_select_fill_preview_accept_undo_redo_export() {
+    let path = gapless::samples::c3d();
+    let take = read_take(&path, &ReadOptions::default()).unwrap();
+    let mut h = harness(GaplessApp::new(Some(take.clone()), Some(path.clone())));
+    h.run_steps(2);
+    assert_eq!(h.state().doc.gaps.len(), 38);
+
+    // pick the first interior gap in the list (edge gaps are left by default)
+    let rows = h.state().gap_list.rows(&h.state().doc);
+    let first = rows.iter().map(|r| r.gap).find(|g| g.is_interior(take.frames())).unwrap();
+    let name = take.tracks[first.track].name.clone();
+    let row_label = format!("{name:<12} {:>6} {:>5}", first.start + 1, first.len);
+    h.get_by_label_contains(&row_label).click();
+    h.run_steps(2);
+    assert!(h.state().gap_list.is_selected(&first));
+    assert_eq!(h.state().selected_track, Some(first.track));
+    assert_eq!(h.state().timeline.frame, first.start, "selecting a gap jumps to it");
+
+    // fill the selected gap in the background
+    h.state_mut().scope = gapless::app::Scope::SelectedGaps;
+    h.get_by_label("Run fill").click();
+    h.step();
+    wait_for_fill(&mut h);
+    assert_eq!(h.state().doc.preview.len(), 1, "{}", h.state().status);
+    // a preview is not an edit
+    assert!(!h.state().doc.take.as_ref().unwrap().tracks[first.track].valid[first.start]);
+    assert!(h.state().doc.preview_at(first.track, first.start).is_some());
+
+    h.get_by_label("Accept selected").click();
+    h.run_steps(2);
+    let t = h.state().doc.take.as_ref().unwrap();
+    assert!(t.tracks[first.track].valid[first.start..first.end()].iter().all(|v| *v));
+    assert_eq!(h.state().doc.gaps.len(), 37);
+    assert!(h.state().doc.preview.is_empty());
+
+    // undo brings the gap and the preview back; redo accepts again
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.run_steps(2);
+    assert_eq!(h.state().doc.gaps.len(), 38);
+    assert_eq!(h.state().doc.preview.len(), 1);
+    h.key_press_modifiers(egui::Modifiers::COMMAND | egui::Modifiers::SHIFT, egui::Key::Z);
+    h.run_steps(2);
+    assert_eq!(h.state().doc.gaps.len(), 37);
+
+    // export (the dialog is bypassed: export takes the path it would return)
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("clean.c3d");
+    assert!(h.state_mut().export(&out), "{:?}", h.state().error);
+    let back = read_take(&out, &ReadOptions::default()).unwrap();
+    assert_eq!(back.missing_samples(), 2048 - first.len);
+    // the input is never overwritten from the editor
+    assert!(!h.state_mut().export(&path));
+    assert!(h.state().error.as_deref().unwrap_or("").contains("opened input"));
+}
+
+#[test]
+fn next_gap_key_walks_the_list() {
+    let path = gapless::samples::c3d();
+    let take = read_take(&path, &ReadOptions::default()).unwrap();
+    let mut h = harness(GaplessApp::new(Some(take), Some(path)));
+    h.run_steps(2);
+    let rows = h.state().gap_list.rows(&h.state().doc);
+    h.key_press(egui::Key::N);
+    h.run_steps(1);
+    assert_eq!(h.state().timeline.frame, rows[0].gap.start);
+    h.key_press(egui::Key::N);
+    h.run_steps(1);
+    assert_eq!(h.state().timeline.frame, rows[1].gap.start);
+    h.key_press_modifiers(egui::Modifiers::SHIFT, egui::Key::N);
+    h.run_steps(1);
+    assert_eq!(h.state().timeline.frame, rows[0].gap.start);
+}
+
+#[test]
+fn compare_mode_simulates_gaps_and_scores_the_fill() {
+    let path = gapless::samples::cmu_amc();
+    let take = read_take(&path, &ReadOptions::default()).unwrap();
+    let mut h = harness(GaplessApp::new(Some(take.clone()), Some(path)));
+    h.run_steps(2);
+    assert!(h.state().doc.gaps.is_empty());
+    h.get_by_label("Simulate gaps").click();
+    h.run_steps(2);
+    assert!(!h.state().doc.gaps.is_empty(), "{}", h.state().status);
+    assert!(h.state().doc.truth.is_some());
+    h.state_mut().scope = gapless::app::Scope::AllGaps;
+    h.get_by_label("Run fill").click();
+    h.step();
+    wait_for_fill(&mut h);
+    let (rmse, n) = h.state().truth_rmse_cm().expect("a score against the truth");
+    assert!(n > 0 && rmse > 0.0 && rmse < 20.0, "rmse {rmse} cm over {n}");
+    h.get_by_label("Accept all").click();
+    h.run_steps(2);
+    let (rmse2, _) = h.state().truth_rmse_cm().unwrap();
+    assert!((rmse - rmse2).abs() < 1e-9, "accepting keeps the same positions");
+}
+
+#[test]
+fn a_broken_file_keeps_the_current_take() {
+    let path = gapless::samples::c3d();
+    let take = read_take(&path, &ReadOptions::default()).unwrap();
+    let mut h = harness(GaplessApp::new(Some(take), Some(path.clone())));
+    h.run_steps(1);
+    let d = tempfile::tempdir().unwrap();
+    let bad = d.path().join("bad.c3d");
+    std::fs::write(&bad, b"not a c3d").unwrap();
+    assert!(!h.state_mut().open(&bad));
+    h.run_steps(2);
+    assert_eq!(h.state().path.as_deref(), Some(path.as_path()));
+    assert_eq!(h.state().doc.gaps.len(), 38);
+    h.get_by_label("OK").click();
+    h.run_steps(1);
+    assert!(h.state().error.is_none());
+}

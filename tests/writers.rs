@@ -1,0 +1,169 @@
+//! Writers, each checked by reading back, and C3D also by ezc3d and py-c3d.
+
+mod common;
+
+use gapless::domain::{Take, find_gaps};
+use gapless::io::{ReadOptions, read_take, write_take};
+use std::path::Path;
+
+fn read(p: &Path) -> Take {
+    read_take(p, &ReadOptions::default()).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn same_take(a: &Take, b: &Take) {
+    assert_eq!(a.frames(), b.frames());
+    assert_eq!(a.frame_rate, b.frame_rate);
+    assert_eq!(a.tracks.len(), b.tracks.len());
+    for (ta, tb) in a.tracks.iter().zip(&b.tracks) {
+        assert_eq!(ta.name, tb.name);
+        assert_eq!(ta.valid, tb.valid, "{}", ta.name);
+        for f in 0..a.frames() {
+            if ta.valid[f] {
+                for k in 0..3 {
+                    // float32-exact for untouched samples
+                    assert_eq!(ta.positions[f][k] as f32, tb.positions[f][k] as f32, "{} frame {f}", ta.name);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn c3d_round_trip_is_float32_exact_with_the_same_mask() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = read(&gapless::samples::c3d());
+    let out = dir.path().join("out.c3d");
+    let warnings = write_take(&out, &a).unwrap();
+    // the sample has 16 analog channels, which the writer drops and says so
+    assert!(warnings.iter().any(|w| w.contains("analog")), "{warnings:?}");
+    let b = read(&out);
+    same_take(&a, &b);
+    assert_eq!(find_gaps(&a), find_gaps(&b));
+}
+
+#[test]
+fn written_c3d_opens_in_ezc3d_and_py_c3d_with_the_same_values() {
+    let Some(py) = common::python_with("written_c3d_opens_in_ezc3d_and_py_c3d", &["ezc3d", "c3d", "numpy"]) else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    for src in [gapless::samples::c3d(), gapless::samples::cmu_amc()] {
+        let a = read(&src);
+        let out = dir.path().join("x.c3d");
+        write_take(&out, &a).unwrap();
+        for reader in ["ezc3d", "py-c3d"] {
+            let o = std::process::Command::new(&py)
+                .arg(common::repo().join("tests/tools/c3d_crosscheck.py"))
+                .arg(reader)
+                .arg(&out)
+                .output()
+                .unwrap();
+            assert!(o.status.success(), "{reader} cannot read our C3D: {}", String::from_utf8_lossy(&o.stderr));
+            let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+            let labels: Vec<String> = serde_json::from_value(j["labels"].clone()).unwrap();
+            assert_eq!(labels, a.tracks.iter().map(|t| t.name.clone()).collect::<Vec<_>>(), "{reader}");
+            assert_eq!(j["rate"].as_f64().unwrap(), a.frame_rate, "{reader}");
+            assert_eq!(j["units"].as_str().unwrap(), "mm", "{reader}");
+            assert_eq!(j["frames"].as_u64().unwrap() as usize, a.frames(), "{reader}");
+            let inv: Vec<Vec<u8>> = serde_json::from_value(j["invalid"].clone()).unwrap();
+            let xyz: Vec<Vec<Vec<f64>>> = serde_json::from_value(j["xyz"].clone()).unwrap();
+            for f in 0..a.frames() {
+                for (ti, t) in a.tracks.iter().enumerate() {
+                    assert_eq!(inv[f][ti] == 1, !t.valid[f], "{reader} invalid flag {} frame {f}", t.name);
+                    if t.valid[f] {
+                        for (k, v) in xyz[f][ti].iter().enumerate() {
+                            assert_eq!(*v as f32, t.positions[f][k] as f32, "{reader} {} {f}", t.name);
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn trc_round_trip_keeps_values_and_empty_cells() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = read(&gapless::samples::c3d());
+    let out = dir.path().join("out.trc");
+    write_take(&out, &a).unwrap();
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(text.lines().all(|l| !l.ends_with('\t')), "no trailing tabs");
+    assert!(text.lines().next().unwrap().ends_with("\tout.trc"), "no absolute paths");
+    // time column from frame 1 at the take's rate
+    let row2: Vec<&str> = text.lines().nth(7).unwrap().split('\t').collect();
+    assert_eq!(row2[0], "2");
+    assert_eq!(row2[1].parse::<f64>().unwrap(), 1.0 / 240.0);
+    let b = read(&out);
+    same_take(&a, &b);
+}
+
+#[test]
+fn bvh_round_trip_gives_the_same_channels() {
+    let Some(data) = common::shared_data("bvh_round_trip_gives_the_same_channels") else { return };
+    let dir = tempfile::tempdir().unwrap();
+    for f in common::files(&data.join("bvh"), &["bvh"]) {
+        let a = read(&f);
+        let out = dir.path().join("rt.bvh");
+        write_take(&out, &a).unwrap();
+        let b = read(&out);
+        let (sa, sb) = (a.skeleton.as_ref().unwrap(), b.skeleton.as_ref().unwrap());
+        assert_eq!(sa.joints.len(), sb.joints.len());
+        for (ja, jb) in sa.joints.iter().zip(&sb.joints) {
+            assert_eq!(ja.name, jb.name);
+            assert_eq!(ja.channels, jb.channels);
+            assert_eq!(ja.offset, jb.offset);
+        }
+        for (ra, rb) in sa.motion.iter().zip(&sb.motion) {
+            for (x, y) in ra.iter().zip(rb) {
+                assert!((x - y).abs() <= 1e-5 * x.abs().max(1.0), "{}: {x} vs {y}", f.display());
+            }
+        }
+        assert_eq!(a.frame_rate, b.frame_rate);
+    }
+}
+
+#[test]
+fn bvh_writer_keeps_full_precision_and_frame_time() {
+    // a file written by bvh_anim's own writer would keep 2 decimals and drop the whole seconds
+    let dir = tempfile::tempdir().unwrap();
+    let src = dir.path().join("slow.bvh");
+    std::fs::write(
+        &src,
+        "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n  JOINT Leg\n  {\n    OFFSET 0 -40.123456 0\n    CHANNELS 3 Zrotation Xrotation Yrotation\n    End Site\n    {\n      OFFSET 0 -40 0\n    }\n  }\n}\nMOTION\nFrames: 2\nFrame Time: 1.5\n1.234567 2.345678 3.456789 10.123457 20.5 -30.25 1.1 2.2 3.3\n0 0 0 0 0 0 0 0 0\n",
+    )
+    .unwrap();
+    let a = read(&src);
+    assert!((a.frame_rate - 1.0 / 1.5).abs() < 1e-12);
+    let out = dir.path().join("out.bvh");
+    write_take(&out, &a).unwrap();
+    let b = read(&out);
+    assert!((b.frame_rate - a.frame_rate).abs() < 1e-9);
+    assert_eq!(a.skeleton.as_ref().unwrap().motion, b.skeleton.as_ref().unwrap().motion);
+    assert_eq!(b.skeleton.as_ref().unwrap().joints[1].offset.y, -40.123456f32 as f64);
+}
+
+#[test]
+fn bvh_of_a_marker_take_is_refused_with_advice() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = read(&gapless::samples::c3d());
+    let out = dir.path().join("x.bvh");
+    let e = write_take(&out, &a).unwrap_err();
+    assert!(e.msg.contains("needs a skeleton") && e.msg.contains(".c3d"), "{e}");
+    assert!(!out.exists());
+}
+
+#[test]
+fn amc_round_trip_gives_the_same_positions() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = read(&gapless::samples::cmu_amc());
+    std::fs::copy(gapless::samples::dir().join("02.asf"), dir.path().join("02.asf")).unwrap();
+    let out = dir.path().join("02_rt.amc");
+    write_take(&out, &a).unwrap();
+    let b = read(&out);
+    for (ta, tb) in a.tracks.iter().zip(&b.tracks) {
+        for (p, q) in ta.positions.iter().zip(&tb.positions) {
+            assert!(p.distance(*q) < 1e-6, "{}", ta.name);
+        }
+    }
+}
