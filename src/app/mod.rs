@@ -73,6 +73,9 @@ impl GaplessApp {
 
     fn set_take(&mut self, take: Take, path: Option<PathBuf>) {
         self.timeline.reset(take.frames());
+        // start on the frame where most tracks are seen (once per open, not per frame)
+        let best = (0..take.frames()).max_by_key(|&f| (take.tracks.iter().filter(|t| t.valid[f]).count(), usize::MAX - f));
+        self.timeline.set_frame(best.unwrap_or(0), take.frames());
         self.doc = Document::open(take);
         self.path = path;
         self.viewport = Viewport::default();
@@ -431,7 +434,7 @@ impl GaplessApp {
                 self.jump_to(g);
             }
         });
-        egui::Panel::bottom("timeline").default_size(320.0).resizable(true).show(ui, |ui| {
+        egui::Panel::bottom("timeline").default_size(340.0).min_size(260.0).resizable(true).show(ui, |ui| {
             self.timeline.transport_ui(ui, frames, rate);
             let h = ui.available_height();
             ui.allocate_ui(egui::vec2(ui.available_width(), h * 0.45), |ui| {

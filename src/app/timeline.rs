@@ -88,7 +88,7 @@ impl Timeline {
             let max = frames.max(1);
             ui.add(egui::DragValue::new(&mut f).range(1..=max).prefix("frame "));
             ui.label(format!("/ {frames}  ({:.2} s)", self.frame as f64 / rate.max(1e-9)));
-            ui.spacing_mut().slider_width = (ui.available_width() - 20.0).max(50.0);
+            ui.spacing_mut().slider_width = (ui.available_width() - 60.0).max(50.0);
             ui.add(egui::Slider::new(&mut f, 1..=max).show_value(false).text("scrub"));
             if f != self.frame + 1 {
                 self.set_frame(f - 1, frames);
