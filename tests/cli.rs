@@ -124,3 +124,20 @@ fn convert_amc_to_c3d_and_trc() {
         }
     }
 }
+
+#[test]
+fn bvh_from_markers_is_refused_and_amc_converts_to_bvh() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("markers.bvh");
+    let o = common::gapless().arg("fill").arg(gapless::samples::c3d()).arg("-o").arg(&out).output().unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("BVH needs a skeleton") && err.contains(".c3d or .trc"), "{err}");
+    assert!(!out.exists());
+    let bvh = d.path().join("walk.bvh");
+    let o = common::gapless().arg("convert").arg(gapless::samples::cmu_amc()).arg("-o").arg(&bvh).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let t = read_take(&bvh, &ReadOptions::default()).unwrap();
+    assert_eq!(t.skeleton.as_ref().unwrap().joints.len(), 31);
+    assert_eq!(t.frame_rate, 120.0);
+}

@@ -74,7 +74,8 @@ impl GaplessApp {
     fn set_take(&mut self, take: Take, path: Option<PathBuf>) {
         self.timeline.reset(take.frames());
         // start on the frame where most tracks are seen (once per open, not per frame)
-        let best = (0..take.frames()).max_by_key(|&f| (take.tracks.iter().filter(|t| t.valid[f]).count(), usize::MAX - f));
+        let best =
+            (0..take.frames()).max_by_key(|&f| (take.tracks.iter().filter(|t| t.valid[f]).count(), usize::MAX - f));
         self.timeline.set_frame(best.unwrap_or(0), take.frames());
         self.doc = Document::open(take);
         self.path = path;

@@ -147,8 +147,12 @@ fn read_take(path: &Path, read: &ReadArgs) -> Result<Take, CliError> {
 }
 
 fn write(path: &Path, take: &Take) -> Result<(), CliError> {
-    for w in io::write_take(path, take)? {
+    let (warnings, report) = io::export_take(path, take)?;
+    for w in warnings {
         eprintln!("warning: {}: {w}", path.display());
+    }
+    if let Some(r) = report {
+        println!("{}: {r}", path.display());
     }
     Ok(())
 }

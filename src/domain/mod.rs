@@ -3,6 +3,7 @@
 
 pub mod corrupt;
 pub mod gaps;
+pub mod ik;
 pub mod skeleton;
 pub mod take;
 

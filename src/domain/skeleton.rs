@@ -87,7 +87,7 @@ pub struct Joint {
 }
 
 /// Which point of the skeleton a track follows.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum TrackSource {
     /// The joint's origin (BVH joints, the ASF root).
     Origin(usize),
@@ -256,6 +256,68 @@ impl Skeleton {
                 None
             })
             .collect()
+    }
+}
+
+impl Skeleton {
+    /// The same skeleton in BVH form, in centimetres: offsets from the rest
+    /// pose, the root with `Xposition Yposition Zposition Zrotation Xrotation
+    /// Yrotation`, every other joint `Zrotation Xrotation Yrotation`, and each
+    /// frame's local rotations re-expressed in those channels. A BVH skeleton
+    /// is returned as it is.
+    pub fn to_bvh_layout(&self) -> Skeleton {
+        if self.convention == EulerConvention::FirstOutermost {
+            return self.clone();
+        }
+        let scale = self.unit_mm / 10.0;
+        let rot = [Channel::Zrot, Channel::Xrot, Channel::Yrot];
+        let joints: Vec<Joint> = self
+            .joints
+            .iter()
+            .map(|j| Joint {
+                name: j.name.clone(),
+                parent: j.parent,
+                offset: j.offset * scale,
+                channels: if j.parent.is_none() {
+                    [Channel::Xpos, Channel::Ypos, Channel::Zpos].into_iter().chain(rot).collect()
+                } else {
+                    rot.to_vec()
+                },
+                axis: DQuat::IDENTITY,
+                end_site: j.end_site.map(|e| e * scale),
+                limits: vec![],
+            })
+            .collect();
+        let mut out = Skeleton {
+            joints,
+            convention: EulerConvention::FirstOutermost,
+            unit_mm: 10.0,
+            motion: Vec::with_capacity(self.motion.len()),
+            track_sources: self.track_sources.clone(),
+        };
+        let src_offs = self.channel_offsets();
+        let dst_offs = out.channel_offsets();
+        let n = out.channel_count();
+        let mut prev = vec![0.0; n];
+        for row in &self.motion {
+            let mut new = vec![0.0; n];
+            for (j, joint) in self.joints.iter().enumerate() {
+                let vals = &row[src_offs[j]..src_offs[j] + joint.channels.len()];
+                let l = self.local_rotation(j, vals);
+                let d = dst_offs[j];
+                let len = out.joints[j].channels.len();
+                let mut init = prev[d..d + len].to_vec();
+                if joint.parent.is_none() {
+                    let t = self.local_translation(j, vals) * scale;
+                    init[..3].copy_from_slice(&[t.x, t.y, t.z]);
+                }
+                let solved = crate::domain::ik::channels_for_rotation(&out, j, l, &init);
+                new[d..d + len].copy_from_slice(&solved);
+            }
+            prev.clone_from(&new);
+            out.motion.push(new);
+        }
+        out
     }
 }
 

@@ -306,9 +306,9 @@ pub fn write(take: &Take) -> Result<Vec<u8>, String> {
         .skeleton
         .as_ref()
         .ok_or("BVH needs a skeleton, and this take has only markers: export .c3d or .trc instead")?;
-    if skel.convention != EulerConvention::FirstOutermost {
-        return Err("BVH export of ASF/AMC skeletons is not available yet: export .amc, .c3d or .trc".into());
-    }
+    // ASF/AMC skeletons are re-expressed in BVH channels (centimetres)
+    let converted = skel.to_bvh_layout();
+    let skel = &converted;
     let mut out = String::from("HIERARCHY\n");
     let mut order = Vec::new();
     fn emit(skel: &Skeleton, j: usize, depth: usize, out: &mut String, order: &mut Vec<usize>) {
@@ -329,7 +329,7 @@ pub fn write(take: &Take) -> Result<Vec<u8>, String> {
         for k in &kids {
             emit(skel, *k, depth + 1, out, order);
         }
-        if let Some(e) = joint.end_site {
+        if let Some(e) = joint.end_site.filter(|_| kids.is_empty()) {
             out.push_str(&format!(
                 "{pad}  End Site\n{pad}  {{\n{pad}    OFFSET {} {} {}\n{pad}  }}\n",
                 fmt_f32(e.x),

@@ -267,7 +267,8 @@ pub fn write(take: &Take, warnings: &mut Vec<String>) -> Vec<u8> {
         p.param(1, "DESCRIPTIONS", Value::Strings(&descs));
         p.group(2, "ANALOG", "Analog data parameters");
         p.param(2, "USED", Value::I16(&[0], vec![]));
-        p.param(2, "RATE", Value::F32(&[rate], vec![]));
+        // no analog samples: a rate of 0 keeps ANALOG:RATE / POINT:RATE equal to the header's 0
+        p.param(2, "RATE", Value::F32(&[0.0], vec![]));
         p.param(2, "GEN_SCALE", Value::F32(&[1.0], vec![]));
         p.param(2, "BITS", Value::I16(&[16], vec![]));
         p.param(2, "FORMAT", Value::Strings(&["SIGNED".to_string()]));

@@ -99,6 +99,21 @@ pub fn write_take(path: &Path, take: &Take) -> IoResult<Vec<String>> {
     Ok(warnings)
 }
 
+/// Write a take for export: for BVH and AMC, first solve the skeleton's
+/// rotations on the frames whose positions were filled (see
+/// [`crate::domain::ik`]), so the channels reproduce the fills. Returns the
+/// writer's warnings and the solve's report.
+pub fn export_take(path: &Path, take: &Take) -> IoResult<(Vec<String>, Option<crate::domain::ik::IkReport>)> {
+    let format = Format::from_path(path);
+    let needs_ik = matches!(format, Some(Format::Bvh | Format::AsfAmc)) && take.skeleton.is_some();
+    if !needs_ik {
+        return Ok((write_take(path, take)?, None));
+    }
+    let mut solved = take.clone();
+    let report = crate::domain::ik::sync_skeleton(&mut solved).map_err(|m| IoError::new(path, m))?;
+    Ok((write_take(path, &solved)?, report))
+}
+
 /// Write through a temporary file in the same folder, then rename over.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> IoResult<()> {
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));

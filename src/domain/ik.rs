@@ -1,0 +1,577 @@
+//! Inverse kinematics: rotations of the source skeleton from filled joint
+//! positions, so a filled take exports as BVH/AMC that drops into a rig.
+//!
+//! Per frame that a fill touched, joints are solved parents first. A joint
+//! whose directly driven points (child origins, end site, through children
+//! that cannot rotate) already land on their targets keeps its channels
+//! exactly. Otherwise its rotation starts from a base — the slerp of its
+//! local rotations at the untouched frames either side, which supplies the
+//! twist that positions cannot — and is turned onto the targets: shortest arc
+//! for one point, least-squares (Horn's quaternion form of Kabsch) for more.
+//! The local rotation then goes back into the joint's own channels and Euler
+//! order by Gauss–Newton. Only the joint's own dofs are used: a 1-dof knee
+//! stays 1-dof, and what the projection costs shows in the report. ASF angle
+//! `limits` are not enforced: the captured data itself exceeds them.
+
+// index loops mirror the matrix algebra they implement
+#![allow(clippy::needless_range_loop)]
+
+use super::Take;
+use super::skeleton::{Skeleton, TrackSource};
+use glam::{DQuat, DVec3};
+use std::collections::HashMap;
+
+/// How closely the exported rotations reproduce the filled positions.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct IkReport {
+    pub frames_solved: usize,
+    pub joints_solved: usize,
+    /// Over valid samples of solved frames, |FK(exported) - filled| in mm.
+    pub max_mm: f64,
+    pub mean_mm: f64,
+}
+
+impl std::fmt::Display for IkReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "solved {} frames ({} joint rotations); FK of the exported rotations vs filled positions: max {:.3} cm, mean {:.4} cm",
+            self.frames_solved,
+            self.joints_solved,
+            self.max_mm / 10.0,
+            self.mean_mm / 10.0
+        )
+    }
+}
+
+/// Points a joint's rotation moves directly: (track, offset in the joint's
+/// frame, mm), following children that cannot rotate.
+/// Levenberg–Marquardt over the rotation channels of the solved joints
+/// together, on every valid target of their subtrees.
+fn refine(skel: &Skeleton, take: &Take, f: usize, row: &mut [f64], joints: &[usize], subtree: &[Vec<usize>]) {
+    let offs = skel.channel_offsets();
+    let mut vars: Vec<usize> = Vec::new();
+    for &j in joints {
+        let joint = &skel.joints[j];
+        vars.extend((0..joint.channels.len()).filter(|&k| joint.channels[k].is_rotation()).map(|k| offs[j] + k));
+    }
+    let mut tracks: Vec<usize> = joints.iter().flat_map(|&j| subtree[j].iter().copied()).collect();
+    tracks.sort_unstable();
+    tracks.dedup();
+    tracks.retain(|&t| take.tracks[t].valid[f]);
+    if vars.is_empty() || tracks.is_empty() {
+        return;
+    }
+    let err = |row: &[f64]| -> Vec<f64> {
+        let pose = skel.pose(row);
+        let mut r = Vec::with_capacity(tracks.len() * 3);
+        for &t in &tracks {
+            let d = skel.track_point(&pose, skel.track_sources[t]) - take.tracks[t].positions[f];
+            r.extend([d.x, d.y, d.z]);
+        }
+        r
+    };
+    let sq = |r: &[f64]| r.iter().map(|v| v * v).sum::<f64>();
+    let n = vars.len();
+    let mut r0 = err(row);
+    let mut e0 = sq(&r0);
+    let mut lambda = 1e-3;
+    for _ in 0..40 {
+        if r0.iter().all(|v| v.abs() < 1e-4) {
+            break;
+        }
+        let h = 1e-4;
+        let cols: Vec<Vec<f64>> = vars
+            .iter()
+            .map(|&c| {
+                let old = row[c];
+                row[c] = old + h;
+                let r = err(row);
+                row[c] = old;
+                r.iter().zip(&r0).map(|(a, b)| (a - b) / h).collect()
+            })
+            .collect();
+        let mut jtj = vec![vec![0.0; n]; n];
+        let mut jtr = vec![0.0; n];
+        for a in 0..n {
+            for b in a..n {
+                let v: f64 = cols[a].iter().zip(&cols[b]).map(|(x, y)| x * y).sum();
+                jtj[a][b] = v;
+                jtj[b][a] = v;
+            }
+            jtr[a] = -cols[a].iter().zip(&r0).map(|(x, y)| x * y).sum::<f64>();
+        }
+        let mut improved = false;
+        for _ in 0..8 {
+            let mut m = jtj.clone();
+            for (a, row_m) in m.iter_mut().enumerate() {
+                row_m[a] += lambda * (jtj[a][a] + 1e-9);
+            }
+            let step = solve_dense(m, jtr.clone());
+            let old: Vec<f64> = vars.iter().map(|&c| row[c]).collect();
+            for (a, &c) in vars.iter().enumerate() {
+                row[c] += step[a].clamp(-30.0, 30.0);
+            }
+            let r1 = err(row);
+            let e1 = sq(&r1);
+            if e1 < e0 {
+                r0 = r1;
+                e0 = e1;
+                lambda = (lambda * 0.3).max(1e-9);
+                improved = true;
+                break;
+            }
+            for (a, &c) in vars.iter().enumerate() {
+                row[c] = old[a];
+            }
+            lambda *= 10.0;
+        }
+        if !improved {
+            break;
+        }
+    }
+}
+
+/// Gaussian elimination with partial pivoting (small dense systems).
+fn solve_dense(mut m: Vec<Vec<f64>>, mut g: Vec<f64>) -> Vec<f64> {
+    let n = g.len();
+    for c in 0..n {
+        let p = (c..n).max_by(|&a, &b| m[a][c].abs().total_cmp(&m[b][c].abs())).unwrap_or(c);
+        m.swap(c, p);
+        g.swap(c, p);
+        let d = m[c][c];
+        if d.abs() < 1e-300 {
+            continue;
+        }
+        for r in c + 1..n {
+            let f = m[r][c] / d;
+            if f != 0.0 {
+                for k in c..n {
+                    m[r][k] -= f * m[c][k];
+                }
+                g[r] -= f * g[c];
+            }
+        }
+    }
+    let mut x = vec![0.0; n];
+    for i in (0..n).rev() {
+        let s: f64 = (i + 1..n).map(|k| m[i][k] * x[k]).sum();
+        x[i] = if m[i][i].abs() > 1e-300 { (g[i] - s) / m[i][i] } else { 0.0 };
+    }
+    x
+}
+
+fn direct_points(skel: &Skeleton, row: &[f64], j: usize, tracks: &HashMap<TrackSource, usize>) -> Vec<(usize, DVec3)> {
+    let offs = skel.channel_offsets();
+    let mut out = Vec::new();
+    let unit = skel.unit_mm;
+    if let (Some(e), Some(&t)) = (skel.joints[j].end_site, tracks.get(&TrackSource::EndSite(j))) {
+        out.push((t, e * unit));
+    }
+    // (joint, accumulated offset of its origin in j's frame)
+    let mut stack: Vec<(usize, DVec3)> = skel
+        .children(j)
+        .map(|c| {
+            let vals = &row[offs[c]..offs[c] + skel.joints[c].channels.len()];
+            (c, skel.local_translation(c, vals) * unit)
+        })
+        .collect();
+    while let Some((c, o)) = stack.pop() {
+        if let Some(&t) = tracks.get(&TrackSource::Origin(c)) {
+            out.push((t, o));
+        }
+        if skel.joints[c].channels.iter().any(|ch| ch.is_rotation()) {
+            continue;
+        }
+        // a child that cannot rotate carries its own points rigidly with j
+        if let (Some(e), Some(&t)) = (skel.joints[c].end_site, tracks.get(&TrackSource::EndSite(c))) {
+            out.push((t, o + skel.joints[c].axis * e * unit));
+        }
+        for g in skel.children(c) {
+            let vals = &row[offs[g]..offs[g] + skel.joints[g].channels.len()];
+            stack.push((g, o + skel.local_translation(g, vals) * unit));
+        }
+    }
+    out.retain(|(_, o)| o.length() > 1e-9);
+    out
+}
+
+/// The rotation R minimising Σ w |R a_i - b_i|² (Horn 1987, quaternion form).
+pub fn align(pairs: &[(DVec3, DVec3)]) -> DQuat {
+    if pairs.len() == 1 {
+        return DQuat::from_rotation_arc(pairs[0].0.normalize(), pairs[0].1.normalize());
+    }
+    let mut s = [[0.0f64; 3]; 3];
+    for (a, b) in pairs {
+        let (a, b) = (a.normalize_or_zero(), b.normalize_or_zero());
+        for i in 0..3 {
+            for k in 0..3 {
+                s[i][k] += a[i] * b[k];
+            }
+        }
+    }
+    let (sxx, sxy, sxz) = (s[0][0], s[0][1], s[0][2]);
+    let (syx, syy, syz) = (s[1][0], s[1][1], s[1][2]);
+    let (szx, szy, szz) = (s[2][0], s[2][1], s[2][2]);
+    let n = [
+        [sxx + syy + szz, syz - szy, szx - sxz, sxy - syx],
+        [syz - szy, sxx - syy - szz, sxy + syx, szx + sxz],
+        [szx - sxz, sxy + syx, -sxx + syy - szz, syz + szy],
+        [sxy - syx, szx + sxz, syz + szy, -sxx - syy + szz],
+    ];
+    let v = largest_eigenvector(n);
+    // Horn's vector is (w, x, y, z)
+    let q = DQuat::from_xyzw(v[1], v[2], v[3], v[0]);
+    if q.length() < 1e-12 { DQuat::IDENTITY } else { q.normalize() }
+}
+
+/// Jacobi eigenvalue iteration for a symmetric 4×4 matrix.
+fn largest_eigenvector(mut a: [[f64; 4]; 4]) -> [f64; 4] {
+    let mut v = [[0.0; 4]; 4];
+    for (i, row) in v.iter_mut().enumerate() {
+        row[i] = 1.0;
+    }
+    for _ in 0..60 {
+        let mut off = 0.0;
+        for i in 0..4 {
+            for k in i + 1..4 {
+                off += a[i][k] * a[i][k];
+            }
+        }
+        if off < 1e-24 {
+            break;
+        }
+        for p in 0..4 {
+            for q in p + 1..4 {
+                if a[p][q].abs() < 1e-300 {
+                    continue;
+                }
+                let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
+                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+                let t = if theta == 0.0 { 1.0 } else { t };
+                let c = 1.0 / (t * t + 1.0).sqrt();
+                let s = t * c;
+                for k in 0..4 {
+                    let (akp, akq) = (a[k][p], a[k][q]);
+                    a[k][p] = c * akp - s * akq;
+                    a[k][q] = s * akp + c * akq;
+                }
+                for k in 0..4 {
+                    let (apk, aqk) = (a[p][k], a[q][k]);
+                    a[p][k] = c * apk - s * aqk;
+                    a[q][k] = s * apk + c * aqk;
+                }
+                for row in v.iter_mut() {
+                    let (vkp, vkq) = (row[p], row[q]);
+                    row[p] = c * vkp - s * vkq;
+                    row[q] = s * vkp + c * vkq;
+                }
+            }
+        }
+    }
+    let best = (0..4).max_by(|&i, &k| a[i][i].total_cmp(&a[k][k])).unwrap_or(0);
+    [v[0][best], v[1][best], v[2][best], v[3][best]]
+}
+
+fn rotvec(q: DQuat) -> DVec3 {
+    let q = if q.w < 0.0 { -q } else { q };
+    let (axis, angle) = q.to_axis_angle();
+    axis * angle
+}
+
+/// Channel values (degrees) whose local rotation is closest to `target`,
+/// by Gauss–Newton from `init` (the joint's channels, translations kept).
+pub fn channels_for_rotation(skel: &Skeleton, j: usize, target: DQuat, init: &[f64]) -> Vec<f64> {
+    let joint = &skel.joints[j];
+    let rot: Vec<usize> = (0..joint.channels.len()).filter(|&k| joint.channels[k].is_rotation()).collect();
+    let mut vals = init.to_vec();
+    if rot.is_empty() {
+        return vals;
+    }
+    let resid = |v: &[f64]| rotvec(target * skel.local_rotation(j, v).inverse());
+    // three distinct axes: start from the closed-form Euler angles, unwrapped
+    // towards `init` so consecutive frames stay continuous
+    if let Some(angles) = euler_guess(skel, j, target) {
+        let cand: Vec<f64> = {
+            let mut v = vals.clone();
+            for (a, &k) in rot.iter().enumerate() {
+                v[k] = angles[a] + 360.0 * ((init[k] - angles[a]) / 360.0).round();
+            }
+            v
+        };
+        if resid(&cand).length() < resid(&vals).length() {
+            vals = cand;
+        }
+    }
+    for _ in 0..30 {
+        let r = resid(&vals);
+        if r.length() < 1e-13 {
+            break;
+        }
+        let h = 1e-4;
+        let cols: Vec<DVec3> = rot
+            .iter()
+            .map(|&k| {
+                let mut v2 = vals.clone();
+                v2[k] += h;
+                (resid(&v2) - r) / h
+            })
+            .collect();
+        // normal equations (n <= 3), lightly damped
+        let n = cols.len();
+        let mut m = [[0.0; 3]; 3];
+        let mut g = [0.0; 3];
+        for a in 0..n {
+            for b in 0..n {
+                m[a][b] = cols[a].dot(cols[b]);
+            }
+            m[a][a] += 1e-12;
+            g[a] = -cols[a].dot(r);
+        }
+        let step = solve_small(m, g, n);
+        let mut changed = 0.0f64;
+        for (a, &k) in rot.iter().enumerate() {
+            vals[k] += step[a];
+            changed = changed.max(step[a].abs());
+        }
+        if changed < 1e-10 {
+            break;
+        }
+    }
+    vals
+}
+
+/// Closed-form Euler angles (degrees, in channel order) for a joint with
+/// three distinct rotation axes, from the rotation C⁻¹·L·C.
+fn euler_guess(skel: &Skeleton, j: usize, local: DQuat) -> Option<[f64; 3]> {
+    use super::skeleton::{Channel, EulerConvention};
+    use glam::EulerRot;
+    let joint = &skel.joints[j];
+    let axes: Vec<Channel> = joint.channels.iter().copied().filter(|c| c.is_rotation()).collect();
+    if axes.len() != 3 || axes[0] == axes[1] || axes[1] == axes[2] || axes[0] == axes[2] {
+        return None;
+    }
+    let m = joint.axis.inverse() * local * joint.axis;
+    // the order in which the rotations compose, outermost first
+    let outer: Vec<Channel> = match skel.convention {
+        EulerConvention::FirstOutermost => axes.clone(),
+        EulerConvention::FirstInnermost => axes.iter().rev().copied().collect(),
+    };
+    let letter = |c: Channel| ["X", "Y", "Z"][c.axis_index()];
+    let order = match format!("{}{}{}", letter(outer[0]), letter(outer[1]), letter(outer[2])).as_str() {
+        "XYZ" => EulerRot::XYZ,
+        "XZY" => EulerRot::XZY,
+        "YXZ" => EulerRot::YXZ,
+        "YZX" => EulerRot::YZX,
+        "ZXY" => EulerRot::ZXY,
+        _ => EulerRot::ZYX,
+    };
+    let (a, b, c) = m.to_euler(order);
+    let e = [a.to_degrees(), b.to_degrees(), c.to_degrees()];
+    Some(match skel.convention {
+        EulerConvention::FirstOutermost => e,
+        EulerConvention::FirstInnermost => [e[2], e[1], e[0]],
+    })
+}
+
+fn solve_small(mut m: [[f64; 3]; 3], mut g: [f64; 3], n: usize) -> [f64; 3] {
+    for c in 0..n {
+        let p = (c..n).max_by(|&a, &b| m[a][c].abs().total_cmp(&m[b][c].abs())).unwrap_or(c);
+        m.swap(c, p);
+        g.swap(c, p);
+        if m[c][c].abs() < 1e-300 {
+            continue;
+        }
+        for r in 0..n {
+            if r != c {
+                let f = m[r][c] / m[c][c];
+                for k in 0..n {
+                    m[r][k] -= f * m[c][k];
+                }
+                g[r] -= f * g[c];
+            }
+        }
+    }
+    let mut x = [0.0; 3];
+    for i in 0..n {
+        if m[i][i].abs() > 1e-300 {
+            x[i] = g[i] / m[i][i];
+        }
+    }
+    x
+}
+
+/// Does a joint's translation vary over the take (a moving root or hips)?
+fn translation_varies(skel: &Skeleton, j: usize) -> bool {
+    let off = skel.channel_offsets()[j];
+    let joint = &skel.joints[j];
+    (0..joint.channels.len()).filter(|&k| !joint.channels[k].is_rotation()).any(|k| {
+        let first = skel.motion.first().map(|r| r[off + k]);
+        skel.motion.iter().any(|r| Some(r[off + k]) != first)
+    })
+}
+
+/// Frames where a valid track sample is not where FK of the skeleton's
+/// channels puts it: the frames a fill (or an edit) touched.
+pub fn touched_frames(take: &Take) -> Vec<bool> {
+    let Some(skel) = take.skeleton.as_ref() else { return vec![false; take.frames()] };
+    skel.motion
+        .iter()
+        .enumerate()
+        .map(|(f, row)| {
+            let pose = skel.pose(row);
+            skel.track_sources.iter().enumerate().any(|(t, s)| {
+                take.tracks[t].valid[f] && skel.track_point(&pose, *s).distance(take.tracks[t].positions[f]) > 1e-6
+            })
+        })
+        .collect()
+}
+
+/// Re-solve the skeleton's channels on the frames the take's positions no
+/// longer match. Untouched frames keep their channels exactly.
+pub fn sync_skeleton(take: &mut Take) -> Result<Option<IkReport>, String> {
+    let touched = touched_frames(take);
+    if !touched.iter().any(|t| *t) {
+        return Ok(None);
+    }
+    let skel = take.skeleton.as_ref().ok_or("no skeleton")?;
+    let tracks: HashMap<TrackSource, usize> = skel.track_sources.iter().enumerate().map(|(i, s)| (*s, i)).collect();
+    let offs = skel.channel_offsets();
+    let varies: Vec<bool> = (0..skel.joints.len()).map(|j| translation_varies(skel, j)).collect();
+    let n = skel.motion.len();
+    // nearest untouched frames before and after each frame
+    let (mut prev_ok, mut next_ok) = (vec![None; n], vec![None; n]);
+    let mut last = None;
+    for f in 0..n {
+        if !touched[f] {
+            last = Some(f);
+        }
+        prev_ok[f] = last;
+    }
+    last = None;
+    for f in (0..n).rev() {
+        if !touched[f] {
+            last = Some(f);
+        }
+        next_ok[f] = last;
+    }
+    // tracks each joint's rotation moves: those of its subtree
+    let subtree_tracks: Vec<Vec<usize>> = (0..skel.joints.len())
+        .map(|j| {
+            (0..skel.track_sources.len())
+                .filter(|&t| {
+                    let (TrackSource::Origin(mut k) | TrackSource::EndSite(mut k)) = skel.track_sources[t];
+                    if matches!(skel.track_sources[t], TrackSource::Origin(_)) {
+                        match skel.joints[k].parent {
+                            Some(p) => k = p,
+                            None => return false,
+                        }
+                    }
+                    loop {
+                        if k == j {
+                            return true;
+                        }
+                        match skel.joints[k].parent {
+                            Some(p) => k = p,
+                            None => return false,
+                        }
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    let mut motion = skel.motion.clone();
+    let mut report = IkReport::default();
+    let mut solved_prev: Option<usize> = None;
+    for f in 0..n {
+        if !touched[f] {
+            continue;
+        }
+        report.frames_solved += 1;
+        let orig = &skel.motion[f];
+        let mut row = orig.clone();
+        let mut solved_joints: Vec<usize> = Vec::new();
+        let mut g: Vec<DQuat> = Vec::with_capacity(skel.joints.len());
+        let mut p: Vec<DVec3> = Vec::with_capacity(skel.joints.len());
+        for (j, joint) in skel.joints.iter().enumerate() {
+            let (gp, pp) = joint.parent.map_or((DQuat::IDENTITY, DVec3::ZERO), |q| (g[q], p[q]));
+            let range = offs[j]..offs[j] + joint.channels.len();
+            // a moving joint (root, hips) follows its own filled position
+            if varies[j]
+                && let Some(&t) = tracks.get(&TrackSource::Origin(j))
+                && take.tracks[t].valid[f]
+            {
+                let local = gp.inverse() * (take.tracks[t].positions[f] - pp) / skel.unit_mm;
+                for (k, c) in joint.channels.iter().enumerate() {
+                    if !c.is_rotation() {
+                        row[offs[j] + k] = local[c.axis_index()];
+                    }
+                }
+            }
+            let pj = pp + gp * skel.local_translation(j, &row[range.clone()]) * skel.unit_mm;
+            let l_orig = skel.local_rotation(j, &orig[range.clone()]);
+            let pts: Vec<(DVec3, DVec3)> = direct_points(skel, orig, j, &tracks)
+                .into_iter()
+                .filter(|(t, _)| take.tracks[*t].valid[f])
+                .map(|(t, o)| (o, take.tracks[t].positions[f] - pj))
+                .collect();
+            let keep = pts.iter().all(|(o, d)| (gp * l_orig * *o - *d).length() < 1e-6);
+            if keep || !joint.channels.iter().any(|c| c.is_rotation()) {
+                g.push(gp * l_orig);
+                p.push(pj);
+                continue;
+            }
+            // base rotation: slerp between the untouched frames either side (twist)
+            let local_at = |fr: usize| skel.local_rotation(j, &skel.motion[fr][range.clone()]);
+            let base = match (prev_ok[f], next_ok[f]) {
+                (Some(a), Some(b)) if b > a => local_at(a).slerp(local_at(b), (f - a) as f64 / (b - a) as f64),
+                (Some(a), _) => local_at(a),
+                (_, Some(b)) => local_at(b),
+                _ => l_orig,
+            };
+            let gbase = gp * base;
+            let r = align(&pts.iter().map(|(o, d)| (gbase * *o, *d)).collect::<Vec<_>>());
+            let l_new = gp.inverse() * (r * gbase);
+            let init: Vec<f64> = match solved_prev {
+                Some(sp) if sp + 1 == f => motion[sp][range.clone()].to_vec(),
+                _ => row[range.clone()].to_vec(),
+            };
+            let mut vals = channels_for_rotation(skel, j, l_new, &init);
+            // keep the translations decided above
+            for (k, c) in joint.channels.iter().enumerate() {
+                if !c.is_rotation() {
+                    vals[k] = row[offs[j] + k];
+                }
+            }
+            row[range.clone()].copy_from_slice(&vals);
+            report.joints_solved += 1;
+            solved_joints.push(j);
+            g.push((gp * skel.local_rotation(j, &vals)).normalize());
+            p.push(pj);
+        }
+        // the first pass fixes each joint by its own points; twist that only a
+        // joint further down reveals (a hinge knee below a femur) needs the
+        // joints solved together: a few Gauss–Newton sweeps over the solved
+        // joints, each on the error of all targets in its subtree
+        refine(skel, take, f, &mut row, &solved_joints, &subtree_tracks);
+        motion[f] = row;
+        solved_prev = Some(f);
+    }
+    let skel = take.skeleton.as_mut().ok_or("no skeleton")?;
+    skel.motion = motion;
+    // the report: FK of what will be written against the filled positions
+    let (mut sum, mut cnt) = (0.0, 0usize);
+    for f in (0..n).filter(|&f| touched[f]) {
+        let pose = skel.pose(&skel.motion[f]);
+        for (t, s) in skel.track_sources.iter().enumerate() {
+            if take.tracks[t].valid[f] {
+                let d = skel.track_point(&pose, *s).distance(take.tracks[t].positions[f]);
+                report.max_mm = report.max_mm.max(d);
+                sum += d;
+                cnt += 1;
+            }
+        }
+    }
+    report.mean_mm = if cnt > 0 { sum / cnt as f64 } else { 0.0 };
+    Ok(Some(report))
+}
