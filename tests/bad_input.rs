@@ -15,12 +15,17 @@ fn write(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
 
 /// Run `gapless convert BAD -o OUT` and check the failure is clean.
 fn fails_cleanly(bad: &Path, expect: &str) {
+    fails_naming(bad, bad, expect)
+}
+
+/// The same, where the error is in `named` (an ASF beside the AMC).
+fn fails_naming(bad: &Path, named: &Path, expect: &str) {
     let out = bad.with_file_name(format!("{}.out.trc", bad.file_name().unwrap().to_string_lossy()));
     let o = common::gapless().arg("convert").arg(bad).arg("-o").arg(&out).output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{}: {err}", bad.display());
     assert!(!err.contains("panicked"), "{}: {err}", bad.display());
-    assert!(err.starts_with(&format!("error: {}", bad.display())), "{}: {err}", bad.display());
+    assert!(err.starts_with(&format!("error: {}", named.display())), "{}: {err}", bad.display());
     assert!(err.to_lowercase().contains(&expect.to_lowercase()), "{}: expected '{expect}' in: {err}", bad.display());
     assert!(!out.exists(), "nothing is written");
     let info = common::gapless().arg("info").arg(bad).output().unwrap();
@@ -137,4 +142,23 @@ fn unknown_extension_and_missing_file() {
     let d = tempfile::tempdir().unwrap();
     fails_cleanly(&write(d.path(), "x.xyz", b"hello"), "unknown file type");
     fails_cleanly(&d.path().join("absent.c3d"), "cannot read");
+}
+
+#[test]
+fn broken_asf_skeletons_give_clear_errors() {
+    let asf = std::fs::read_to_string(gapless::samples::dir().join("02.asf")).unwrap().replace("\r\n", "\n");
+    let amc = std::fs::read_to_string(gapless::samples::cmu_amc()).unwrap();
+    let check = |asf_text: String, expect: &str| {
+        let d = tempfile::tempdir().unwrap();
+        std::fs::write(d.path().join("02.asf"), asf_text).unwrap();
+        fails_naming(&write(d.path(), "02_01.amc", amc.as_bytes()), &d.path().join("02.asf"), expect);
+    };
+    // a bone listed under two parents: not a tree
+    check(asf.replace("lhumerus lradius", "lhumerus lradius\n    rhumerus lradius"), "not a tree");
+    // a moving bone of length zero cannot be placed by positions
+    let i = asf.find("name ltibia").unwrap();
+    let j = i + asf[i..].find("length").unwrap();
+    let k = j + asf[j..].find('\n').unwrap();
+    check(format!("{}length 0{}", &asf[..j], &asf[k..]), "zero length");
+    check(asf.replace(":root", ":rooot"), "no :root section");
 }
