@@ -1,13 +1,14 @@
 //! Gapless: motion-capture gap filling.
 //!
 //! Layers, from the bottom: [`domain`] (takes, skeletons, gaps), [`io`]
-//! (readers and writers), [`fill`] (classical fills), [`render`] (wgpu, no UI knowledge) and [`app`] (the egui editor).
+//! (readers and writers), [`fill`] (classical fills), [`model`] (RGN-TPR), [`render`] (wgpu, no UI knowledge) and [`app`] (the egui editor).
 
 pub mod app;
 pub mod cli;
 pub mod domain;
 pub mod fill;
 pub mod io;
+pub mod model;
 pub mod render;
 
 /// The bundled sample takes (real data, see `assets/samples/README.md`).

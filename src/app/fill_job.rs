@@ -27,7 +27,7 @@ impl FillJob {
         method: &str,
         repaint: impl Fn() + Send + Sync + 'static,
     ) -> Result<FillJob, String> {
-        let m = fill::method_by_name(method).ok_or_else(|| format!("unknown method '{method}'"))?;
+        let m = fill::method_by_name(method)?;
         let progress = Arc::new(AtomicU32::new(0));
         let cancel = Arc::new(AtomicBool::new(false));
         let (tx, rx) = std::sync::mpsc::channel();

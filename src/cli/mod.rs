@@ -79,6 +79,35 @@ enum Command {
         #[command(flatten)]
         read: ReadArgs,
     },
+    /// Train RGN-TPR on CMU 01/02 + HDM05 bd/bk/dg (one take in five held out)
+    Train {
+        /// The data folder (with cmu/ and hdm05/)
+        #[arg(long, default_value = "../shared/data")]
+        data: PathBuf,
+        /// Where the weights, metadata, manifest and log go
+        #[arg(long, default_value = "assets/rgn_tpr")]
+        out: PathBuf,
+        /// Wall-clock budget
+        #[arg(long, default_value_t = 100.0)]
+        minutes: f64,
+        #[arg(long, default_value_t = 20_000)]
+        steps: usize,
+        #[arg(long, default_value_t = 16)]
+        batch: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, default_value_t = 1e-3)]
+        lr: f64,
+        /// The tiny configuration (trains in seconds; for tests)
+        #[arg(long)]
+        tiny: bool,
+        /// Continue from the checkpoint in OUT
+        #[arg(long)]
+        resume: bool,
+        /// Read at most this many training takes (quick runs)
+        #[arg(long)]
+        limit_takes: Option<usize>,
+    },
     /// Simulate missing data on a complete take (writes OUT and OUT.mask.json)
     Corrupt {
         input: PathBuf,
@@ -132,6 +161,31 @@ fn run(cli: Cli) -> Result<(), CliError> {
             let take = read_take(&input, &read)?;
             write(&output, &take)?;
             println!("wrote {}", output.display());
+            Ok(())
+        }
+        Some(Command::Train { data, out, minutes, steps, batch, seed, lr, tiny, resume, limit_takes }) => {
+            let opts = crate::model::train::TrainOptions {
+                data: data.clone(),
+                out: out.clone(),
+                minutes,
+                max_steps: steps,
+                batch,
+                seed,
+                tiny,
+                resume,
+                lr,
+                limit_takes,
+            };
+            let m = crate::model::train::train(&opts).map_err(|e| file_err(&data, e))?;
+            println!(
+                "trained {} steps in {:.0} s ({:.3} s/step): train loss {:.5}, held-out loss {:.5}; wrote {}",
+                m.steps,
+                m.wall_time_s,
+                m.step_time_s,
+                m.train_loss,
+                m.held_out_loss,
+                out.display()
+            );
             Ok(())
         }
         Some(Command::Corrupt { input, output, protocol, seed, read }) => {
@@ -247,9 +301,7 @@ fn fill_cmd(
     read: &ReadArgs,
 ) -> Result<(), CliError> {
     check_output(input, output, in_place)?;
-    let m = fill::method_by_name(method).ok_or_else(|| {
-        file_err(input, format!("unknown method '{method}': choose one of {}", fill::METHOD_NAMES.join(", ")))
-    })?;
+    let m = fill::method_by_name(method).map_err(|e| file_err(input, e))?;
     let mut take = read_take(input, read)?;
     let gaps = fill::select_gaps(&take, opts);
     let pb = progress_bar(1000, m.name());

@@ -102,16 +102,18 @@ pub fn apply(take: &mut Take, result: &FillResult) {
     }
 }
 
-/// The classical fills by name, as the CLI and the editor list them.
-pub fn method_by_name(name: &str) -> Option<Box<dyn FillMethod>> {
+/// The fills by name, as the CLI and the editor list them. `rgn-tpr` loads
+/// the shipped weights, which can fail (missing or corrupt file).
+pub fn method_by_name(name: &str) -> Result<Box<dyn FillMethod>, String> {
     match name {
-        "linear" => Some(Box::new(interp::Linear)),
-        "spline" => Some(Box::new(interp::Spline::default())),
-        _ => None,
+        "linear" => Ok(Box::new(interp::Linear)),
+        "spline" => Ok(Box::new(interp::Spline::default())),
+        "rgn-tpr" => Ok(Box::new(crate::model::fill::RgnTprFill::load(&crate::model::shipped_dir())?)),
+        _ => Err(format!("unknown method '{name}': choose one of {}", METHOD_NAMES.join(", "))),
     }
 }
 
-pub const METHOD_NAMES: [&str; 2] = ["linear", "spline"];
+pub const METHOD_NAMES: [&str; 3] = ["linear", "spline", "rgn-tpr"];
 
 /// Run a method with no progress display and no cancel.
 pub fn fill_quiet(method: &dyn FillMethod, take: &Take, gaps: &[Gap]) -> Result<FillResult, FillError> {

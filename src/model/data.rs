@@ -1,0 +1,180 @@
+//! Training windows: takes resampled to the canonical rate, per-window
+//! normalisation, augmentation and the mixture of missing-data masks.
+
+use rand::Rng;
+use rand::rngs::StdRng;
+use rand_distr::{Distribution, LogNormal};
+
+/// The rate the network sees: 30 Hz, so a 64-frame window spans 2.1 s.
+pub const CANONICAL_RATE: f64 = 30.0;
+
+/// A complete take at the canonical rate, positions in metres, `[frame][joint]`.
+#[derive(Debug, Clone)]
+pub struct Clip {
+    pub name: String,
+    pub frames: Vec<Vec<[f32; 3]>>,
+}
+
+/// Every `step`-th frame of a take, from `phase`, in metres.
+pub fn clip_from_take(take: &crate::domain::Take, phase: usize) -> Clip {
+    let step = stride(take.frame_rate);
+    let frames = (phase..take.frames())
+        .step_by(step)
+        .map(|f| {
+            take.tracks
+                .iter()
+                .map(|t| {
+                    let p = t.positions[f] / 1000.0;
+                    [p.x as f32, p.y as f32, p.z as f32]
+                })
+                .collect()
+        })
+        .collect();
+    Clip { name: take.provenance.path.clone(), frames }
+}
+
+/// Native frames per canonical frame.
+pub fn stride(rate: f64) -> usize {
+    ((rate / CANONICAL_RATE).round() as usize).max(1)
+}
+
+/// Centre of a window: the mean of its observed samples.
+pub fn centre(x: &[[f32; 3]], m: &[f32]) -> [f32; 3] {
+    let mut c = [0f64; 3];
+    let mut n = 0.0;
+    for (p, v) in x.iter().zip(m) {
+        if *v > 0.5 {
+            for a in 0..3 {
+                c[a] += p[a] as f64;
+            }
+            n += 1.0;
+        }
+    }
+    if n == 0.0 {
+        return [0.0; 3];
+    }
+    [(c[0] / n) as f32, (c[1] / n) as f32, (c[2] / n) as f32]
+}
+
+/// One training sample: positions (T·J·3), their mask (T·J), and the truth.
+pub struct Sample {
+    pub x: Vec<f32>,
+    pub m: Vec<f32>,
+    pub truth: Vec<f32>,
+}
+
+/// Draw a mask from the mixture of the `gapless corrupt` protocols plus
+/// short whole-body gaps, at the canonical rate. `pairs` are joints removed
+/// together under the continuous protocol (the forearm points).
+pub fn draw_mask(rng: &mut StdRng, t: usize, j: usize, pairs: &[(usize, usize)]) -> Vec<f32> {
+    let mut m = vec![1f32; t * j];
+    match rng.random_range(0..3) {
+        0 => {
+            let mr = rng.random_range(0.1..0.4);
+            for v in m.iter_mut() {
+                if rng.random::<f64>() < mr {
+                    *v = 0.0;
+                }
+            }
+        }
+        1 => {
+            // 100 frames at 120 Hz = 25 canonical frames, whole joint
+            let intervals = rng.random_range(1..=4);
+            for _ in 0..intervals {
+                let joint = rng.random_range(0..j);
+                let len = 25.min(t);
+                let s = rng.random_range(0..=t - len);
+                let partner = pairs.iter().find_map(|&(a, b)| {
+                    if a == joint {
+                        Some(b)
+                    } else if b == joint {
+                        Some(a)
+                    } else {
+                        None
+                    }
+                });
+                for f in s..s + len {
+                    m[f * j + joint] = 0.0;
+                    if let Some(p) = partner {
+                        m[f * j + p] = 0.0;
+                    }
+                }
+            }
+        }
+        _ => {
+            // heavy-tailed gaps correlated across joints
+            let target = rng.random_range(0.1..0.3) * (t * j) as f64;
+            let lengths = LogNormal::new(3f64.ln(), 1.0).expect("valid");
+            let mut removed = 0.0;
+            while removed < target {
+                let joint = rng.random_range(0..j);
+                let len = (lengths.sample(rng).round() as usize).clamp(1, t);
+                let s = rng.random_range(0..=t - len);
+                let spread = rng.random_range(0..4);
+                for dj in 0..=spread {
+                    let jj = (joint + dj) % j;
+                    for f in s..s + len {
+                        if m[f * j + jj] > 0.0 {
+                            m[f * j + jj] = 0.0;
+                            removed += 1.0;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    if rng.random::<f64>() < 0.2 {
+        let len = rng.random_range(1..=5).min(t);
+        let s = rng.random_range(0..=t - len);
+        for f in s..s + len {
+            for jj in 0..j {
+                m[f * j + jj] = 0.0;
+            }
+        }
+    }
+    // keep something to reason from
+    if m.iter().all(|v| *v == 0.0) {
+        m[0] = 1.0;
+    }
+    m
+}
+
+/// A window from a clip with augmentation (rotation about the vertical Y axis,
+/// left/right mirroring) and a drawn mask; centred on its observed samples.
+pub fn sample(
+    rng: &mut StdRng,
+    clip: &Clip,
+    start: usize,
+    t: usize,
+    mirror: Option<&[usize]>,
+    pairs: &[(usize, usize)],
+    augment: bool,
+) -> Sample {
+    let j = clip.frames[0].len();
+    let ang: f32 = if augment { rng.random_range(0.0..std::f32::consts::TAU) } else { 0.0 };
+    let (s, c) = ang.sin_cos();
+    let flip = augment && mirror.is_some() && rng.random::<bool>();
+    let mut pts = Vec::with_capacity(t * j);
+    for f in start..start + t {
+        for jj in 0..j {
+            let src = if flip { mirror.map_or(jj, |mm| mm[jj]) } else { jj };
+            let mut p = clip.frames[f][src];
+            if flip {
+                p[0] = -p[0];
+            }
+            pts.push([c * p[0] + s * p[2], p[1], -s * p[0] + c * p[2]]);
+        }
+    }
+    let m = draw_mask(rng, t, j, pairs);
+    let ctr = centre(&pts, &m);
+    let mut x = Vec::with_capacity(t * j * 3);
+    let mut truth = Vec::with_capacity(t * j * 3);
+    for (p, mv) in pts.iter().zip(&m) {
+        for a in 0..3 {
+            let v = p[a] - ctr[a];
+            truth.push(v);
+            x.push(v * mv);
+        }
+    }
+    Sample { x, m, truth }
+}

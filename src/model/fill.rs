@@ -1,0 +1,247 @@
+//! The RGN-TPR fill. The network runs at the canonical rate: a take at 120 Hz
+//! is read as 4 interleaved 30 Hz sequences (phases), so every native frame
+//! gets its own estimate. Overlapping windows (hop T/2) are blended with
+//! Hann weights, which fills gaps at any length and any position; gaps longer
+//! than a window are filled from the observed joints around them, window by
+//! window. Gaps of up to `short_gap` native frames go to linear interpolation,
+//! which is more accurate there (measured, see docs/accuracy.md). Each fill
+//! is then blended into the observed samples at its ends (§3.5): the
+//! difference between the network's estimate and the observed sample at each
+//! end is spread linearly across the gap, and a moving average of `smooth`
+//! frames removes the rest of any step.
+
+use super::data::{centre, stride};
+use super::rgn_tpr::RgnTpr;
+use super::{ModelFiles, ModelMeta};
+use crate::domain::{Gap, Take};
+use crate::fill::interp::linear_gap;
+use crate::fill::{FillError, FillMethod, FillResult, GapFill, Progress};
+use candle_core::{DType, Device, Tensor};
+use candle_nn::VarBuilder;
+use glam::DVec3;
+use std::path::Path;
+
+pub struct RgnTprFill {
+    model: RgnTpr,
+    pub meta: ModelMeta,
+    /// Gaps up to this many native frames are filled linearly.
+    pub short_gap: usize,
+    /// Moving-average window (native frames) at the fill boundaries; 0 = off.
+    pub smooth: usize,
+    /// Windows per forward pass.
+    pub batch: usize,
+}
+
+impl RgnTprFill {
+    /// Load weights and metadata from a model folder (the shipped one is
+    /// [`super::shipped_dir`]).
+    pub fn load(dir: &Path) -> Result<RgnTprFill, String> {
+        let files = ModelFiles::in_dir(dir);
+        let meta_text = std::fs::read_to_string(&files.meta).map_err(|e| {
+            format!("{}: cannot read model metadata ({e}); train one with `gapless train`", files.meta.display())
+        })?;
+        let meta: ModelMeta = serde_json::from_str(&meta_text)
+            .map_err(|e| format!("{}: corrupt model metadata: {e}", files.meta.display()))?;
+        let dev = Device::Cpu;
+        let tensors = candle_core::safetensors::load(&files.weights, &dev)
+            .map_err(|e| format!("{}: cannot load weights: {e}", files.weights.display()))?;
+        let vb = VarBuilder::from_tensors(tensors, DType::F32, &dev);
+        let model = RgnTpr::load(vb, &meta.config, &meta.layout)
+            .map_err(|e| format!("{}: weights do not fit the model: {e}", files.weights.display()))?;
+        Ok(RgnTprFill { model, meta, short_gap: 3, smooth: 5, batch: 32 })
+    }
+
+    /// Track index of each model joint, or why the take does not fit.
+    pub fn joint_map(&self, take: &Take) -> Result<Vec<usize>, String> {
+        let missing: Vec<&String> = self.meta.track_names.iter().filter(|n| take.track_index(n).is_none()).collect();
+        if !missing.is_empty() {
+            return Err(format!(
+                "the pretrained RGN-TPR weights fit the CMU/HDM05 {}-joint layout; this take lacks {} of its tracks ({}…): \
+                 use --adapt to fine-tune on the take, or a classical method",
+                self.meta.track_names.len(),
+                missing.len(),
+                missing.iter().take(3).map(|s| s.as_str()).collect::<Vec<_>>().join(", ")
+            ));
+        }
+        Ok(self.meta.track_names.iter().filter_map(|n| take.track_index(n)).collect())
+    }
+
+    /// The network's estimate at every native frame and model joint (mm),
+    /// for the frames in `need` (others stay zero).
+    fn estimates(
+        &self,
+        take: &Take,
+        map: &[usize],
+        need: &[bool],
+        progress: &Progress,
+    ) -> Result<Vec<DVec3>, FillError> {
+        let fail = |e: candle_core::Error| FillError::Failed(format!("RGN-TPR: {e}"));
+        let (t, j) = (self.meta.config.window, map.len());
+        let n = take.frames();
+        let s = stride(take.frame_rate);
+        let mut acc = vec![DVec3::ZERO; n * j];
+        let mut wsum = vec![0f64; n];
+        // windows: (phase, start in canonical frames)
+        let mut windows = Vec::new();
+        for phase in 0..s.min(n) {
+            let len = (n - phase).div_ceil(s);
+            let mut starts: Vec<usize> = (0..len.saturating_sub(t) + 1).step_by(t / 2).collect();
+            if len > t && *starts.last().unwrap_or(&0) != len - t {
+                starts.push(len - t);
+            }
+            for st in starts {
+                let touches = (st..(st + t).min(len)).any(|c| need[phase + c * s]);
+                if touches {
+                    windows.push((phase, st, len));
+                }
+            }
+        }
+        let hann: Vec<f64> =
+            (0..t).map(|i| (std::f64::consts::PI * (i as f64 + 0.5) / t as f64).sin().powi(2) + 1e-3).collect();
+        let total = windows.len().max(1);
+        for (bi, chunk) in windows.chunks(self.batch).enumerate() {
+            progress.check(bi as f32 * self.batch as f32 / total as f32)?;
+            let (mut xs, mut ms, mut centres) = (Vec::new(), Vec::new(), Vec::new());
+            for &(phase, st, len) in chunk {
+                let mut pts = Vec::with_capacity(t * j);
+                let mut m = Vec::with_capacity(t * j);
+                for c in st..st + t {
+                    for &ti in map {
+                        let tr = &take.tracks[ti];
+                        if c < len {
+                            let f = phase + c * s;
+                            let p = tr.positions[f] / 1000.0;
+                            pts.push([p.x as f32, p.y as f32, p.z as f32]);
+                            m.push(if tr.valid[f] { 1f32 } else { 0.0 });
+                        } else {
+                            // past the end of a short take: padding, seen as missing
+                            pts.push([0.0; 3]);
+                            m.push(0.0);
+                        }
+                    }
+                }
+                let ctr = centre(&pts, &m);
+                for (p, mv) in pts.iter().zip(&m) {
+                    for a in 0..3 {
+                        xs.push((p[a] - ctr[a]) * mv);
+                    }
+                }
+                ms.extend(m);
+                centres.push(ctr);
+            }
+            let b = chunk.len();
+            let x = Tensor::from_vec(xs, (b, t, j, 3), &Device::Cpu).map_err(fail)?;
+            let m = Tensor::from_vec(ms, (b, t, j), &Device::Cpu).map_err(fail)?;
+            let rec = self.model.reconstruct(&x, &m).map_err(fail)?;
+            let rec: Vec<f32> = rec.flatten_all().and_then(|r| r.to_vec1()).map_err(fail)?;
+            for (wi, &(phase, st, len)) in chunk.iter().enumerate() {
+                let ctr = centres[wi];
+                for k in 0..t {
+                    let c = st + k;
+                    if c >= len {
+                        break;
+                    }
+                    let f = phase + c * s;
+                    let w = hann[k];
+                    wsum[f] += w;
+                    for jj in 0..j {
+                        let o = ((wi * t + k) * j + jj) * 3;
+                        let p = DVec3::new(
+                            (rec[o] + ctr[0]) as f64,
+                            (rec[o + 1] + ctr[1]) as f64,
+                            (rec[o + 2] + ctr[2]) as f64,
+                        ) * 1000.0;
+                        acc[f * j + jj] += p * w;
+                    }
+                }
+            }
+        }
+        for f in 0..n {
+            if wsum[f] > 0.0 {
+                for jj in 0..j {
+                    acc[f * j + jj] /= wsum[f];
+                }
+            }
+        }
+        Ok(acc)
+    }
+}
+
+/// Blend a fill into the observed samples at its ends (end of §3.5).
+pub fn blend_boundaries(take: &Take, g: &Gap, est: &dyn Fn(usize) -> DVec3, smooth: usize) -> Vec<DVec3> {
+    let t = &take.tracks[g.track];
+    let n = t.positions.len();
+    let d0 = (g.start > 0).then(|| t.positions[g.start - 1] - est(g.start - 1));
+    let d1 = (g.end() < n).then(|| t.positions[g.end()] - est(g.end()));
+    let (d0, d1) = match (d0, d1) {
+        (Some(a), Some(b)) => (a, b),
+        (Some(a), None) => (a, a),
+        (None, Some(b)) => (b, b),
+        (None, None) => (DVec3::ZERO, DVec3::ZERO),
+    };
+    let raw: Vec<DVec3> =
+        (0..g.len).map(|k| est(g.start + k) + d0.lerp(d1, (k + 1) as f64 / (g.len + 1) as f64)).collect();
+    if smooth < 2 {
+        return raw;
+    }
+    // moving average over the fill with the observed neighbours as context
+    let half = smooth / 2;
+    let at = |f: isize| -> Option<DVec3> {
+        if f < 0 || f as usize >= n {
+            None
+        } else if (f as usize) >= g.start && (f as usize) < g.end() {
+            Some(raw[f as usize - g.start])
+        } else {
+            t.valid[f as usize].then(|| t.positions[f as usize])
+        }
+    };
+    (0..g.len)
+        .map(|k| {
+            let f = (g.start + k) as isize;
+            let (mut sum, mut cnt) = (DVec3::ZERO, 0.0);
+            for o in -(half as isize)..=(half as isize) {
+                if let Some(p) = at(f + o) {
+                    sum += p;
+                    cnt += 1.0;
+                }
+            }
+            if cnt > 0.0 { sum / cnt } else { raw[k] }
+        })
+        .collect()
+}
+
+impl FillMethod for RgnTprFill {
+    fn name(&self) -> &'static str {
+        "rgn-tpr"
+    }
+
+    fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError> {
+        let map = self.joint_map(take).map_err(FillError::Failed)?;
+        let n = take.frames();
+        let long: Vec<&Gap> = gaps.iter().filter(|g| g.len > self.short_gap || !g.is_interior(n)).collect();
+        let mut need = vec![false; n];
+        for g in &long {
+            // the frames either side too: the boundary blend needs the estimate there
+            for f in g.start.saturating_sub(1)..(g.end() + 1).min(n) {
+                need[f] = true;
+            }
+        }
+        let est = if long.is_empty() { vec![] } else { self.estimates(take, &map, &need, progress)? };
+        let j = map.len();
+        let mut fills = Vec::with_capacity(gaps.len());
+        for g in gaps {
+            let positions = if g.len <= self.short_gap && g.is_interior(n) {
+                linear_gap(take, g)
+            } else if let Some(jj) = map.iter().position(|&t| t == g.track) {
+                let e = |f: usize| est[f * j + jj];
+                blend_boundaries(take, g, &e, self.smooth)
+            } else {
+                // a track the model does not know: leave it to the classical fills
+                continue;
+            };
+            fills.push(GapFill { gap: *g, positions });
+        }
+        progress.check(1.0)?;
+        Ok(FillResult { fills })
+    }
+}

@@ -1,0 +1,391 @@
+//! RGN-TPR (Zheng, Zhuang, Peng, MBE 20(6):11313, 2023, §3): relational graph
+//! networks over body parts and a transformer for temporal pattern reasoning.
+//!
+//! Shapes: B windows, T frames, J joints, K = 5 parts padded to P joints.
+//! Choices the paper leaves open, made here: sinusoidal temporal position
+//! encoding; the ReLU edge products are scaled by 1/√dim (without it they
+//! grow with the embedding and training diverges); layer norm and softmax in
+//! composite form, because candle's fused versions return no gradient.
+
+use candle_core::{D, DType, Device, Module, Result, Tensor};
+use candle_nn::{Linear, VarBuilder, linear};
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Config {
+    pub joints: usize,
+    pub parts: usize,
+    /// Joints per part after padding.
+    pub part_size: usize,
+    /// Local joint embedding width c.
+    pub joint_dim: usize,
+    /// Global part embedding width.
+    pub part_dim: usize,
+    /// Model width d.
+    pub d_model: usize,
+    pub heads: usize,
+    pub encoder_layers: usize,
+    pub decoder_layers: usize,
+    pub window: usize,
+}
+
+impl Config {
+    /// The shipped configuration.
+    pub fn base(joints: usize, part_size: usize) -> Config {
+        Config {
+            joints,
+            parts: 5,
+            part_size,
+            joint_dim: 16,
+            part_dim: 32,
+            d_model: 96,
+            heads: 4,
+            encoder_layers: 2,
+            decoder_layers: 2,
+            window: 64,
+        }
+    }
+
+    /// A configuration that trains in seconds, for the tests.
+    pub fn tiny(joints: usize, part_size: usize) -> Config {
+        Config {
+            joint_dim: 4,
+            part_dim: 8,
+            d_model: 16,
+            heads: 2,
+            encoder_layers: 1,
+            decoder_layers: 1,
+            window: 16,
+            ..Config::base(joints, part_size)
+        }
+    }
+}
+
+/// Which joints form each part, and skeleton edges inside each part.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PartLayout {
+    /// `parts[k][p]` = joint index, or None for padding.
+    pub parts: Vec<Vec<Option<usize>>>,
+    /// Skeleton-adjacent pairs (p, q) within each part.
+    pub edges: Vec<Vec<(usize, usize)>>,
+}
+
+/// Layer norm over the last dimension, in composite form (has a gradient).
+pub struct LayerNorm {
+    weight: Tensor,
+    bias: Tensor,
+}
+
+impl LayerNorm {
+    pub fn load(vb: VarBuilder, dim: usize) -> Result<Self> {
+        let weight = vb.get_with_hints(dim, "weight", candle_nn::Init::Const(1.0))?;
+        let bias = vb.get_with_hints(dim, "bias", candle_nn::Init::Const(0.0))?;
+        Ok(LayerNorm { weight, bias })
+    }
+
+    pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        let mean = x.mean_keepdim(D::Minus1)?;
+        let xc = x.broadcast_sub(&mean)?;
+        let var = xc.sqr()?.mean_keepdim(D::Minus1)?;
+        let xn = xc.broadcast_div(&(var + 1e-5)?.sqrt()?)?;
+        xn.broadcast_mul(&self.weight)?.broadcast_add(&self.bias)
+    }
+}
+
+/// Per-part weights: K matrices applied batch-wise.
+struct PartLinear {
+    w: Tensor,
+    b: Tensor,
+}
+
+impl PartLinear {
+    fn load(vb: VarBuilder, parts: usize, din: usize, dout: usize) -> Result<Self> {
+        let bound = 1.0 / (din as f64).sqrt();
+        let w = vb.get_with_hints((parts, din, dout), "weight", candle_nn::Init::Uniform { lo: -bound, up: bound })?;
+        let b = vb.get_with_hints((parts, 1, dout), "bias", candle_nn::Init::Const(0.0))?;
+        Ok(PartLinear { w, b })
+    }
+
+    /// x: (K, N, din) -> (K, N, dout)
+    fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        x.matmul(&self.w)?.broadcast_add(&self.b)
+    }
+}
+
+/// Local graph encoder (eqs 3.2–3.5), one set of weights per part.
+pub struct LocalGraphEncoder {
+    embed: PartLinear,
+    w1: PartLinear,
+    w2: PartLinear,
+    w3: PartLinear,
+    /// (K, 1, P, P) skeleton adjacency inside each part.
+    adjacency: Tensor,
+    /// (K, 1, P, 1) 1 for real joints, 0 for padding.
+    presence: Tensor,
+    parts: usize,
+    part_size: usize,
+    dim: usize,
+}
+
+impl LocalGraphEncoder {
+    pub fn load(vb: VarBuilder, cfg: &Config, layout: &PartLayout, dev: &Device) -> Result<Self> {
+        let (k, p, c) = (cfg.parts, cfg.part_size, cfg.joint_dim);
+        let mut adj = vec![0f32; k * p * p];
+        let mut pres = vec![0f32; k * p];
+        for (ki, edges) in layout.edges.iter().enumerate() {
+            for &(a, b) in edges {
+                adj[ki * p * p + a * p + b] = 1.0;
+                adj[ki * p * p + b * p + a] = 1.0;
+            }
+            for (pi, j) in layout.parts[ki].iter().enumerate() {
+                if j.is_some() {
+                    pres[ki * p + pi] = 1.0;
+                }
+            }
+        }
+        Ok(LocalGraphEncoder {
+            embed: PartLinear::load(vb.pp("embed"), k, 4, c)?,
+            w1: PartLinear::load(vb.pp("w1"), k, c, c)?,
+            w2: PartLinear::load(vb.pp("w2"), k, c, c)?,
+            w3: PartLinear::load(vb.pp("w3"), k, c, c)?,
+            adjacency: Tensor::from_vec(adj, (k, 1, p, p), dev)?,
+            presence: Tensor::from_vec(pres, (k, 1, p, 1), dev)?,
+            parts: k,
+            part_size: p,
+            dim: c,
+        })
+    }
+
+    /// x: (K, N, P, 4) joint coordinates and mask bit -> (N, K, P·c)
+    pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        let (k, n, p, _) = x.dims4()?;
+        let c = self.dim;
+        let flat = x.reshape((k, n * p, 4))?;
+        // eq 3.2: joint embedding
+        let v = self.embed.forward(&flat)?.reshape((k, n, p, c))?;
+        let vf = v.reshape((k, n * p, c))?;
+        // eq 3.3: e_ij = ReLU((v_i W1 + b1)(v_j W2 + b2)^T) on skeleton edges only
+        let a = self.w1.forward(&vf)?.reshape((k * n, p, c))?;
+        let b = self.w2.forward(&vf)?.reshape((k * n, p, c))?;
+        let e = (a.matmul(&b.t()?)? / (c as f64).sqrt())?.relu()?.reshape((k, n, p, p))?;
+        let e = e.broadcast_mul(&self.adjacency)?.reshape((k * n, p, p))?;
+        // eq 3.4: v_i = ReLU(Σ_j A_ij (v_j W3 + b3) + v_i)
+        let m = self.w3.forward(&vf)?.reshape((k * n, p, c))?;
+        let v2 = (e.matmul(&m)? + v.reshape((k * n, p, c))?)?.relu()?.reshape((k, n, p, c))?;
+        // eq 3.5: l2-normalise each joint, drop padding, flatten the part
+        let norm = (v2.sqr()?.sum_keepdim(D::Minus1)? + 1e-6)?.sqrt()?;
+        let v3 = v2.broadcast_div(&norm)?.broadcast_mul(&self.presence)?;
+        v3.reshape((k, n, p * c))?.transpose(0, 1)?.contiguous()
+    }
+
+    pub fn out_dim(&self) -> usize {
+        self.part_size * self.dim
+    }
+
+    pub fn parts(&self) -> usize {
+        self.parts
+    }
+}
+
+/// Global graph encoder over the K part vectors (eqs 3.6–3.9): all pairs
+/// i ≠ j, then the parts concatenated and projected by f_s to d.
+pub struct GlobalGraphEncoder {
+    project: PartLinear,
+    w4: Linear,
+    w5: Linear,
+    w6: Linear,
+    f_s: Linear,
+    off_diagonal: Tensor,
+    dim: usize,
+}
+
+impl GlobalGraphEncoder {
+    pub fn load(vb: VarBuilder, cfg: &Config, part_in: usize, dev: &Device) -> Result<Self> {
+        let (k, h) = (cfg.parts, cfg.part_dim);
+        let mut off = vec![1f32; k * k];
+        for i in 0..k {
+            off[i * k + i] = 0.0;
+        }
+        Ok(GlobalGraphEncoder {
+            project: PartLinear::load(vb.pp("project"), k, part_in, h)?,
+            w4: linear(h, h, vb.pp("w4"))?,
+            w5: linear(h, h, vb.pp("w5"))?,
+            w6: linear(h, h, vb.pp("w6"))?,
+            f_s: linear(k * h, cfg.d_model, vb.pp("f_s"))?,
+            off_diagonal: Tensor::from_vec(off, (1, k, k), dev)?,
+            dim: h,
+        })
+    }
+
+    /// u: (N, K, P·c) -> (N, d)
+    pub fn forward(&self, u: &Tensor) -> Result<Tensor> {
+        let (n, k, _) = u.dims3()?;
+        // eq 3.6: part embedding
+        let g = self.project.forward(&u.transpose(0, 1)?.contiguous()?)?.transpose(0, 1)?.contiguous()?;
+        // eq 3.7: e_kl = ReLU((g_k W4 + b4)(g_l W5 + b5)^T), k ≠ l
+        let a = self.w4.forward(&g)?;
+        let b = self.w5.forward(&g)?;
+        let e = (a.matmul(&b.t()?)? / (self.dim as f64).sqrt())?.relu()?.broadcast_mul(&self.off_diagonal)?;
+        // eq 3.8: g_k = ReLU(Σ_l e_kl (g_l W6 + b6) + g_k)
+        let g2 = (e.matmul(&self.w6.forward(&g)?)? + &g)?.relu()?;
+        // eq 3.9: concatenate the parts, f_s to the model width
+        self.f_s.forward(&g2.reshape((n, k * self.dim))?)
+    }
+}
+
+/// Pre-LayerNorm transformer layer: multi-head self-attention + MLP (3.11–3.14).
+pub struct TransformerLayer {
+    ln1: LayerNorm,
+    qkv: Linear,
+    out: Linear,
+    ln2: LayerNorm,
+    fc1: Linear,
+    fc2: Linear,
+    heads: usize,
+}
+
+impl TransformerLayer {
+    pub fn load(vb: VarBuilder, d: usize, heads: usize) -> Result<Self> {
+        Ok(TransformerLayer {
+            ln1: LayerNorm::load(vb.pp("ln1"), d)?,
+            qkv: linear(d, 3 * d, vb.pp("qkv"))?,
+            out: linear(d, d, vb.pp("out"))?,
+            ln2: LayerNorm::load(vb.pp("ln2"), d)?,
+            fc1: linear(d, 4 * d, vb.pp("fc1"))?,
+            fc2: linear(4 * d, d, vb.pp("fc2"))?,
+            heads,
+        })
+    }
+
+    pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        let (b, t, d) = x.dims3()?;
+        let (h, dh) = (self.heads, d / self.heads);
+        // eq 3.12: MSA(LN(x)) + x
+        let qkv = self.qkv.forward(&self.ln1.forward(x)?)?.reshape((b, t, 3, h, dh))?;
+        let q = qkv.narrow(2, 0, 1)?.squeeze(2)?.transpose(1, 2)?.contiguous()?;
+        let k = qkv.narrow(2, 1, 1)?.squeeze(2)?.transpose(1, 2)?.contiguous()?;
+        let v = qkv.narrow(2, 2, 1)?.squeeze(2)?.transpose(1, 2)?.contiguous()?;
+        let att = (q.matmul(&k.t()?)? / (dh as f64).sqrt())?;
+        let att = candle_nn::ops::softmax(&att, D::Minus1)?;
+        let y = att.matmul(&v)?.transpose(1, 2)?.reshape((b, t, d))?;
+        let x = (x + self.out.forward(&y)?)?;
+        // eq 3.13: MLP(LN(x)) + x
+        let m = self.fc2.forward(&self.fc1.forward(&self.ln2.forward(&x)?)?.gelu_erf()?)?;
+        x + m
+    }
+}
+
+/// Sinusoidal position encoding (T, d).
+pub fn position_encoding(t: usize, d: usize, dev: &Device) -> Result<Tensor> {
+    let mut pe = vec![0f32; t * d];
+    for pos in 0..t {
+        for i in 0..d / 2 {
+            let f = (pos as f64) / 10000f64.powf(2.0 * i as f64 / d as f64);
+            pe[pos * d + 2 * i] = f.sin() as f32;
+            pe[pos * d + 2 * i + 1] = f.cos() as f32;
+        }
+    }
+    Tensor::from_vec(pe, (t, d), dev)
+}
+
+pub struct RgnTpr {
+    pub cfg: Config,
+    /// Index of each (part, slot) into the joints, padding → the extra zero joint J.
+    gather: Tensor,
+    local: LocalGraphEncoder,
+    global: GlobalGraphEncoder,
+    encoder: Vec<TransformerLayer>,
+    enc_ln: LayerNorm,
+    decoder: Vec<TransformerLayer>,
+    dec_ln: LayerNorm,
+    head: Linear,
+    pe: Tensor,
+}
+
+impl RgnTpr {
+    pub fn load(vb: VarBuilder, cfg: &Config, layout: &PartLayout) -> Result<Self> {
+        let dev = vb.device().clone();
+        let idx: Vec<u32> =
+            layout.parts.iter().flat_map(|p| p.iter().map(|j| j.map_or(cfg.joints as u32, |j| j as u32))).collect();
+        let local = LocalGraphEncoder::load(vb.pp("local"), cfg, layout, &dev)?;
+        let global = GlobalGraphEncoder::load(vb.pp("global"), cfg, local.out_dim(), &dev)?;
+        let d = cfg.d_model;
+        let encoder = (0..cfg.encoder_layers)
+            .map(|i| TransformerLayer::load(vb.pp(format!("encoder.{i}")), d, cfg.heads))
+            .collect::<Result<Vec<_>>>()?;
+        let decoder = (0..cfg.decoder_layers)
+            .map(|i| TransformerLayer::load(vb.pp(format!("decoder.{i}")), d, cfg.heads))
+            .collect::<Result<Vec<_>>>()?;
+        Ok(RgnTpr {
+            cfg: cfg.clone(),
+            gather: Tensor::from_vec(idx, cfg.parts * cfg.part_size, &dev)?,
+            local,
+            global,
+            encoder,
+            enc_ln: LayerNorm::load(vb.pp("enc_ln"), d)?,
+            decoder,
+            dec_ln: LayerNorm::load(vb.pp("dec_ln"), d)?,
+            head: linear(d, cfg.joints * 3, vb.pp("head"))?,
+            pe: position_encoding(cfg.window, d, &dev)?,
+        })
+    }
+
+    /// X_rec from positions x (B, T, J, 3), missing entries zero, and mask m (B, T, J).
+    pub fn reconstruct(&self, x: &Tensor, m: &Tensor) -> Result<Tensor> {
+        let (b, t, j, _) = x.dims4()?;
+        let (k, p) = (self.cfg.parts, self.cfg.part_size);
+        let n = b * t;
+        let inp = Tensor::cat(&[x, &m.unsqueeze(3)?], 3)?.reshape((n, j, 4))?;
+        // an extra all-zero joint that padding slots point at
+        let inp = Tensor::cat(&[&inp, &Tensor::zeros((n, 1, 4), DType::F32, x.device())?], 1)?;
+        let parts = inp.index_select(&self.gather, 1)?.reshape((n, k, p, 4))?.transpose(0, 1)?.contiguous()?;
+        let u = self.local.forward(&parts)?; // (N, K, P·c)
+        let f = self.global.forward(&u)?.reshape((b, t, self.cfg.d_model))?;
+        // eq 3.10: temporal position encoding
+        let mut h = f.broadcast_add(&self.pe.narrow(0, 0, t)?)?;
+        for layer in &self.encoder {
+            h = layer.forward(&h)?;
+        }
+        h = self.enc_ln.forward(&h)?;
+        // eqs 3.15–3.17: feature decoding network and the linear head
+        for layer in &self.decoder {
+            h = layer.forward(&h)?;
+        }
+        let h = self.dec_ln.forward(&h)?;
+        self.head.forward(&h)?.reshape((b, t, j, 3))
+    }
+
+    /// eq 3.18: X* = M ⊙ X + (1 − M) ⊙ X_rec
+    pub fn forward(&self, x: &Tensor, m: &Tensor) -> Result<Tensor> {
+        let rec = self.reconstruct(x, m)?;
+        let mm = m.unsqueeze(3)?;
+        mm.broadcast_mul(x)? + (1.0 - &mm)?.broadcast_mul(&rec)?
+    }
+}
+
+/// eqs 3.19–3.21: masked reconstruction (mean squared error over the missing
+/// entries) + λ · bone-length error of X* against the true bone lengths.
+pub fn loss(
+    rec: &Tensor,
+    truth: &Tensor,
+    m: &Tensor,
+    bones: &[(usize, usize)],
+    lambda: f64,
+) -> Result<(Tensor, Tensor, Tensor)> {
+    let mm = m.unsqueeze(3)?;
+    let missing = (1.0 - &mm)?;
+    let count = (missing.sum_all()? * 3.0)?.clamp(1.0, f64::MAX)?;
+    let rec_loss = ((rec - truth)?.sqr()?.broadcast_mul(&missing)?.sum_all()? / count)?;
+    let xstar = (mm.broadcast_mul(truth)? + missing.broadcast_mul(rec)?)?;
+    let (a, b): (Vec<u32>, Vec<u32>) = bones.iter().map(|(c, p)| (*c as u32, *p as u32)).unzip();
+    let dev = rec.device();
+    let ia = Tensor::from_vec(a, bones.len(), dev)?;
+    let ib = Tensor::from_vec(b, bones.len(), dev)?;
+    let len = |x: &Tensor| -> Result<Tensor> {
+        let d = (x.index_select(&ia, 2)? - x.index_select(&ib, 2)?)?;
+        (d.sqr()?.sum(D::Minus1)? + 1e-9)?.sqrt()
+    };
+    let bone_loss = (len(&xstar)? - len(truth)?)?.sqr()?.mean_all()?;
+    let total = (&rec_loss + (bone_loss.clone() * lambda)?)?;
+    Ok((total, rec_loss, bone_loss))
+}

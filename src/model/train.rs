@@ -1,0 +1,298 @@
+//! `gapless train`: RGN-TPR on CMU + HDM05, split by take (one in five held
+//! out), with checkpoints and resume, a fixed seed, a CSV log and a manifest.
+
+use super::ModelFiles;
+use super::data::{self, CANONICAL_RATE, Clip};
+use super::parts;
+use super::rgn_tpr::{self, Config, RgnTpr};
+use crate::io::{ReadOptions, read_take};
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarBuilder, VarMap};
+use indicatif::{ProgressBar, ProgressStyle};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+use serde::{Deserialize, Serialize};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(Debug, Clone)]
+pub struct TrainOptions {
+    pub data: PathBuf,
+    pub out: PathBuf,
+    pub minutes: f64,
+    pub max_steps: usize,
+    pub batch: usize,
+    pub seed: u64,
+    pub tiny: bool,
+    pub resume: bool,
+    pub lr: f64,
+    /// Stop after reading this many takes per folder (tests).
+    pub limit_takes: Option<usize>,
+}
+
+/// What was trained on, and how it went.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Manifest {
+    pub data: Vec<String>,
+    pub train_takes: Vec<String>,
+    pub held_out_takes: Vec<String>,
+    pub steps: usize,
+    pub batch: usize,
+    pub seed: u64,
+    pub wall_time_s: f64,
+    pub step_time_s: f64,
+    pub train_loss: f64,
+    pub held_out_loss: f64,
+    pub parameters: usize,
+    pub config: Config,
+    pub canonical_rate: f64,
+}
+
+/// The takes used, in a fixed order: CMU 01, 02 and HDM05 bd, bk, dg.
+pub fn collect_takes(data: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    for dir in ["cmu/01", "cmu/02", "hdm05/bd", "hdm05/bk", "hdm05/dg"] {
+        let mut files: Vec<PathBuf> = std::fs::read_dir(data.join(dir))
+            .map(|rd| {
+                rd.flatten()
+                    .map(|e| e.path())
+                    .filter(|p| p.extension().is_some_and(|x| x.eq_ignore_ascii_case("amc")))
+                    .collect()
+            })
+            .unwrap_or_default();
+        files.sort();
+        out.extend(files);
+    }
+    out
+}
+
+/// One take in five (the 5th, 10th, …) is held out.
+pub fn split(takes: &[PathBuf]) -> (Vec<PathBuf>, Vec<PathBuf>) {
+    let (mut train, mut held) = (Vec::new(), Vec::new());
+    for (i, t) in takes.iter().enumerate() {
+        if i % 5 == 4 { held.push(t.clone()) } else { train.push(t.clone()) }
+    }
+    (train, held)
+}
+
+fn rel(data: &Path, p: &Path) -> String {
+    p.strip_prefix(data).unwrap_or(p).display().to_string()
+}
+
+/// A batch as tensors: x, m, truth.
+fn batch(
+    rng: &mut StdRng,
+    clips: &[Clip],
+    weights: &[f64],
+    cfg: &Config,
+    n: usize,
+    mirror: &[usize],
+    pairs: &[(usize, usize)],
+    augment: bool,
+    dev: &Device,
+) -> candle_core::Result<(Tensor, Tensor, Tensor)> {
+    let (t, j) = (cfg.window, cfg.joints);
+    let total: f64 = weights.iter().sum();
+    let (mut xs, mut ms, mut ts) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..n {
+        let mut r = rng.random::<f64>() * total;
+        let mut ci = 0;
+        while ci + 1 < clips.len() && r > weights[ci] {
+            r -= weights[ci];
+            ci += 1;
+        }
+        let clip = &clips[ci];
+        let start = rng.random_range(0..=clip.frames.len() - t);
+        let s = data::sample(rng, clip, start, t, Some(mirror), pairs, augment);
+        xs.extend(s.x);
+        ms.extend(s.m);
+        ts.extend(s.truth);
+    }
+    Ok((
+        Tensor::from_vec(xs, (n, t, j, 3), dev)?,
+        Tensor::from_vec(ms, (n, t, j), dev)?,
+        Tensor::from_vec(ts, (n, t, j, 3), dev)?,
+    ))
+}
+
+pub fn train(opts: &TrainOptions) -> Result<Manifest, String> {
+    let e = |e: candle_core::Error| e.to_string();
+    let dev = Device::Cpu;
+    let all = collect_takes(&opts.data);
+    if all.is_empty() {
+        return Err(format!("{}: no CMU/HDM05 .amc takes found", opts.data.display()));
+    }
+    let (mut train_p, mut held_p) = split(&all);
+    if let Some(n) = opts.limit_takes {
+        train_p.truncate(n);
+        held_p.truncate(n.div_ceil(4));
+    }
+    let pb = ProgressBar::new((train_p.len() + held_p.len()) as u64);
+    pb.set_style(
+        ProgressStyle::with_template("reading takes [{bar:40}] {pos}/{len}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let read_clips = |paths: &[PathBuf]| -> Result<(Vec<Clip>, Option<crate::domain::Take>), String> {
+        let mut clips = Vec::new();
+        let mut first = None;
+        for p in paths {
+            let take = read_take(p, &ReadOptions::default()).map_err(|e| e.to_string())?;
+            pb.inc(1);
+            let c = data::clip_from_take(&take, 0);
+            if first.is_none() {
+                first = Some(take);
+            }
+            clips.push(c);
+        }
+        Ok((clips, first))
+    };
+    let (train_clips, first) = read_clips(&train_p)?;
+    let (held_clips, _) = read_clips(&held_p)?;
+    pb.finish_and_clear();
+    let first = first.ok_or("no training takes")?;
+    let names: Vec<String> = first.tracks.iter().map(|t| t.name.clone()).collect();
+    let parents = first.skeleton.as_ref().ok_or("training takes need a skeleton")?.track_parents();
+    let layout = parts::derive(&names, &parents)?;
+    let part_size = layout.parts[0].len();
+    let cfg = if opts.tiny { Config::tiny(names.len(), part_size) } else { Config::base(names.len(), part_size) };
+    let bones: Vec<(usize, usize)> = parents.iter().enumerate().filter_map(|(c, p)| p.map(|p| (c, p))).collect();
+    let mirror = parts::mirror_map(&layout, names.len());
+    let idx = |n: &str| names.iter().position(|x| x == n);
+    let pairs: Vec<(usize, usize)> =
+        [("lradius", "lwrist"), ("rradius", "rwrist")].iter().filter_map(|(a, b)| Some((idx(a)?, idx(b)?))).collect();
+    let train_clips: Vec<Clip> = train_clips.into_iter().filter(|c| c.frames.len() >= cfg.window).collect();
+    let held_clips: Vec<Clip> = held_clips.into_iter().filter(|c| c.frames.len() >= cfg.window).collect();
+    if train_clips.is_empty() || held_clips.is_empty() {
+        return Err("no takes long enough for one window".into());
+    }
+    let weights: Vec<f64> = train_clips.iter().map(|c| (c.frames.len() - cfg.window + 1) as f64).collect();
+    let held_w: Vec<f64> = held_clips.iter().map(|c| (c.frames.len() - cfg.window + 1) as f64).collect();
+
+    std::fs::create_dir_all(&opts.out).map_err(|e| format!("{}: {e}", opts.out.display()))?;
+    let files = ModelFiles::in_dir(&opts.out);
+    let mut varmap = VarMap::new();
+    let vb = VarBuilder::from_varmap(&varmap, DType::F32, &dev);
+    let model = RgnTpr::load(vb, &cfg, &layout).map_err(e)?;
+    let mut step = 0usize;
+    let mut elapsed_before = 0.0;
+    if opts.resume && files.checkpoint.exists() {
+        varmap.load(&files.checkpoint).map_err(e)?;
+        let st: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&files.checkpoint_state).map_err(|e| e.to_string())?)
+                .map_err(|e| e.to_string())?;
+        step = st["step"].as_u64().unwrap_or(0) as usize;
+        elapsed_before = st["wall_time_s"].as_f64().unwrap_or(0.0);
+        eprintln!("resuming from step {step}");
+    }
+    let params: usize = varmap.all_vars().iter().map(|v| v.elem_count()).sum();
+    let mut opt = AdamW::new(varmap.all_vars(), ParamsAdamW { lr: opts.lr, weight_decay: 1e-4, ..Default::default() })
+        .map_err(e)?;
+    let mut rng = StdRng::seed_from_u64(opts.seed.wrapping_add(step as u64));
+    // a fixed held-out set of windows and masks
+    let mut hrng = StdRng::seed_from_u64(999);
+    let held_batches: Vec<(Tensor, Tensor, Tensor)> = (0..4)
+        .map(|_| batch(&mut hrng, &held_clips, &held_w, &cfg, 16, &mirror, &pairs, false, &dev))
+        .collect::<candle_core::Result<_>>()
+        .map_err(e)?;
+    let held_loss = |model: &RgnTpr| -> Result<f64, String> {
+        let mut s = 0.0;
+        for (x, m, t) in &held_batches {
+            let rec = model.reconstruct(x, m).map_err(e)?;
+            let (l, _, _) = rgn_tpr::loss(&rec, t, m, &bones, 1.0).map_err(e)?;
+            s += l.to_scalar::<f32>().map_err(e)? as f64;
+        }
+        Ok(s / held_batches.len() as f64)
+    };
+    let log_exists = files.log.exists() && opts.resume;
+    let mut log = std::fs::OpenOptions::new()
+        .create(true)
+        .append(log_exists)
+        .write(true)
+        .truncate(!log_exists)
+        .open(&files.log)
+        .map_err(|e| e.to_string())?;
+    if !log_exists {
+        writeln!(log, "step,elapsed_s,train_loss,train_rec,train_bone,held_out_loss").map_err(|e| e.to_string())?;
+    }
+    let start = Instant::now();
+    let budget = opts.minutes * 60.0;
+    let bar = ProgressBar::new(opts.max_steps as u64);
+    bar.set_style(
+        ProgressStyle::with_template("train [{bar:40}] {pos}/{len} {msg} eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_position(step as u64);
+    let (mut avg, mut avg_rec, mut avg_bone, mut navg) = (0.0, 0.0, 0.0, 0.0);
+    let mut last_train = f64::NAN;
+    let mut last_held = f64::NAN;
+    let save = |varmap: &VarMap, step: usize, wall: f64| -> Result<(), String> {
+        varmap.save(&files.checkpoint).map_err(e)?;
+        std::fs::write(&files.checkpoint_state, serde_json::json!({"step": step, "wall_time_s": wall}).to_string())
+            .map_err(|e| e.to_string())
+    };
+    while step < opts.max_steps && start.elapsed().as_secs_f64() < budget {
+        // cosine decay to 10 % of the initial rate over the planned steps
+        let frac = step as f64 / opts.max_steps as f64;
+        opt.set_learning_rate(opts.lr * (0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * frac).cos())));
+        let (x, m, t) =
+            batch(&mut rng, &train_clips, &weights, &cfg, opts.batch, &mirror, &pairs, true, &dev).map_err(e)?;
+        let rec = model.reconstruct(&x, &m).map_err(e)?;
+        let (l, lr_, lb) = rgn_tpr::loss(&rec, &t, &m, &bones, 1.0).map_err(e)?;
+        opt.backward_step(&l).map_err(e)?;
+        step += 1;
+        avg += l.to_scalar::<f32>().map_err(e)? as f64;
+        avg_rec += lr_.to_scalar::<f32>().map_err(e)? as f64;
+        avg_bone += lb.to_scalar::<f32>().map_err(e)? as f64;
+        navg += 1.0;
+        bar.set_position(step as u64);
+        if step % 50 == 0 || step == opts.max_steps {
+            let held = if step % 250 == 0 || step == opts.max_steps { Some(held_loss(&model)?) } else { None };
+            last_train = avg / navg;
+            if let Some(h) = held {
+                last_held = h;
+            }
+            let wall = elapsed_before + start.elapsed().as_secs_f64();
+            writeln!(
+                log,
+                "{step},{wall:.1},{:.6},{:.6},{:.6},{}",
+                last_train,
+                avg_rec / navg,
+                avg_bone / navg,
+                held.map_or(String::new(), |h| format!("{h:.6}"))
+            )
+            .map_err(|e| e.to_string())?;
+            bar.set_message(format!("loss {last_train:.5} held-out {last_held:.5}"));
+            (avg, avg_rec, avg_bone, navg) = (0.0, 0.0, 0.0, 0.0);
+            if held.is_some() {
+                save(&varmap, step, wall)?;
+            }
+        }
+    }
+    bar.finish_and_clear();
+    let wall = elapsed_before + start.elapsed().as_secs_f64();
+    last_held = held_loss(&model)?;
+    save(&varmap, step, wall)?;
+    varmap.save(&files.weights).map_err(e)?;
+    let manifest = Manifest {
+        data: vec!["CMU 01, 02".into(), "HDM05 bd, bk, dg".into()],
+        train_takes: train_p.iter().map(|p| rel(&opts.data, p)).collect(),
+        held_out_takes: held_p.iter().map(|p| rel(&opts.data, p)).collect(),
+        steps: step,
+        batch: opts.batch,
+        seed: opts.seed,
+        wall_time_s: wall,
+        step_time_s: if step > 0 { wall / step as f64 } else { 0.0 },
+        train_loss: last_train,
+        held_out_loss: last_held,
+        parameters: params,
+        config: cfg.clone(),
+        canonical_rate: CANONICAL_RATE,
+    };
+    let meta = super::ModelMeta { config: cfg, layout, track_names: names, canonical_rate: CANONICAL_RATE };
+    std::fs::write(&files.meta, serde_json::to_string_pretty(&meta).map_err(|e| e.to_string())?)
+        .map_err(|e| e.to_string())?;
+    std::fs::write(&files.manifest, serde_json::to_string_pretty(&manifest).map_err(|e| e.to_string())?)
+        .map_err(|e| e.to_string())?;
+    Ok(manifest)
+}

@@ -1,0 +1,144 @@
+//! RGN-TPR: the part partition, gradients reaching every parameter, the
+//! training command on real (bundled) data, and the fill's error paths.
+
+mod common;
+
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{VarBuilder, VarMap};
+use gapless::io::{ReadOptions, read_take};
+use gapless::model::rgn_tpr::{self, Config, RgnTpr};
+use gapless::model::{fill::RgnTprFill, parts};
+
+fn cmu_layout() -> (Vec<String>, Vec<Option<usize>>, rgn_tpr::PartLayout) {
+    let t = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
+    let names: Vec<String> = t.tracks.iter().map(|t| t.name.clone()).collect();
+    let parents = t.skeleton.as_ref().unwrap().track_parents();
+    let layout = parts::derive(&names, &parents).unwrap();
+    (names, parents, layout)
+}
+
+#[test]
+fn cmu_parts_are_spine_arms_and_legs() {
+    let (names, _, layout) = cmu_layout();
+    let part = |k: usize| -> Vec<&str> { layout.parts[k].iter().flatten().map(|&j| names[j].as_str()).collect() };
+    assert_eq!(part(0), ["root", "lowerback", "upperback", "thorax", "lowerneck", "upperneck", "head"]);
+    assert_eq!(part(1), ["lclavicle", "lhumerus", "lradius", "lwrist", "lhand", "lthumb", "lfingers"]);
+    assert_eq!(part(2), ["rclavicle", "rhumerus", "rradius", "rwrist", "rhand", "rthumb", "rfingers"]);
+    assert_eq!(part(3), ["lhipjoint", "lfemur", "ltibia", "lfoot", "ltoes"]);
+    assert_eq!(part(4), ["rhipjoint", "rfemur", "rtibia", "rfoot", "rtoes"]);
+    assert_eq!(layout.parts[0].len(), 7, "padded to 7 slots");
+    let mirror = parts::mirror_map(&layout, names.len());
+    assert_eq!(names[mirror[names.iter().position(|n| n == "lwrist").unwrap()]], "rwrist");
+}
+
+#[test]
+fn every_parameter_receives_a_gradient() {
+    let (names, parents, layout) = cmu_layout();
+    let cfg = Config::tiny(names.len(), layout.parts[0].len());
+    let dev = Device::Cpu;
+    let varmap = VarMap::new();
+    let model = RgnTpr::load(VarBuilder::from_varmap(&varmap, DType::F32, &dev), &cfg, &layout).unwrap();
+    let (b, t, j) = (2, cfg.window, cfg.joints);
+    let truth = Tensor::randn(0f32, 0.3, (b, t, j, 3), &dev).unwrap();
+    let m = Tensor::rand(0f32, 1.0, (b, t, j), &dev).unwrap().ge(0.3).unwrap().to_dtype(DType::F32).unwrap();
+    let x = truth.broadcast_mul(&m.unsqueeze(3).unwrap()).unwrap();
+    let rec = model.reconstruct(&x, &m).unwrap();
+    let bones: Vec<(usize, usize)> = parents.iter().enumerate().filter_map(|(c, p)| p.map(|p| (c, p))).collect();
+    let (loss, _, _) = rgn_tpr::loss(&rec, &truth, &m, &bones, 1.0).unwrap();
+    let grads = loss.backward().unwrap();
+    let data = varmap.data().lock().unwrap();
+    assert!(data.len() > 20);
+    for (name, var) in data.iter() {
+        let g = grads.get(var.as_tensor()).unwrap_or_else(|| panic!("{name} has no gradient"));
+        let norm = g.sqr().unwrap().sum_all().unwrap().to_scalar::<f32>().unwrap();
+        assert!(norm > 0.0, "{name} has a zero gradient");
+    }
+}
+
+/// A data folder shaped like ../shared/data from the bundled CMU take.
+fn bundled_data() -> tempfile::TempDir {
+    let d = tempfile::tempdir().unwrap();
+    let cmu = d.path().join("cmu/02");
+    std::fs::create_dir_all(&cmu).unwrap();
+    std::fs::copy(gapless::samples::dir().join("02.asf"), cmu.join("02.asf")).unwrap();
+    for i in 1..=5 {
+        std::fs::copy(gapless::samples::cmu_amc(), cmu.join(format!("02_0{i}.amc"))).unwrap();
+    }
+    d
+}
+
+#[test]
+fn tiny_training_learns_and_its_weights_fill_gaps() {
+    let data = bundled_data();
+    let out = data.path().join("model");
+    let o = common::gapless()
+        .arg("train")
+        .arg("--data")
+        .arg(data.path())
+        .arg("--out")
+        .arg(&out)
+        .args(["--tiny", "--steps", "250", "--batch", "8", "--seed", "3"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let log = std::fs::read_to_string(out.join("train_log.csv")).unwrap();
+    let losses: Vec<f64> = log.lines().skip(1).map(|l| l.split(',').nth(2).unwrap().parse().unwrap()).collect();
+    assert!(losses.len() >= 4);
+    assert!(losses.last().unwrap() < &(losses[0] * 0.7), "training loss falls: {losses:?}");
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["held_out_takes"].as_array().unwrap().len(), 1);
+    assert_eq!(manifest["steps"], 250);
+    // resume continues from the checkpoint
+    let o = common::gapless()
+        .arg("train")
+        .arg("--data")
+        .arg(data.path())
+        .arg("--out")
+        .arg(&out)
+        .args(["--tiny", "--steps", "300", "--batch", "8", "--resume"])
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("resuming from step 250"));
+    // the trained model fills a corrupted take; observed samples stay
+    let fill = RgnTprFill::load(&out).unwrap();
+    let mut take = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
+    let truth = take.clone();
+    gapless::domain::corrupt::corrupt(&mut take, "continuous:500".parse().unwrap(), 2);
+    let gaps = gapless::fill::select_gaps(&take, &Default::default());
+    let res = gapless::fill::fill_quiet(&fill, &take, &gaps).unwrap();
+    assert_eq!(res.fills.len(), gaps.len());
+    for f in &res.fills {
+        for (k, p) in f.positions.iter().enumerate() {
+            let d = p.distance(truth.tracks[f.gap.track].positions[f.gap.start + k]);
+            assert!(d.is_finite() && d < 1000.0, "fill within a metre of the truth: {d} mm");
+        }
+    }
+}
+
+#[test]
+fn a_take_the_weights_do_not_fit_says_so() {
+    let data = bundled_data();
+    let out = data.path().join("model");
+    let o = common::gapless()
+        .arg("train")
+        .arg("--data")
+        .arg(data.path())
+        .arg("--out")
+        .arg(&out)
+        .args(["--tiny", "--steps", "5"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let fill = RgnTprFill::load(&out).unwrap();
+    let c3d = read_take(&gapless::samples::c3d(), &ReadOptions::default()).unwrap();
+    let e = fill.joint_map(&c3d).unwrap_err();
+    assert!(e.contains("--adapt"), "{e}");
+    // missing and corrupt weights are clear errors
+    let e = RgnTprFill::load(&data.path().join("nowhere")).err().unwrap();
+    assert!(e.contains("gapless train"), "{e}");
+    std::fs::write(out.join("rgn_tpr.safetensors"), b"garbage").unwrap();
+    let e = RgnTprFill::load(&out).err().unwrap();
+    assert!(e.contains("cannot load weights"), "{e}");
+}
