@@ -6,6 +6,7 @@
 pub mod app;
 pub mod cli;
 pub mod domain;
+pub mod eval;
 pub mod fill;
 pub mod io;
 pub mod model;

@@ -81,7 +81,8 @@ impl GaplessApp {
         self.path = path;
         self.viewport = Viewport::default();
         self.gap_list = GapList::default();
-        self.selected_track = None;
+        // show a track's trajectories from the start: the first with a gap
+        self.selected_track = self.doc.gaps.first().map(|g| g.track).or(Some(0));
         self.status = format!("opened {}", self.path.as_ref().map(|p| p.display().to_string()).unwrap_or_default());
     }
 

@@ -108,6 +108,35 @@ enum Command {
         #[arg(long)]
         limit_takes: Option<usize>,
     },
+    /// Score fills on simulated gaps: RMSE, MPJPE, max error, bone-length deviation, time
+    Eval {
+        /// Data folder (cmu/, hdm05/)
+        dir: PathBuf,
+        /// random, continuous, occlusion, all, or one level such as occlusion:10
+        #[arg(long, default_value = "all")]
+        protocol: String,
+        #[arg(long, default_value = "linear,spline,pca,pca-seeded,rgn-tpr")]
+        methods: String,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Only the takes the shipped model held out of training
+        #[arg(long)]
+        held_out: bool,
+        /// Frames per take (the paper's sequences are 2000)
+        #[arg(long, default_value_t = 2000)]
+        max_frames: usize,
+        /// Write the markdown report here (and a per-take CSV beside it)
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Benchmark the fills on a 2000-frame 31-joint take at 20 % missing, and the readers
+    Bench {
+        /// Methods to time (linear is always timed: it is the baseline)
+        #[arg(long, default_value = "spline,pca,pca-seeded,rgn-tpr")]
+        methods: String,
+        #[arg(long, default_value_t = 3)]
+        repeats: usize,
+    },
     /// Simulate missing data on a complete take (writes OUT and OUT.mask.json)
     Corrupt {
         input: PathBuf,
@@ -188,6 +217,10 @@ fn run(cli: Cli) -> Result<(), CliError> {
             );
             Ok(())
         }
+        Some(Command::Eval { dir, protocol, methods, seed, held_out, max_frames, out }) => {
+            eval_cmd(&dir, &protocol, &methods, seed, held_out, max_frames, out.as_deref())
+        }
+        Some(Command::Bench { methods, repeats }) => bench_cmd(&methods, repeats),
         Some(Command::Corrupt { input, output, protocol, seed, read }) => {
             let protocol: Protocol = protocol.parse().map_err(|e| file_err(&input, e))?;
             corrupt_cmd(&input, &output, protocol, seed, &read)
@@ -361,4 +394,135 @@ pub fn mask_path(output: &Path) -> PathBuf {
     let mut s = output.as_os_str().to_owned();
     s.push(".mask.json");
     PathBuf::from(s)
+}
+
+fn eval_cmd(
+    dir: &Path,
+    protocol: &str,
+    methods: &str,
+    seed: u64,
+    held_out: bool,
+    max_frames: usize,
+    out: Option<&Path>,
+) -> Result<(), CliError> {
+    let protocols = crate::eval::protocols(protocol).map_err(|e| file_err(dir, e))?;
+    let paths: Vec<PathBuf> = if held_out {
+        let mpath = crate::model::ModelFiles::in_dir(&crate::model::shipped_dir()).manifest;
+        let text = std::fs::read_to_string(&mpath).map_err(|e| file_err(&mpath, e))?;
+        let m: crate::model::train::Manifest = serde_json::from_str(&text).map_err(|e| file_err(&mpath, e))?;
+        m.held_out_takes.iter().map(|t| dir.join(t)).collect()
+    } else {
+        crate::model::train::collect_takes(dir)
+    };
+    if paths.is_empty() {
+        return Err(file_err(dir, "no takes to evaluate"));
+    }
+    let mut takes = Vec::new();
+    for p in &paths {
+        let mut t = io::read_take(p, &ReadOptions::default())?;
+        crate::eval::truncate(&mut t, max_frames);
+        let name = p.strip_prefix(dir).unwrap_or(p).display().to_string();
+        takes.push((name, t));
+    }
+    let names: Vec<String> = methods.split(',').map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect();
+    let mut ms = Vec::new();
+    for n in &names {
+        ms.push((n.clone(), fill::method_by_name(n).map_err(|e| file_err(dir, e))?));
+    }
+    let total = (protocols.len() * takes.len() * ms.len()) as u64;
+    let pb = progress_bar(total, "eval");
+    let rows = crate::eval::run(&takes, &ms, &protocols, seed, |msg| {
+        pb.set_message(msg.to_string());
+        pb.inc(1);
+    })
+    .map_err(|e| file_err(dir, e))?;
+    pb.finish_and_clear();
+    let frames: usize = takes.iter().map(|(_, t)| t.frames()).sum();
+    let header = format!(
+        "Evaluated on {} takes ({} frames{}), seed {seed}, each take cut to its first {max_frames} frames; \
+         every method fills the same removed entries (edge gaps included, held where a method leaves them).\n",
+        takes.len(),
+        frames,
+        if held_out { ", held out of training" } else { "" }
+    );
+    let md = crate::eval::report(&rows, &names, &header);
+    println!("{md}");
+    if let Some(out) = out {
+        io::write_atomic(out, md.as_bytes())?;
+        io::write_atomic(&out.with_extension("csv"), crate::eval::csv(&rows).as_bytes())?;
+    }
+    Ok(())
+}
+
+/// The bundled CMU take tiled to `frames` frames (joins between copies are
+/// not smooth, which does not matter for timing).
+fn bench_take(frames: usize) -> Result<Take, CliError> {
+    let src = io::read_take(&crate::samples::cmu_amc(), &ReadOptions::default())?;
+    let mut t = src.clone();
+    while t.frames() < frames {
+        for (a, b) in t.tracks.iter_mut().zip(&src.tracks) {
+            a.positions.extend_from_slice(&b.positions);
+            a.valid.extend_from_slice(&b.valid);
+        }
+    }
+    t.skeleton = None;
+    crate::eval::truncate(&mut t, frames);
+    Ok(t)
+}
+
+fn bench_cmd(methods: &str, repeats: usize) -> Result<(), CliError> {
+    use std::time::Instant;
+    let truth = bench_take(2000)?;
+    let mut take = truth.clone();
+    corrupt(&mut take, Protocol::Random { percent: 20.0 }, 1);
+    let gaps = fill::select_gaps(&take, &FillOptions { edges: Edges::Hold, max_gap: None });
+    println!(
+        "fill benchmark: {} frames x {} tracks, {} missing samples in {} gaps (random:20), best of {repeats}",
+        take.frames(),
+        take.tracks.len(),
+        take.missing_samples(),
+        gaps.len()
+    );
+    let time = |m: &dyn fill::FillMethod| -> Result<f64, CliError> {
+        let mut best = f64::INFINITY;
+        for _ in 0..repeats.max(1) {
+            let t0 = Instant::now();
+            fill::fill_quiet(m, &take, &gaps).map_err(|e| CliError(e.to_string()))?;
+            best = best.min(t0.elapsed().as_secs_f64());
+        }
+        Ok(best)
+    };
+    let base = time(&crate::fill::interp::Linear)?;
+    println!("{:<12} {:>10.2} ms {:>12.0} frames/s   1.00x linear", "linear", base * 1e3, take.frames() as f64 / base);
+    for name in methods.split(',').map(str::trim).filter(|s| !s.is_empty() && *s != "linear") {
+        let m = fill::method_by_name(name).map_err(CliError)?;
+        let s = time(m.as_ref())?;
+        println!(
+            "{:<12} {:>10.2} ms {:>12.0} frames/s {:>8.1}x linear",
+            name,
+            s * 1e3,
+            take.frames() as f64 / s,
+            s / base
+        );
+    }
+    println!("reader benchmark: best of {repeats}");
+    for p in [crate::samples::c3d(), crate::samples::cmu_amc()] {
+        let bytes = std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0) as f64;
+        let mut best = f64::INFINITY;
+        let mut frames = 0;
+        for _ in 0..repeats.max(1) {
+            let t0 = Instant::now();
+            let t = io::read_take(&p, &ReadOptions::default())?;
+            best = best.min(t0.elapsed().as_secs_f64());
+            frames = t.frames();
+        }
+        println!(
+            "{:<24} {:>8.2} ms {:>8.1} MB/s {:>10.0} frames/s",
+            p.file_name().map(|s| s.to_string_lossy().to_string()).unwrap_or_default(),
+            best * 1e3,
+            bytes / best / 1e6,
+            frames as f64 / best
+        );
+    }
+    Ok(())
 }

@@ -133,7 +133,7 @@ fn refine(skel: &Skeleton, take: &Take, f: usize, row: &mut [f64], joints: &[usi
 }
 
 /// Gaussian elimination with partial pivoting (small dense systems).
-fn solve_dense(mut m: Vec<Vec<f64>>, mut g: Vec<f64>) -> Vec<f64> {
+pub fn solve_dense(mut m: Vec<Vec<f64>>, mut g: Vec<f64>) -> Vec<f64> {
     let n = g.len();
     for c in 0..n {
         let p = (c..n).max_by(|&a, &b| m[a][c].abs().total_cmp(&m[b][c].abs())).unwrap_or(c);

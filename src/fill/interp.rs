@@ -19,6 +19,11 @@ fn hold(take: &Take, g: &Gap) -> Option<Vec<DVec3>> {
     Some(vec![v; g.len])
 }
 
+/// Edge gaps held at the nearest observed sample.
+pub fn hold_all(take: &Take, gaps: &[Gap]) -> FillResult {
+    FillResult { fills: gaps.iter().filter_map(|g| Some(GapFill { gap: *g, positions: hold(take, g)? })).collect() }
+}
+
 fn fill_each(
     take: &Take,
     gaps: &[Gap],

@@ -3,6 +3,8 @@
 //! Observed samples are never changed.
 
 pub mod interp;
+pub mod pca;
+pub mod rigid;
 
 use crate::domain::{Gap, Take, find_gaps};
 use glam::DVec3;
@@ -108,12 +110,16 @@ pub fn method_by_name(name: &str) -> Result<Box<dyn FillMethod>, String> {
     match name {
         "linear" => Ok(Box::new(interp::Linear)),
         "spline" => Ok(Box::new(interp::Spline::default())),
+        "pca" => Ok(Box::new(pca::Pca::r2())),
+        "pca-seeded" => Ok(Box::new(pca::Pca::seeded())),
+        "rigid" => Ok(Box::new(rigid::RigidBody::rigid())),
+        "pattern" => Ok(Box::new(rigid::RigidBody::pattern())),
         "rgn-tpr" => Ok(Box::new(crate::model::fill::RgnTprFill::load(&crate::model::shipped_dir())?)),
         _ => Err(format!("unknown method '{name}': choose one of {}", METHOD_NAMES.join(", "))),
     }
 }
 
-pub const METHOD_NAMES: [&str; 3] = ["linear", "spline", "rgn-tpr"];
+pub const METHOD_NAMES: [&str; 7] = ["linear", "spline", "pca", "pca-seeded", "rigid", "pattern", "rgn-tpr"];
 
 /// Run a method with no progress display and no cancel.
 pub fn fill_quiet(method: &dyn FillMethod, take: &Take, gaps: &[Gap]) -> Result<FillResult, FillError> {

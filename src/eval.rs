@@ -1,0 +1,229 @@
+//! `gapless eval`: every method on the same simulated gaps, scored the same
+//! way — on the removed entries only, in centimetres, against the truth.
+
+use crate::domain::corrupt::{Protocol, corrupt};
+use crate::domain::skeleton::bone_lengths;
+use crate::domain::{Gap, Take};
+use crate::fill::{self, Edges, FillMethod, FillOptions};
+use std::fmt::Write as _;
+use std::time::Instant;
+
+/// Scores of one method on one corrupted take.
+#[derive(Debug, Clone, Default)]
+pub struct Score {
+    pub sq_sum: f64,
+    pub abs_sum: f64,
+    pub max: f64,
+    pub count: usize,
+    /// Bone-length deviation (mm) summed over bones touching a filled sample.
+    pub bone_sum: f64,
+    pub bone_count: usize,
+    pub seconds: f64,
+    /// Entries no fill proposed (scored as held at the nearest sample).
+    pub unfilled: usize,
+}
+
+impl Score {
+    pub fn add(&mut self, o: &Score) {
+        self.sq_sum += o.sq_sum;
+        self.abs_sum += o.abs_sum;
+        self.max = self.max.max(o.max);
+        self.count += o.count;
+        self.bone_sum += o.bone_sum;
+        self.bone_count += o.bone_count;
+        self.seconds += o.seconds;
+        self.unfilled += o.unfilled;
+    }
+
+    pub fn rmse_cm(&self) -> f64 {
+        (self.sq_sum / self.count.max(1) as f64).sqrt() / 10.0
+    }
+
+    pub fn mpjpe_cm(&self) -> f64 {
+        self.abs_sum / self.count.max(1) as f64 / 10.0
+    }
+
+    pub fn bone_cm(&self) -> f64 {
+        self.bone_sum / self.bone_count.max(1) as f64 / 10.0
+    }
+}
+
+/// The protocol levels of the paper's tables and the occlusion protocol.
+pub fn protocols(which: &str) -> Result<Vec<Protocol>, String> {
+    let random = [10.0, 20.0, 30.0, 40.0].map(|p| Protocol::Random { percent: p });
+    let continuous = [500, 1000, 1500, 2000].map(|f| Protocol::Continuous { frames: f });
+    let occlusion = [10.0, 20.0].map(|p| Protocol::Occlusion { percent: p });
+    Ok(match which {
+        "random" => random.to_vec(),
+        "continuous" => continuous.to_vec(),
+        "occlusion" => occlusion.to_vec(),
+        "all" => random.into_iter().chain(continuous).chain(occlusion).collect(),
+        other => vec![other.parse()?],
+    })
+}
+
+/// Fill `corrupted` with `method` and score against `truth` on `removed`.
+pub fn score(method: &dyn FillMethod, corrupted: &Take, truth: &Take, removed: &[Gap]) -> Result<Score, String> {
+    let gaps = fill::select_gaps(corrupted, &FillOptions { edges: Edges::Hold, max_gap: None });
+    let t0 = Instant::now();
+    let res = fill::fill_quiet(method, corrupted, &gaps).map_err(|e| e.to_string())?;
+    let seconds = t0.elapsed().as_secs_f64();
+    let mut filled = corrupted.clone();
+    fill::apply(&mut filled, &res);
+    // anything a method left missing is held, so every method is scored on every entry
+    let left = fill::select_gaps(&filled, &FillOptions { edges: Edges::Hold, max_gap: None });
+    let unfilled: usize = left.iter().map(|g| g.len).sum();
+    let held = fill::interp::hold_all(&filled, &left);
+    fill::apply(&mut filled, &held);
+    let mut s = Score { seconds, unfilled, ..Default::default() };
+    for g in removed {
+        for f in g.start..g.end() {
+            let d = filled.tracks[g.track].positions[f].distance(truth.tracks[g.track].positions[f]);
+            s.sq_sum += d * d;
+            s.abs_sum += d;
+            s.max = s.max.max(d);
+            s.count += 1;
+        }
+    }
+    if let Some(skel) = truth.skeleton.as_ref() {
+        let parents = skel.track_parents();
+        let mut touched = vec![false; truth.frames()];
+        for g in removed {
+            for t in touched.iter_mut().take(g.end()).skip(g.start) {
+                *t = true;
+            }
+        }
+        let was_removed = |t: usize, f: usize| !corrupted.tracks[t].valid[f] && truth.tracks[t].valid[f];
+        for f in (0..truth.frames()).filter(|&f| touched[f]) {
+            let pf: Vec<_> = filled.tracks.iter().map(|t| t.positions[f]).collect();
+            let pt: Vec<_> = truth.tracks.iter().map(|t| t.positions[f]).collect();
+            let (lf, lt) = (bone_lengths(&pf, &parents), bone_lengths(&pt, &parents));
+            let bones: Vec<(usize, usize)> =
+                parents.iter().enumerate().filter_map(|(c, p)| p.map(|p| (c, p))).collect();
+            for (k, (c, p)) in bones.iter().enumerate() {
+                if was_removed(*c, f) || was_removed(*p, f) {
+                    s.bone_sum += (lf[k] - lt[k]).abs();
+                    s.bone_count += 1;
+                }
+            }
+        }
+    }
+    Ok(s)
+}
+
+/// First `max_frames` frames of a take (the paper's 2000-frame sequences).
+pub fn truncate(take: &mut Take, max_frames: usize) {
+    for t in take.tracks.iter_mut() {
+        t.positions.truncate(max_frames);
+        t.valid.truncate(max_frames);
+    }
+    if let Some(s) = take.skeleton.as_mut() {
+        s.motion.truncate(max_frames);
+    }
+}
+
+pub struct EvalRow {
+    pub protocol: Protocol,
+    pub take: String,
+    pub method: String,
+    pub score: Score,
+}
+
+/// The markdown report: means per protocol level and method.
+pub fn report(rows: &[EvalRow], methods: &[String], header: &str) -> String {
+    let mut out = String::from(header);
+    let mut levels: Vec<Protocol> = Vec::new();
+    for r in rows {
+        if !levels.contains(&r.protocol) {
+            levels.push(r.protocol);
+        }
+    }
+    for (title, pick) in [
+        ("RMSE (cm, 3-D error over the removed entries)", 0),
+        ("MPJPE (cm)", 1),
+        ("Max error (cm)", 2),
+        ("Bone-length deviation (cm, bones touching a filled sample)", 3),
+        ("Wall time per take (s)", 4),
+    ] {
+        let _ = writeln!(out, "\n### {title}\n");
+        let _ = writeln!(out, "| protocol | {} |", methods.join(" | "));
+        let _ = writeln!(out, "|---|{}", "---|".repeat(methods.len()));
+        for lv in &levels {
+            let mut line = format!("| {lv} |");
+            let vals: Vec<f64> = methods
+                .iter()
+                .map(|m| {
+                    let mut s = Score::default();
+                    let mut takes = 0;
+                    for r in rows.iter().filter(|r| r.protocol == *lv && &r.method == m) {
+                        s.add(&r.score);
+                        takes += 1;
+                    }
+                    match pick {
+                        0 => s.rmse_cm(),
+                        1 => s.mpjpe_cm(),
+                        2 => s.max / 10.0,
+                        3 => s.bone_cm(),
+                        _ => s.seconds / takes.max(1) as f64,
+                    }
+                })
+                .collect();
+            let best = vals.iter().copied().fold(f64::INFINITY, f64::min);
+            for v in vals {
+                if pick < 4 && v == best {
+                    let _ = write!(line, " **{v:.3}** |");
+                } else {
+                    let _ = write!(line, " {v:.3} |");
+                }
+            }
+            let _ = writeln!(out, "{line}");
+        }
+    }
+    out
+}
+
+/// Per-take CSV of every row.
+pub fn csv(rows: &[EvalRow]) -> String {
+    let mut out = String::from("protocol,take,method,rmse_cm,mpjpe_cm,max_cm,bone_cm,seconds,entries,unfilled\n");
+    for r in rows {
+        let s = &r.score;
+        let _ = writeln!(
+            out,
+            "{},{},{},{:.4},{:.4},{:.4},{:.4},{:.3},{},{}",
+            r.protocol,
+            r.take,
+            r.method,
+            s.rmse_cm(),
+            s.mpjpe_cm(),
+            s.max / 10.0,
+            s.bone_cm(),
+            s.seconds,
+            s.count,
+            s.unfilled
+        );
+    }
+    out
+}
+
+/// Run the evaluation over takes (already read), methods and protocols.
+pub fn run(
+    takes: &[(String, Take)],
+    methods: &[(String, Box<dyn FillMethod>)],
+    protocols: &[Protocol],
+    seed: u64,
+    mut progress: impl FnMut(&str),
+) -> Result<Vec<EvalRow>, String> {
+    let mut rows = Vec::new();
+    for p in protocols {
+        for (ti, (name, truth)) in takes.iter().enumerate() {
+            let mut corrupted = truth.clone();
+            let removed = corrupt(&mut corrupted, *p, seed.wrapping_add(ti as u64));
+            for (mname, m) in methods {
+                progress(&format!("{p} {name} {mname}"));
+                let s = score(m.as_ref(), &corrupted, truth, &removed).map_err(|e| format!("{name}: {mname}: {e}"))?;
+                rows.push(EvalRow { protocol: *p, take: name.clone(), method: mname.clone(), score: s });
+            }
+        }
+    }
+    Ok(rows)
+}
