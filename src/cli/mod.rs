@@ -101,6 +101,9 @@ enum Command {
         /// The tiny configuration (trains in seconds; for tests)
         #[arg(long)]
         tiny: bool,
+        /// Train the rgn-tpr-plus variant instead of the paper's network
+        #[arg(long)]
+        plus: bool,
         /// Continue from the checkpoint in OUT
         #[arg(long)]
         resume: bool,
@@ -192,7 +195,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
             println!("wrote {}", output.display());
             Ok(())
         }
-        Some(Command::Train { data, out, minutes, steps, batch, seed, lr, tiny, resume, limit_takes }) => {
+        Some(Command::Train { data, out, minutes, steps, batch, seed, lr, tiny, plus, resume, limit_takes }) => {
             let opts = crate::model::train::TrainOptions {
                 data: data.clone(),
                 out: out.clone(),
@@ -201,6 +204,11 @@ fn run(cli: Cli) -> Result<(), CliError> {
                 batch,
                 seed,
                 tiny,
+                variant: if plus {
+                    crate::model::rgn_tpr::Variant::Plus
+                } else {
+                    crate::model::rgn_tpr::Variant::Paper
+                },
                 resume,
                 lr,
                 limit_takes,

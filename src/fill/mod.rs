@@ -115,11 +115,13 @@ pub fn method_by_name(name: &str) -> Result<Box<dyn FillMethod>, String> {
         "rigid" => Ok(Box::new(rigid::RigidBody::rigid())),
         "pattern" => Ok(Box::new(rigid::RigidBody::pattern())),
         "rgn-tpr" => Ok(Box::new(crate::model::fill::RgnTprFill::load(&crate::model::shipped_dir())?)),
+        "rgn-tpr-plus" => Ok(Box::new(crate::model::fill::RgnTprFill::load(&crate::model::shipped_plus_dir())?)),
         _ => Err(format!("unknown method '{name}': choose one of {}", METHOD_NAMES.join(", "))),
     }
 }
 
-pub const METHOD_NAMES: [&str; 7] = ["linear", "spline", "pca", "pca-seeded", "rigid", "pattern", "rgn-tpr"];
+pub const METHOD_NAMES: [&str; 8] =
+    ["linear", "spline", "pca", "pca-seeded", "rigid", "pattern", "rgn-tpr", "rgn-tpr-plus"];
 
 /// Run a method with no progress display and no cancel.
 pub fn fill_quiet(method: &dyn FillMethod, take: &Take, gaps: &[Gap]) -> Result<FillResult, FillError> {

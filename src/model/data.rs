@@ -149,6 +149,7 @@ pub fn sample(
     mirror: Option<&[usize]>,
     pairs: &[(usize, usize)],
     augment: bool,
+    variant: super::rgn_tpr::Variant,
 ) -> Sample {
     let j = clip.frames[0].len();
     let ang: f32 = if augment { rng.random_range(0.0..std::f32::consts::TAU) } else { 0.0 };
@@ -176,5 +177,39 @@ pub fn sample(
             x.push(v * mv);
         }
     }
+    model_input(&mut x, &m, t, j, variant);
     Sample { x, m, truth }
+}
+
+/// What the network is given for missing entries: zeros (the paper), or
+/// per-joint linear interpolation held at the window's ends (the plus
+/// variant). `x` is `[frame][joint][xyz]` flattened, already centred.
+pub fn model_input(x: &mut [f32], m: &[f32], t: usize, j: usize, variant: super::rgn_tpr::Variant) {
+    if variant == super::rgn_tpr::Variant::Paper {
+        return;
+    }
+    for jj in 0..j {
+        let obs: Vec<usize> = (0..t).filter(|&f| m[f * j + jj] > 0.5).collect();
+        if obs.is_empty() {
+            continue;
+        }
+        for f in 0..t {
+            if m[f * j + jj] > 0.5 {
+                continue;
+            }
+            let next = obs.partition_point(|&o| o < f);
+            let (a, b) = match (next.checked_sub(1).map(|i| obs[i]), obs.get(next).copied()) {
+                (Some(a), Some(b)) => (a, b),
+                (Some(a), None) => (a, a),
+                (None, Some(b)) => (b, b),
+                (None, None) => continue,
+            };
+            let w = if b > a { (f - a) as f32 / (b - a) as f32 } else { 0.0 };
+            for k in 0..3 {
+                let va = x[(a * j + jj) * 3 + k];
+                let vb = x[(b * j + jj) * 3 + k];
+                x[(f * j + jj) * 3 + k] = va + (vb - va) * w;
+            }
+        }
+    }
 }

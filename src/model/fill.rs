@@ -10,7 +10,7 @@
 //! end is spread linearly across the gap, and a moving average of `smooth`
 //! frames removes the rest of any step.
 
-use super::data::{centre, stride};
+use super::data::{centre, model_input, stride};
 use super::rgn_tpr::RgnTpr;
 use super::{ModelFiles, ModelMeta};
 use crate::domain::{Gap, Take};
@@ -121,11 +121,14 @@ impl RgnTprFill {
                     }
                 }
                 let ctr = centre(&pts, &m);
+                let mut xw = Vec::with_capacity(t * j * 3);
                 for (p, mv) in pts.iter().zip(&m) {
                     for a in 0..3 {
-                        xs.push((p[a] - ctr[a]) * mv);
+                        xw.push((p[a] - ctr[a]) * mv);
                     }
                 }
+                model_input(&mut xw, &m, t, j, self.meta.config.variant);
+                xs.extend(xw);
                 ms.extend(m);
                 centres.push(ctr);
             }
@@ -212,7 +215,10 @@ pub fn blend_boundaries(take: &Take, g: &Gap, est: &dyn Fn(usize) -> DVec3, smoo
 
 impl FillMethod for RgnTprFill {
     fn name(&self) -> &'static str {
-        "rgn-tpr"
+        match self.meta.config.variant {
+            super::rgn_tpr::Variant::Paper => "rgn-tpr",
+            super::rgn_tpr::Variant::Plus => "rgn-tpr-plus",
+        }
     }
 
     fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError> {

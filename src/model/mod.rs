@@ -44,7 +44,12 @@ impl ModelFiles {
     }
 }
 
-/// Where the shipped weights live.
+/// Where the shipped weights live: `assets/rgn_tpr` (the paper's network)
+/// and `assets/rgn_tpr_plus` (the variant).
 pub fn shipped_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/rgn_tpr")
+}
+
+pub fn shipped_plus_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/rgn_tpr_plus")
 }

@@ -11,8 +11,24 @@ use candle_core::{D, DType, Device, Module, Result, Tensor};
 use candle_nn::{Linear, VarBuilder, linear};
 use serde::{Deserialize, Serialize};
 
+/// The paper's network, or the variant with the changes in `docs/accuracy.md`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum Variant {
+    /// As §3 writes it.
+    #[default]
+    Paper,
+    /// `rgn-tpr-plus`: (1) no l2-normalisation of the joint features in the
+    /// local encoder (eq 3.5), which throws away their magnitude and with it
+    /// the coordinates' scale; (2) missing entries enter as linear
+    /// interpolation (held at the window's ends) instead of zeros, and the
+    /// network predicts a correction to it.
+    Plus,
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Config {
+    #[serde(default)]
+    pub variant: Variant,
     pub joints: usize,
     pub parts: usize,
     /// Joints per part after padding.
@@ -33,6 +49,7 @@ impl Config {
     /// The shipped configuration.
     pub fn base(joints: usize, part_size: usize) -> Config {
         Config {
+            variant: Variant::Paper,
             joints,
             parts: 5,
             part_size,
@@ -125,6 +142,7 @@ pub struct LocalGraphEncoder {
     parts: usize,
     part_size: usize,
     dim: usize,
+    normalise: bool,
 }
 
 impl LocalGraphEncoder {
@@ -153,6 +171,7 @@ impl LocalGraphEncoder {
             parts: k,
             part_size: p,
             dim: c,
+            normalise: cfg.variant == Variant::Paper,
         })
     }
 
@@ -172,9 +191,14 @@ impl LocalGraphEncoder {
         // eq 3.4: v_i = ReLU(Σ_j A_ij (v_j W3 + b3) + v_i)
         let m = self.w3.forward(&vf)?.reshape((k * n, p, c))?;
         let v2 = (e.matmul(&m)? + v.reshape((k * n, p, c))?)?.relu()?.reshape((k, n, p, c))?;
-        // eq 3.5: l2-normalise each joint, drop padding, flatten the part
-        let norm = (v2.sqr()?.sum_keepdim(D::Minus1)? + 1e-6)?.sqrt()?;
-        let v3 = v2.broadcast_div(&norm)?.broadcast_mul(&self.presence)?;
+        // eq 3.5: l2-normalise each joint (the paper), drop padding, flatten the part
+        let v2 = if self.normalise {
+            let norm = (v2.sqr()?.sum_keepdim(D::Minus1)? + 1e-6)?.sqrt()?;
+            v2.broadcast_div(&norm)?
+        } else {
+            v2
+        };
+        let v3 = v2.broadcast_mul(&self.presence)?;
         v3.reshape((k, n, p * c))?.transpose(0, 1)?.contiguous()
     }
 
@@ -330,7 +354,9 @@ impl RgnTpr {
         })
     }
 
-    /// X_rec from positions x (B, T, J, 3), missing entries zero, and mask m (B, T, J).
+    /// X_rec from positions x (B, T, J, 3) and mask m (B, T, J). Missing
+    /// entries of x are zero for the paper's network and linearly
+    /// interpolated for the plus variant (see [`super::data::model_input`]).
     pub fn reconstruct(&self, x: &Tensor, m: &Tensor) -> Result<Tensor> {
         let (b, t, j, _) = x.dims4()?;
         let (k, p) = (self.cfg.parts, self.cfg.part_size);
@@ -352,7 +378,12 @@ impl RgnTpr {
             h = layer.forward(&h)?;
         }
         let h = self.dec_ln.forward(&h)?;
-        self.head.forward(&h)?.reshape((b, t, j, 3))
+        let out = self.head.forward(&h)?.reshape((b, t, j, 3))?;
+        match self.cfg.variant {
+            Variant::Paper => Ok(out),
+            // a correction to the interpolated input
+            Variant::Plus => out + x,
+        }
     }
 
     /// eq 3.18: X* = M ⊙ X + (1 − M) ⊙ X_rec

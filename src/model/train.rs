@@ -25,6 +25,7 @@ pub struct TrainOptions {
     pub batch: usize,
     pub seed: u64,
     pub tiny: bool,
+    pub variant: rgn_tpr::Variant,
     pub resume: bool,
     pub lr: f64,
     /// Stop after reading this many takes per folder (tests).
@@ -104,7 +105,7 @@ fn batch(
         }
         let clip = &clips[ci];
         let start = rng.random_range(0..=clip.frames.len() - t);
-        let s = data::sample(rng, clip, start, t, Some(mirror), pairs, augment);
+        let s = data::sample(rng, clip, start, t, Some(mirror), pairs, augment, cfg.variant);
         xs.extend(s.x);
         ms.extend(s.m);
         ts.extend(s.truth);
@@ -155,7 +156,8 @@ pub fn train(opts: &TrainOptions) -> Result<Manifest, String> {
     let parents = first.skeleton.as_ref().ok_or("training takes need a skeleton")?.track_parents();
     let layout = parts::derive(&names, &parents)?;
     let part_size = layout.parts[0].len();
-    let cfg = if opts.tiny { Config::tiny(names.len(), part_size) } else { Config::base(names.len(), part_size) };
+    let mut cfg = if opts.tiny { Config::tiny(names.len(), part_size) } else { Config::base(names.len(), part_size) };
+    cfg.variant = opts.variant;
     let bones: Vec<(usize, usize)> = parents.iter().enumerate().filter_map(|(c, p)| p.map(|p| (c, p))).collect();
     let mirror = parts::mirror_map(&layout, names.len());
     let idx = |n: &str| names.iter().position(|x| x == n);
