@@ -138,3 +138,100 @@ fn a_broken_file_keeps_the_current_take() {
     h.run_steps(1);
     assert!(h.state().error.is_none());
 }
+
+#[test]
+fn a_session_file_keeps_previews_and_history() {
+    let path = gapless::samples::c3d();
+    let take = read_take(&path, &ReadOptions::default()).unwrap();
+    let mut h = harness(GaplessApp::new(Some(take), Some(path.clone())));
+    h.run_steps(1);
+    h.get_by_label("Run fill").click();
+    h.step();
+    wait_for_fill(&mut h);
+    let n_preview = h.state().doc.preview.len();
+    assert!(n_preview > 1);
+    // accept one gap, keep the rest as preview
+    let first = h.state().doc.preview[0].gap;
+    h.state_mut().gap_list.select_only(&first);
+    h.get_by_label("Accept selected").click();
+    h.run_steps(1);
+    assert_eq!(h.state().doc.preview.len(), n_preview - 1);
+    let d = tempfile::tempdir().unwrap();
+    let file = d.path().join("work.gapless");
+    assert!(h.state_mut().save_session(&file));
+    assert!(!h.state().doc.dirty);
+
+    let mut h2 = harness(GaplessApp::new(None, None));
+    assert!(h2.state_mut().open_session(&file), "{:?}", h2.state().error);
+    h2.run_steps(1);
+    assert_eq!(h2.state().path.as_deref(), Some(path.as_path()));
+    assert_eq!(h2.state().doc.preview.len(), n_preview - 1);
+    assert_eq!(h2.state().doc.gaps.len(), 37);
+    // the history came along: undo the accept
+    h2.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h2.run_steps(1);
+    assert_eq!(h2.state().doc.gaps.len(), 38);
+    assert_eq!(h2.state().doc.preview.len(), n_preview);
+    // a broken session file is an error, and the take stays
+    std::fs::write(&file, b"{not json").unwrap();
+    assert!(!h2.state_mut().open_session(&file));
+    assert_eq!(h2.state().doc.gaps.len(), 38);
+}
+
+#[test]
+fn bad_data_is_found_marked_and_refilled() {
+    let path = gapless::samples::cmu_amc();
+    let mut take = read_take(&path, &ReadOptions::default()).unwrap();
+    let wrist = take.track_index("lwrist").unwrap();
+    // a glitch: the wrist jumps 15 cm for 3 frames
+    for f in 150..153 {
+        take.tracks[wrist].positions[f].x += 150.0;
+    }
+    let clean = read_take(&path, &ReadOptions::default()).unwrap();
+    let mut h = harness(GaplessApp::new(Some(take), Some(path)));
+    h.run_steps(1);
+    h.state_mut().find_bad_data();
+    let s = h.state().suspects.clone();
+    let i = s
+        .iter()
+        .position(|s| s.track == wrist && s.start <= 150 && s.start + s.len >= 153)
+        .expect("the glitch is found");
+    assert!(s.len() < 10, "few false alarms on clean capture: {s:?}");
+    h.run_steps(1);
+    assert!(h.state_mut().confirm_suspect(i));
+    h.run_steps(1);
+    assert!(h.state().doc.gaps.iter().any(|g| g.track == wrist && g.start <= 150));
+    h.state_mut().scope = gapless::app::Scope::SelectedTrack;
+    h.state_mut().selected_track = Some(wrist);
+    h.get_by_label("Run fill").click();
+    h.step();
+    wait_for_fill(&mut h);
+    h.get_by_label("Accept all").click();
+    h.run_steps(1);
+    let t = h.state().doc.take.as_ref().unwrap();
+    let err = t.tracks[wrist].positions[151].distance(clean.tracks[wrist].positions[151]);
+    assert!(err < 30.0, "refilled within 3 cm of the clean capture: {err} mm");
+    // and undo brings the glitch back exactly
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.run_steps(1);
+    let t = h.state().doc.take.as_ref().unwrap();
+    assert!(t.tracks[wrist].valid[151]);
+}
+
+#[test]
+fn closing_with_unsaved_work_asks() {
+    let path = gapless::samples::c3d();
+    let take = read_take(&path, &ReadOptions::default()).unwrap();
+    let mut h = harness(GaplessApp::new(Some(take), Some(path)));
+    h.run_steps(1);
+    let t = h.state().doc.gaps[0].track;
+    assert!(h.state_mut().doc.mark_missing(t, 300, 5));
+    h.input_mut().viewports.entry(egui::ViewportId::ROOT).or_default().events.push(egui::ViewportEvent::Close);
+    h.run_steps(2);
+    assert!(h.state().is_confirming_close());
+    h.get_by_label("Unsaved changes");
+    h.get_by_label("Cancel").click();
+    h.run_steps(1);
+    assert!(!h.state().is_confirming_close());
+}

@@ -5,9 +5,26 @@
 use crate::domain::{Gap, Take, find_gaps};
 use crate::fill::{FillResult, GapFill};
 use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+/// Everything a session file holds: the take, its original and truth, the
+/// preview and the whole history, so work survives a restart.
+#[derive(Serialize, Deserialize)]
+pub struct Session {
+    pub version: u32,
+    pub path: Option<String>,
+    pub take: Option<Take>,
+    pub original: Option<Take>,
+    pub truth: Option<Take>,
+    pub preview: Vec<GapFill>,
+    pub preview_method: String,
+    pub undo: Vec<Edit>,
+    pub redo: Vec<Edit>,
+    pub original_gaps: Vec<Gap>,
+}
 
 /// One track range before and after an edit.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Change {
     pub track: usize,
     pub start: usize,
@@ -15,7 +32,7 @@ pub struct Change {
     pub after: Vec<(DVec3, bool)>,
 }
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Edit {
     pub label: String,
     pub changes: Vec<Change>,
@@ -69,6 +86,37 @@ impl Document {
 
     fn refresh(&mut self) {
         self.gaps = self.take.as_ref().map(find_gaps).unwrap_or_default();
+    }
+
+    pub fn to_session(&self, path: Option<&std::path::Path>) -> Session {
+        Session {
+            version: 1,
+            path: path.map(|p| p.display().to_string()),
+            take: self.take.clone(),
+            original: self.original.clone(),
+            truth: self.truth.clone(),
+            preview: self.preview.clone(),
+            preview_method: self.preview_method.clone(),
+            undo: self.undo.clone(),
+            redo: self.redo.clone(),
+            original_gaps: self.original_gaps.clone(),
+        }
+    }
+
+    pub fn from_session(s: Session) -> Document {
+        let mut d = Document {
+            take: s.take,
+            original: s.original,
+            truth: s.truth,
+            preview: s.preview,
+            preview_method: s.preview_method,
+            undo: s.undo,
+            redo: s.redo,
+            original_gaps: s.original_gaps,
+            ..Default::default()
+        };
+        d.refresh();
+        d
     }
 
     pub fn can_undo(&self) -> bool {

@@ -25,9 +25,10 @@ impl FillJob {
         take: Take,
         gaps: Vec<Gap>,
         method: &str,
+        smooth: usize,
         repaint: impl Fn() + Send + Sync + 'static,
     ) -> Result<FillJob, String> {
-        let m = fill::method_by_name(method)?;
+        let m = fill::method_with_smoothing(method, smooth)?;
         let progress = Arc::new(AtomicU32::new(0));
         let cancel = Arc::new(AtomicBool::new(false));
         let (tx, rx) = std::sync::mpsc::channel();

@@ -5,10 +5,12 @@
 pub mod document;
 pub mod fill_job;
 pub mod gap_list;
+pub mod session;
 pub mod timeline;
 pub mod viewport;
 
 use crate::domain::corrupt::{Protocol, corrupt};
+use crate::domain::detect::{Suspect, suspects};
 use crate::domain::{Gap, Take};
 use crate::fill::{self, Edges, FillOptions};
 use crate::io::{self, ReadOptions};
@@ -45,6 +47,17 @@ pub struct GaplessApp {
     pub status: String,
     pub protocol: String,
     pub seed: u64,
+    /// Boundary-smoothing window of the learned fills (frames).
+    pub smooth: usize,
+    /// Ranges the bad-data detector proposes, awaiting confirmation.
+    pub suspects: Vec<Suspect>,
+    /// Where unsaved work is autosaved (None: no autosave, as in the tests).
+    pub autosave: Option<PathBuf>,
+    last_autosave: f64,
+    /// A recovery file found at start, offered for restore.
+    pub recovery_offer: Option<PathBuf>,
+    confirm_close: bool,
+    allow_close: bool,
 }
 
 impl GaplessApp {
@@ -64,6 +77,13 @@ impl GaplessApp {
             status: String::new(),
             protocol: "occlusion:10".into(),
             seed: 1,
+            smooth: 5,
+            suspects: Vec::new(),
+            autosave: None,
+            last_autosave: 0.0,
+            recovery_offer: None,
+            confirm_close: false,
+            allow_close: false,
         };
         if let Some(t) = take {
             app.set_take(t, path);
@@ -86,11 +106,18 @@ impl GaplessApp {
         self.status = format!("opened {}", self.path.as_ref().map(|p| p.display().to_string()).unwrap_or_default());
     }
 
-    /// Open a file; on failure the current take stays and the error is shown.
+    /// Open a file (a take, or a `.gapless` session); on failure the current
+    /// take stays and the error is shown.
     pub fn open(&mut self, path: &Path) -> bool {
+        if path.extension().is_some_and(|e| e == session::EXTENSION) {
+            return self.open_session(path);
+        }
         match io::read_take(path, &ReadOptions::default()) {
             Ok(t) => {
                 self.set_take(t, Some(path.to_path_buf()));
+                if self.autosave.is_some() {
+                    session::remember(path);
+                }
                 true
             }
             Err(e) => {
@@ -98,6 +125,63 @@ impl GaplessApp {
                 false
             }
         }
+    }
+
+    pub fn open_session(&mut self, path: &Path) -> bool {
+        match session::load(path) {
+            Ok((doc, take_path)) => {
+                let frames = doc.take.as_ref().map_or(0, |t| t.frames());
+                self.doc = doc;
+                self.doc.dirty = false;
+                self.path = take_path;
+                self.timeline.reset(frames);
+                self.viewport = Viewport::default();
+                self.gap_list = GapList::default();
+                self.status = format!("restored session {}", path.display());
+                true
+            }
+            Err(e) => {
+                self.error = Some(e.to_string());
+                false
+            }
+        }
+    }
+
+    pub fn save_session(&mut self, path: &Path) -> bool {
+        match session::save(path, &self.doc, self.path.as_deref()) {
+            Ok(()) => {
+                self.doc.dirty = false;
+                self.status = format!("saved session {}", path.display());
+                if let Some(r) = &self.autosave {
+                    let _ = std::fs::remove_file(r);
+                }
+                true
+            }
+            Err(e) => {
+                self.error = Some(e.to_string());
+                false
+            }
+        }
+    }
+
+    /// Is the "unsaved changes" question showing?
+    pub fn is_confirming_close(&self) -> bool {
+        self.confirm_close
+    }
+
+    /// Run the bad-data detector; its proposals wait for confirmation.
+    pub fn find_bad_data(&mut self) {
+        self.suspects = self.doc.take.as_ref().map(|t| suspects(t, 12.0, 2)).unwrap_or_default();
+        self.status = format!("{} suspect ranges found", self.suspects.len());
+    }
+
+    /// Mark a proposed range missing (undoable), so it can be refilled.
+    pub fn confirm_suspect(&mut self, i: usize) -> bool {
+        if i >= self.suspects.len() {
+            return false;
+        }
+        let s = self.suspects.remove(i);
+        self.doc.mark_missing(s.track, s.start, s.len)
     }
 
     /// The gaps the current scope selects.
@@ -127,7 +211,7 @@ impl GaplessApp {
             return;
         }
         let ctx = ctx.clone();
-        match FillJob::start(take, gaps, &self.method, move || ctx.request_repaint()) {
+        match FillJob::start(take, gaps, &self.method, self.smooth, move || ctx.request_repaint()) {
             Ok(j) => self.job = Some(j),
             Err(e) => self.error = Some(e),
         }
@@ -281,6 +365,25 @@ impl GaplessApp {
                 {
                     self.open(&p);
                 }
+                if ui.button("Open session…").clicked()
+                    && let Some(p) =
+                        rfd::FileDialog::new().add_filter("Gapless session", &[session::EXTENSION]).pick_file()
+                {
+                    self.open_session(&p);
+                }
+                if ui.button("Save session…").clicked()
+                    && let Some(p) =
+                        rfd::FileDialog::new().add_filter("Gapless session", &[session::EXTENSION]).save_file()
+                {
+                    self.save_session(&p);
+                }
+                ui.menu_button("Recent", |ui| {
+                    for p in session::recent() {
+                        if ui.button(p.display().to_string()).clicked() {
+                            self.open(&p);
+                        }
+                    }
+                });
                 ui.separator();
                 for (label, ext) in [("Export C3D…", "c3d"), ("Export TRC…", "trc"), ("Export BVH…", "bvh")] {
                     if ui.button(label).clicked()
@@ -298,6 +401,9 @@ impl GaplessApp {
                     self.doc.redo();
                 }
                 ui.separator();
+                if ui.button("Find bad data").clicked() {
+                    self.find_bad_data();
+                }
                 if ui.button("Mark selected track missing here (±5 frames)").clicked()
                     && let Some(t) = self.selected_track
                 {
@@ -342,6 +448,9 @@ impl GaplessApp {
             ui.radio_value(&mut self.edges, Edges::Leave, "leave edge gaps");
             ui.radio_value(&mut self.edges, Edges::Hold, "hold at edges");
         });
+        if self.method.starts_with("rgn-tpr") {
+            ui.add(egui::Slider::new(&mut self.smooth, 0..=30).text("boundary smoothing (frames)"));
+        }
         if let Some(job) = &self.job {
             let p = job.progress();
             ui.add(egui::ProgressBar::new(p).text(format!("{} {:.0} %", job.method, p * 100.0)));
@@ -369,6 +478,36 @@ impl GaplessApp {
                     self.reject(true);
                 }
             });
+        }
+        if !self.suspects.is_empty() {
+            ui.separator();
+            ui.heading("Suspect data");
+            let names: Vec<String> =
+                self.doc.take.as_ref().map(|t| t.tracks.iter().map(|x| x.name.clone()).collect()).unwrap_or_default();
+            let mut confirm = None;
+            egui::ScrollArea::vertical().id_salt("suspects").max_height(120.0).show(ui, |ui| {
+                for (i, s) in self.suspects.iter().enumerate() {
+                    ui.horizontal(|ui| {
+                        let label = format!(
+                            "{} {}..{} {}",
+                            names.get(s.track).map_or("?", |n| n.as_str()),
+                            s.start + 1,
+                            s.start + s.len,
+                            s.reason
+                        );
+                        if ui.button("Mark missing").clicked() {
+                            confirm = Some(i);
+                        }
+                        ui.label(label);
+                    });
+                }
+            });
+            if let Some(i) = confirm {
+                self.confirm_suspect(i);
+            }
+            if ui.button("Dismiss all").clicked() {
+                self.suspects.clear();
+            }
         }
         ui.separator();
         ui.heading("Compare");
@@ -458,12 +597,80 @@ impl GaplessApp {
                 }
             });
         }
+        self.autosave_tick(&ctx);
+        self.close_guard(&ctx);
+        if let Some(p) = self.recovery_offer.clone() {
+            egui::Modal::new(egui::Id::unique("recovery")).show(&ctx, |ui| {
+                ui.heading("Restore unsaved work?");
+                ui.label(format!("Gapless found work that was not saved when it last closed ({}).", p.display()));
+                ui.horizontal(|ui| {
+                    if ui.button("Restore").clicked() {
+                        self.open_session(&p);
+                        self.doc.dirty = true;
+                        self.recovery_offer = None;
+                    }
+                    if ui.button("Discard").clicked() {
+                        let _ = std::fs::remove_file(&p);
+                        self.recovery_offer = None;
+                    }
+                });
+            });
+        }
         // drag and drop a file onto the window to open it
         if let Some(p) = ctx.input(|i| {
             i.raw.dropped_files.first().map(|f| f.path().to_path_buf()).filter(|p| !p.as_os_str().is_empty())
         }) {
             self.open(&p);
         }
+    }
+}
+
+impl GaplessApp {
+    /// Every 30 s with unsaved work, write the recovery file.
+    fn autosave_tick(&mut self, ctx: &egui::Context) {
+        let Some(path) = self.autosave.clone() else { return };
+        let now = ctx.input(|i| i.time);
+        if self.doc.dirty && now - self.last_autosave > 30.0 {
+            self.last_autosave = now;
+            if let Err(e) = session::save(&path, &self.doc, self.path.as_deref()) {
+                self.status = format!("autosave failed: {e}");
+            }
+        }
+    }
+
+    /// Closing with unsaved work asks first.
+    fn close_guard(&mut self, ctx: &egui::Context) {
+        if ctx.input(|i| i.viewport().close_requested()) && self.doc.dirty && !self.allow_close {
+            ctx.send_viewport_cmd(egui::ViewportCommand::CancelClose);
+            self.confirm_close = true;
+        }
+        if !self.confirm_close {
+            return;
+        }
+        egui::Modal::new(egui::Id::unique("confirm close")).show(ctx, |ui| {
+            ui.heading("Unsaved changes");
+            ui.label("Save the session before closing?");
+            ui.horizontal(|ui| {
+                if ui.button("Save session…").clicked()
+                    && let Some(p) =
+                        rfd::FileDialog::new().add_filter("Gapless session", &[session::EXTENSION]).save_file()
+                    && self.save_session(&p)
+                {
+                    self.allow_close = true;
+                    ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+                }
+                if ui.button("Discard and close").clicked() {
+                    if let Some(r) = &self.autosave {
+                        let _ = std::fs::remove_file(r);
+                    }
+                    self.allow_close = true;
+                    ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+                }
+                if ui.button("Cancel").clicked() {
+                    self.confirm_close = false;
+                }
+            });
+        });
     }
 }
 
@@ -498,7 +705,11 @@ pub fn run(file: Option<PathBuf>) -> Result<(), String> {
             if let Some(rs) = cc.wgpu_render_state.as_ref() {
                 viewport::install(rs, egui_wgpu::depth_format_from_bits(depth, 0));
             }
-            Ok(Box::new(GaplessApp::new(Some(take), Some(path))))
+            let mut app = GaplessApp::new(Some(take), Some(path));
+            let recovery = session::recovery_path();
+            app.recovery_offer = recovery.exists().then(|| recovery.clone());
+            app.autosave = Some(recovery);
+            Ok(Box::new(app))
         }),
     )
     .map_err(|e| format!("cannot open the editor window: {e}"))

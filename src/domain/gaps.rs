@@ -2,10 +2,10 @@
 //! missing data in Gapless comes from [`find_gaps`] and [`GapStats`].
 
 use super::take::Take;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// One gap: frames `start..start+len` of `track` are missing.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub struct Gap {
     pub track: usize,
     pub start: usize,

@@ -2,6 +2,7 @@
 //! the tests and the benchmarks use it headless.
 
 pub mod corrupt;
+pub mod detect;
 pub mod gaps;
 pub mod ik;
 pub mod skeleton;

@@ -28,7 +28,7 @@ pub struct FillOptions {
 }
 
 /// Proposed positions for one gap, frame by frame.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct GapFill {
     pub gap: Gap,
     pub positions: Vec<DVec3>,
@@ -118,6 +118,19 @@ pub fn method_by_name(name: &str) -> Result<Box<dyn FillMethod>, String> {
         "rgn-tpr-plus" => Ok(Box::new(crate::model::fill::RgnTprFill::load(&crate::model::shipped_plus_dir())?)),
         _ => Err(format!("unknown method '{name}': choose one of {}", METHOD_NAMES.join(", "))),
     }
+}
+
+/// A method with the boundary-smoothing window (native frames) that the
+/// learned fills take; the classical ones ignore it.
+pub fn method_with_smoothing(name: &str, smooth: usize) -> Result<Box<dyn FillMethod>, String> {
+    let dir = match name {
+        "rgn-tpr" => crate::model::shipped_dir(),
+        "rgn-tpr-plus" => crate::model::shipped_plus_dir(),
+        _ => return method_by_name(name),
+    };
+    let mut m = crate::model::fill::RgnTprFill::load(&dir)?;
+    m.smooth = smooth;
+    Ok(Box::new(m))
 }
 
 pub const METHOD_NAMES: [&str; 8] =

@@ -141,6 +141,7 @@ pub fn draw_mask(rng: &mut StdRng, t: usize, j: usize, pairs: &[(usize, usize)])
 
 /// A window from a clip with augmentation (rotation about the vertical Y axis,
 /// left/right mirroring) and a drawn mask; centred on its observed samples.
+#[allow(clippy::too_many_arguments)] // the sampler's inputs, each used once
 pub fn sample(
     rng: &mut StdRng,
     clip: &Clip,

@@ -139,13 +139,12 @@ impl RgnTprFill {
             let rec: Vec<f32> = rec.flatten_all().and_then(|r| r.to_vec1()).map_err(fail)?;
             for (wi, &(phase, st, len)) in chunk.iter().enumerate() {
                 let ctr = centres[wi];
-                for k in 0..t {
+                for (k, &w) in hann.iter().enumerate() {
                     let c = st + k;
                     if c >= len {
                         break;
                     }
                     let f = phase + c * s;
-                    let w = hann[k];
                     wsum[f] += w;
                     for jj in 0..j {
                         let o = ((wi * t + k) * j + jj) * 3;
@@ -228,8 +227,8 @@ impl FillMethod for RgnTprFill {
         let mut need = vec![false; n];
         for g in &long {
             // the frames either side too: the boundary blend needs the estimate there
-            for f in g.start.saturating_sub(1)..(g.end() + 1).min(n) {
-                need[f] = true;
+            for v in &mut need[g.start.saturating_sub(1)..(g.end() + 1).min(n)] {
+                *v = true;
             }
         }
         let est = if long.is_empty() { vec![] } else { self.estimates(take, &map, &need, progress)? };

@@ -83,7 +83,7 @@ pub fn derive(names: &[String], parents: &[Option<usize>]) -> Result<PartLayout,
     };
     limb_pairs.sort_by_key(|(a, _)| std::cmp::Reverse(depth(*a)));
     let (arms, legs) = (limb_pairs[0], limb_pairs[1]);
-    let groups = vec![spine, subtree(arms.0), subtree(arms.1), subtree(legs.0), subtree(legs.1)];
+    let groups = [spine, subtree(arms.0), subtree(arms.1), subtree(legs.0), subtree(legs.1)];
     let p = groups.iter().map(|g| g.len()).max().unwrap_or(0);
     let parts: Vec<Vec<Option<usize>>> = groups.iter().map(|g| (0..p).map(|i| g.get(i).copied()).collect()).collect();
     let edges = groups

@@ -82,6 +82,7 @@ fn rel(data: &Path, p: &Path) -> String {
 }
 
 /// A batch as tensors: x, m, truth.
+#[allow(clippy::too_many_arguments)] // the sampler's inputs, each used once
 fn batch(
     rng: &mut StdRng,
     clips: &[Clip],
@@ -248,8 +249,8 @@ pub fn train(opts: &TrainOptions) -> Result<Manifest, String> {
         avg_bone += lb.to_scalar::<f32>().map_err(e)? as f64;
         navg += 1.0;
         bar.set_position(step as u64);
-        if step % 50 == 0 || step == opts.max_steps {
-            let held = if step % 250 == 0 || step == opts.max_steps { Some(held_loss(&model)?) } else { None };
+        if step.is_multiple_of(50) || step == opts.max_steps {
+            let held = if step.is_multiple_of(250) || step == opts.max_steps { Some(held_loss(&model)?) } else { None };
             last_train = avg / navg;
             if let Some(h) = held {
                 last_held = h;
