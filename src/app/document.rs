@@ -58,6 +58,8 @@ pub struct Document {
     /// The gaps the take had when opened (or when gaps were simulated).
     pub original_gaps: Vec<Gap>,
     pub dirty: bool,
+    /// Bumped on every change, so views can cache what they derive.
+    pub version: u64,
 }
 
 fn snapshot(take: &Take, track: usize, start: usize, len: usize) -> Vec<(DVec3, bool)> {
@@ -85,6 +87,7 @@ impl Document {
     }
 
     fn refresh(&mut self) {
+        self.version += 1;
         self.gaps = self.take.as_ref().map(find_gaps).unwrap_or_default();
     }
 
@@ -175,6 +178,7 @@ impl Document {
 
     /// A finished fill becomes the preview (not an edit: nothing changes yet).
     pub fn set_preview(&mut self, result: FillResult, method: &str) {
+        self.version += 1;
         self.preview = result.fills;
         self.preview_method = method.to_string();
     }

@@ -18,11 +18,16 @@ pub struct Timeline {
     play_pos: f64,
     /// Visible frame range of the lanes.
     pub view: (f64, f64),
+    /// The plotted series, rebuilt only when the track, range or document changes.
+    plot_cache: Option<((usize, usize, usize, u64), PlotSeries)>,
 }
+
+/// x, y, z segments of one track.
+type PlotSeries = [Vec<Vec<[f64; 2]>>; 3];
 
 impl Default for Timeline {
     fn default() -> Self {
-        Timeline { frame: 0, playing: false, speed: 1.0, play_pos: 0.0, view: (0.0, 0.0) }
+        Timeline { frame: 0, playing: false, speed: 1.0, play_pos: 0.0, view: (0.0, 0.0), plot_cache: None }
     }
 }
 
@@ -200,13 +205,19 @@ impl Timeline {
             egui::Color32::from_rgb(90, 140, 240),
         ];
         let frame = self.frame as f64;
+        let key = (ti, range.0, range.1, doc.version);
+        if self.plot_cache.as_ref().is_none_or(|(k, _)| *k != key) {
+            let s = [0, 1, 2].map(|axis| series(&t.positions, &t.valid, axis, range));
+            self.plot_cache = Some((key, s));
+        }
+        let cached = self.plot_cache.as_ref().map(|(_, s)| s.clone()).unwrap_or_default();
         Plot::new("trajectory")
             .legend(Legend::default())
             .height(ui.available_height().max(80.0))
             .allow_scroll(false)
             .show(ui, |plot| {
                 for (axis, name) in ["x", "y", "z"].iter().enumerate() {
-                    for (k, seg) in series(&t.positions, &t.valid, axis, range).into_iter().enumerate() {
+                    for (k, seg) in cached[axis].iter().cloned().enumerate() {
                         let line = Line::new(format!("{} {name}", t.name), PlotPoints::from(seg)).color(colors[axis]);
                         plot.line(line.id((ti, axis, k)));
                     }
