@@ -140,6 +140,14 @@ enum Command {
         #[arg(long, default_value_t = 3)]
         repeats: usize,
     },
+    /// Plot a training log (CSV) as a PNG of training and held-out loss
+    PlotLog {
+        csv: PathBuf,
+        #[arg(short, long)]
+        output: PathBuf,
+        #[arg(long, default_value = "RGN-TPR training")]
+        title: String,
+    },
     /// Simulate missing data on a complete take (writes OUT and OUT.mask.json)
     Corrupt {
         input: PathBuf,
@@ -229,6 +237,11 @@ fn run(cli: Cli) -> Result<(), CliError> {
             eval_cmd(&dir, &protocol, &methods, seed, held_out, max_frames, out.as_deref())
         }
         Some(Command::Bench { methods, repeats }) => bench_cmd(&methods, repeats),
+        Some(Command::PlotLog { csv, output, title }) => {
+            crate::model::plot::loss_png(&csv, &output, &title).map_err(CliError)?;
+            println!("wrote {}", output.display());
+            Ok(())
+        }
         Some(Command::Corrupt { input, output, protocol, seed, read }) => {
             let protocol: Protocol = protocol.parse().map_err(|e| file_err(&input, e))?;
             corrupt_cmd(&input, &output, protocol, seed, &read)

@@ -4,6 +4,7 @@
 pub mod data;
 pub mod fill;
 pub mod parts;
+pub mod plot;
 pub mod rgn_tpr;
 pub mod train;
 
