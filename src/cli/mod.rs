@@ -131,6 +131,9 @@ enum Command {
         /// Write the markdown report here (and a per-take CSV beside it)
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Evaluate on N takes spread evenly over the list (quicker runs)
+        #[arg(long)]
+        limit: Option<usize>,
     },
     /// Benchmark the fills on a 2000-frame 31-joint take at 20 % missing, and the readers
     Bench {
@@ -233,8 +236,8 @@ fn run(cli: Cli) -> Result<(), CliError> {
             );
             Ok(())
         }
-        Some(Command::Eval { dir, protocol, methods, seed, held_out, max_frames, out }) => {
-            eval_cmd(&dir, &protocol, &methods, seed, held_out, max_frames, out.as_deref())
+        Some(Command::Eval { dir, protocol, methods, seed, held_out, max_frames, out, limit }) => {
+            eval_cmd(&dir, &protocol, &methods, seed, held_out, max_frames, out.as_deref(), limit)
         }
         Some(Command::Bench { methods, repeats }) => bench_cmd(&methods, repeats),
         Some(Command::PlotLog { csv, output, title }) => {
@@ -417,6 +420,7 @@ pub fn mask_path(output: &Path) -> PathBuf {
     PathBuf::from(s)
 }
 
+#[allow(clippy::too_many_arguments)] // one per command-line option
 fn eval_cmd(
     dir: &Path,
     protocol: &str,
@@ -425,6 +429,7 @@ fn eval_cmd(
     held_out: bool,
     max_frames: usize,
     out: Option<&Path>,
+    limit: Option<usize>,
 ) -> Result<(), CliError> {
     let protocols = crate::eval::protocols(protocol).map_err(|e| file_err(dir, e))?;
     let paths: Vec<PathBuf> = if held_out {
@@ -438,6 +443,10 @@ fn eval_cmd(
     if paths.is_empty() {
         return Err(file_err(dir, "no takes to evaluate"));
     }
+    let paths: Vec<PathBuf> = match limit {
+        Some(n) if n > 0 && n < paths.len() => (0..n).map(|i| paths[i * paths.len() / n].clone()).collect(),
+        _ => paths,
+    };
     let mut takes = Vec::new();
     for p in &paths {
         let mut t = io::read_take(p, &ReadOptions::default())?;

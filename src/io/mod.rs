@@ -63,6 +63,12 @@ pub struct ReadOptions {
 
 /// Read any supported file, chosen by extension.
 pub fn read_take(path: &Path, opts: &ReadOptions) -> IoResult<Take> {
+    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("asf")) {
+        return Err(IoError::new(
+            path,
+            "an .asf file is a skeleton without motion: open the .amc beside it (its skeleton is found automatically)",
+        ));
+    }
     let format = Format::from_path(path)
         .ok_or_else(|| IoError::new(path, "unknown file type: expected .bvh, .amc (with .asf), .c3d or .trc"))?;
     let bytes = std::fs::read(path).map_err(|e| IoError::new(path, format!("cannot read: {e}")))?;
