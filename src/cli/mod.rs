@@ -475,6 +475,8 @@ fn eval_cmd(
         frames,
         if held_out { ", held out of training" } else { "" }
     );
+    let mut header = header;
+    header.push_str(&method_notes(&names));
     let md = crate::eval::report(&rows, &names, &header);
     println!("{md}");
     if let Some(out) = out {
@@ -555,4 +557,50 @@ fn bench_cmd(methods: &str, repeats: usize) -> Result<(), CliError> {
         );
     }
     Ok(())
+}
+
+/// What each evaluated method is, and for the learned ones how they were trained.
+fn method_notes(names: &[String]) -> String {
+    let mut s = String::from("\n## Methods\n\n");
+    for n in names {
+        let line = match n.as_str() {
+            "linear" => "straight line between the samples either side of each gap".to_string(),
+            "spline" => "natural cubic spline through up to 4 observed samples each side".to_string(),
+            "pca" => "PCA after Gløersen & Federolf 2016, strategy R2 (σ = 200 mm, target weight 0.02, 99 % of the \
+                      summed singular values); where R2 has no model (fewer than 3 near neighbours observed through \
+                      the gap) it falls back to linear"
+                .to_string(),
+            "pca-seeded" => "every other marker first filled linearly, then R2".to_string(),
+            "rigid" => "rigid-body fill from the 3 nearest donors observed through the gap (Horn/Kabsch)".to_string(),
+            "pattern" => "pattern fill from the nearest donor".to_string(),
+            "rgn-tpr" | "rgn-tpr-plus" => {
+                let dir = if n == "rgn-tpr" { crate::model::shipped_dir() } else { crate::model::shipped_plus_dir() };
+                let what = if n == "rgn-tpr" {
+                    "the network as the paper writes it"
+                } else {
+                    "the variant: (1) no l2-normalisation of the local joint features (eq 3.5), (2) missing entries \
+                     enter as linear interpolation and the network predicts a correction"
+                };
+                let m = std::fs::read_to_string(crate::model::ModelFiles::in_dir(&dir).manifest)
+                    .ok()
+                    .and_then(|t| serde_json::from_str::<crate::model::train::Manifest>(&t).ok());
+                match m {
+                    Some(m) => format!(
+                        "{what}; {} parameters, trained {} steps (batch {}, seed {}) in {:.0} min on this 2-core \
+                         machine, held-out loss {:.5}; gaps of up to 3 frames go to linear inside the method",
+                        m.parameters,
+                        m.steps,
+                        m.batch,
+                        m.seed,
+                        m.wall_time_s / 60.0,
+                        m.held_out_loss
+                    ),
+                    None => what.to_string(),
+                }
+            }
+            other => other.to_string(),
+        };
+        s.push_str(&format!("- **{n}**: {line}.\n"));
+    }
+    s
 }

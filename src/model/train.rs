@@ -275,6 +275,14 @@ pub fn train(opts: &TrainOptions) -> Result<Manifest, String> {
     bar.finish_and_clear();
     let wall = elapsed_before + start.elapsed().as_secs_f64();
     last_held = held_loss(&model)?;
+    if last_train.is_nan() {
+        // nothing trained in this run (a resume at its last step): the log has it
+        last_train = super::plot::read_log(&files.log)?
+            .iter()
+            .rev()
+            .find(|r| r.0 as usize <= step)
+            .map_or(f64::NAN, |r| r.1);
+    }
     save(&varmap, step, wall)?;
     varmap.save(&files.weights).map_err(e)?;
     let manifest = Manifest {
