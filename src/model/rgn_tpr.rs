@@ -349,7 +349,15 @@ impl RgnTpr {
             enc_ln: LayerNorm::load(vb.pp("enc_ln"), d)?,
             decoder,
             dec_ln: LayerNorm::load(vb.pp("dec_ln"), d)?,
-            head: linear(d, cfg.joints * 3, vb.pp("head"))?,
+            head: match cfg.variant {
+                Variant::Paper => linear(d, cfg.joints * 3, vb.pp("head"))?,
+                // a correction that starts at zero: the untrained network returns the interpolation
+                Variant::Plus => {
+                    let w = vb.pp("head").get_with_hints((cfg.joints * 3, d), "weight", candle_nn::Init::Const(0.0))?;
+                    let b = vb.pp("head").get_with_hints(cfg.joints * 3, "bias", candle_nn::Init::Const(0.0))?;
+                    Linear::new(w, Some(b))
+                }
+            },
             pe: position_encoding(cfg.window, d, &dev)?,
         })
     }

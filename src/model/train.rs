@@ -207,6 +207,17 @@ pub fn train(opts: &TrainOptions) -> Result<Manifest, String> {
         }
         Ok(s / held_batches.len() as f64)
     };
+    if cfg.variant == rgn_tpr::Variant::Plus && step == 0 {
+        eprintln!("held-out loss of the untrained plus network (= the interpolated input): {:.6}", held_loss(&model)?);
+    }
+    // the metadata first, so checkpoints are usable while training runs
+    let meta = super::ModelMeta {
+        config: cfg.clone(),
+        layout: layout.clone(),
+        track_names: names.clone(),
+        canonical_rate: CANONICAL_RATE,
+    };
+    std::fs::write(&files.meta, serde_json::to_string_pretty(&meta).map_err(|e| e.to_string())?).map_err(|e| e.to_string())?;
     let log_exists = files.log.exists() && opts.resume;
     let mut log = std::fs::OpenOptions::new()
         .create(true)
@@ -235,9 +246,10 @@ pub fn train(opts: &TrainOptions) -> Result<Manifest, String> {
             .map_err(|e| e.to_string())
     };
     while step < opts.max_steps && start.elapsed().as_secs_f64() < budget {
-        // cosine decay to 10 % of the initial rate over the planned steps
+        // linear warm-up over 100 steps, then cosine decay to 10 % over the planned steps
         let frac = step as f64 / opts.max_steps as f64;
-        opt.set_learning_rate(opts.lr * (0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * frac).cos())));
+        let warm = ((step + 1) as f64 / 100.0).min(1.0);
+        opt.set_learning_rate(opts.lr * warm * (0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * frac).cos())));
         let (x, m, t) =
             batch(&mut rng, &train_clips, &weights, &cfg, opts.batch, &mirror, &pairs, true, &dev).map_err(e)?;
         let rec = model.reconstruct(&x, &m).map_err(e)?;
@@ -300,9 +312,6 @@ pub fn train(opts: &TrainOptions) -> Result<Manifest, String> {
         config: cfg.clone(),
         canonical_rate: CANONICAL_RATE,
     };
-    let meta = super::ModelMeta { config: cfg, layout, track_names: names, canonical_rate: CANONICAL_RATE };
-    std::fs::write(&files.meta, serde_json::to_string_pretty(&meta).map_err(|e| e.to_string())?)
-        .map_err(|e| e.to_string())?;
     std::fs::write(&files.manifest, serde_json::to_string_pretty(&manifest).map_err(|e| e.to_string())?)
         .map_err(|e| e.to_string())?;
     Ok(manifest)
