@@ -235,3 +235,52 @@ fn closing_with_unsaved_work_asks() {
     h.run_steps(1);
     assert!(!h.state().is_confirming_close());
 }
+
+#[test]
+fn exporting_bvh_from_the_editor_solves_the_skeleton_and_reports() {
+    let path = gapless::samples::cmu_amc();
+    let take = read_take(&path, &ReadOptions::default()).unwrap();
+    let mut h = harness(GaplessApp::new(Some(take), Some(path)));
+    h.run_steps(1);
+    h.state_mut().protocol = "random:10".into();
+    h.get_by_label("Simulate gaps").click();
+    h.run_steps(1);
+    h.get_by_label("Run fill").click();
+    h.step();
+    wait_for_fill(&mut h);
+    h.get_by_label("Accept all").click();
+    h.run_steps(1);
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("clean.bvh");
+    assert!(h.state_mut().export(&out), "{:?}", h.state().error);
+    let status = h.state().status.clone();
+    assert!(status.contains("FK of the exported rotations"), "{status}");
+    let back = read_take(&out, &ReadOptions::default()).unwrap();
+    assert_eq!(back.skeleton.as_ref().unwrap().joints.len(), 31);
+}
+
+#[test]
+fn delete_range_is_one_undoable_edit_and_compare_shows_errors() {
+    let path = gapless::samples::cmu_amc();
+    let take = read_take(&path, &ReadOptions::default()).unwrap();
+    let mut h = harness(GaplessApp::new(Some(take), Some(path)));
+    h.run_steps(1);
+    assert!(h.state_mut().delete_range(100, 10));
+    h.run_steps(1);
+    assert_eq!(h.state().doc.gaps.len(), 31);
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.run_steps(1);
+    assert!(h.state().doc.gaps.is_empty(), "one undo restores all tracks");
+    h.get_by_label("Simulate gaps").click();
+    h.run_steps(1);
+    h.get_by_label("Run fill").click();
+    h.step();
+    wait_for_fill(&mut h);
+    h.run_steps(1);
+    let (tracks, frames) = h.state().truth_errors().unwrap();
+    assert!(!tracks.is_empty() && !frames.is_empty());
+    assert!(tracks.iter().all(|(_, e, _)| e.is_finite()));
+    h.get_by_label("error per track").click();
+    h.get_by_label("error over time").click();
+    h.run_steps(2);
+}

@@ -226,15 +226,32 @@ impl Document {
 
     /// Mark frames `start..start+len` of a track missing (to refill a glitch).
     pub fn mark_missing(&mut self, track: usize, start: usize, len: usize) -> bool {
+        self.mark_missing_on(&[track], start, len)
+    }
+
+    /// The same on several tracks, as one undoable edit (delete a range).
+    pub fn mark_missing_on(&mut self, tracks: &[usize], start: usize, len: usize) -> bool {
         let Some(take) = self.take.as_ref() else { return false };
-        if track >= take.tracks.len() || len == 0 || start + len > take.frames() {
+        if len == 0
+            || start + len > take.frames()
+            || tracks.iter().any(|&t| t >= take.tracks.len())
+            || tracks.is_empty()
+        {
             return false;
         }
-        let before = snapshot(take, track, start, len);
-        let after = before.iter().map(|(p, _)| (*p, false)).collect();
+        let changes = tracks
+            .iter()
+            .map(|&track| {
+                let before = snapshot(take, track, start, len);
+                let after = before.iter().map(|(p, _)| (*p, false)).collect();
+                Change { track, start, before, after }
+            })
+            .collect();
+        let what =
+            if tracks.len() == 1 { take.tracks[tracks[0]].name.clone() } else { format!("{} tracks", tracks.len()) };
         self.apply(Edit {
-            label: format!("mark {} frames {}..{} missing", take.tracks[track].name, start + 1, start + len),
-            changes: vec![Change { track, start, before, after }],
+            label: format!("mark {what} frames {}..{} missing", start + 1, start + len),
+            changes,
             preview_before: self.preview.clone(),
             preview_after: self.preview.clone(),
         });

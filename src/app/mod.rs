@@ -290,15 +290,59 @@ impl GaplessApp {
         (n > 0).then(|| ((se / n as f64).sqrt() / 10.0, n))
     }
 
+    /// Against the truth, over the simulated gaps: RMSE per track (cm) and the
+    /// mean error per frame (cm), from the preview where there is one.
+    pub fn truth_errors(&self) -> Option<(Vec<(usize, f64, usize)>, Vec<[f64; 2]>)> {
+        let (take, truth) = (self.doc.take.as_ref()?, self.doc.truth.as_ref()?);
+        let n = take.frames();
+        let mut per_track = vec![(0.0, 0usize); take.tracks.len()];
+        let mut per_frame = vec![(0.0, 0usize); n];
+        for g in &self.doc.original_gaps {
+            for f in g.start..g.end() {
+                let t = &take.tracks[g.track];
+                let p = self.doc.preview_at(g.track, f).or_else(|| t.valid[f].then(|| t.positions[f]));
+                if let Some(p) = p {
+                    let d = p.distance(truth.tracks[g.track].positions[f]);
+                    per_track[g.track].0 += d * d;
+                    per_track[g.track].1 += 1;
+                    per_frame[f].0 += d;
+                    per_frame[f].1 += 1;
+                }
+            }
+        }
+        let tracks = per_track
+            .iter()
+            .enumerate()
+            .filter(|(_, (_, c))| *c > 0)
+            .map(|(i, (s, c))| (i, (s / *c as f64).sqrt() / 10.0, *c))
+            .collect();
+        let frames = per_frame
+            .iter()
+            .enumerate()
+            .filter(|(_, (_, c))| *c > 0)
+            .map(|(f, (s, c))| [f as f64, s / *c as f64 / 10.0])
+            .collect();
+        Some((tracks, frames))
+    }
+
+    /// Mark a frame range missing on every track (delete a range), undoable.
+    pub fn delete_range(&mut self, start: usize, len: usize) -> bool {
+        let tracks: Vec<usize> = (0..self.doc.take.as_ref().map_or(0, |t| t.tracks.len())).collect();
+        self.doc.mark_missing_on(&tracks, start, len)
+    }
+
     /// Export the take (accepted fills only) to `path`, never over the input.
     pub fn export(&mut self, path: &Path) -> bool {
         let Some(take) = self.doc.take.as_ref() else { return false };
-        if self.path.as_deref() == Some(path) {
+        let same = |a: &Path| a.canonicalize().ok().zip(path.canonicalize().ok()).is_some_and(|(x, y)| x == y);
+        if self.path.as_deref().is_some_and(|p| p == path || same(p)) {
             self.error = Some(format!("{}: is the opened input; choose another name", path.display()));
             return false;
         }
-        match io::write_take(path, take) {
-            Ok(w) => {
+        // BVH/AMC: the skeleton's rotations are solved from the filled positions
+        match io::export_take(path, take) {
+            Ok((mut w, report)) => {
+                w.extend(report.map(|r| r.to_string()));
                 self.status = format!(
                     "exported {}{}",
                     path.display(),
@@ -403,6 +447,11 @@ impl GaplessApp {
                 ui.separator();
                 if ui.button("Find bad data").clicked() {
                     self.find_bad_data();
+                }
+                if ui.button("Delete range here (all tracks, ±5 frames)").clicked() {
+                    let start = self.timeline.frame.saturating_sub(5);
+                    let frames = self.doc.take.as_ref().map_or(0, |t| t.frames());
+                    self.delete_range(start, (start + 11).min(frames) - start);
                 }
                 if ui.button("Mark selected track missing here (±5 frames)").clicked()
                     && let Some(t) = self.selected_track
@@ -521,6 +570,26 @@ impl GaplessApp {
         }
         if let Some((rmse, n)) = self.truth_rmse_cm() {
             ui.label(format!("RMSE vs truth: {rmse:.2} cm over {n} filled samples"));
+            if let Some((tracks, frames)) = self.truth_errors() {
+                let names: Vec<String> = self
+                    .doc
+                    .take
+                    .as_ref()
+                    .map(|t| t.tracks.iter().map(|x| x.name.clone()).collect())
+                    .unwrap_or_default();
+                egui::CollapsingHeader::new("error per track").show(ui, |ui| {
+                    egui::ScrollArea::vertical().id_salt("track errors").max_height(120.0).show(ui, |ui| {
+                        for (t, e, c) in &tracks {
+                            ui.monospace(format!("{:<12} {e:6.2} cm  ({c} samples)", names[*t]));
+                        }
+                    });
+                });
+                egui::CollapsingHeader::new("error over time").show(ui, |ui| {
+                    egui_plot::Plot::new("error over time").height(100.0).allow_scroll(false).show(ui, |p| {
+                        p.line(egui_plot::Line::new("mean error (cm)", egui_plot::PlotPoints::from(frames)));
+                    });
+                });
+            }
         }
     }
 

@@ -217,7 +217,8 @@ pub fn train(opts: &TrainOptions) -> Result<Manifest, String> {
         track_names: names.clone(),
         canonical_rate: CANONICAL_RATE,
     };
-    std::fs::write(&files.meta, serde_json::to_string_pretty(&meta).map_err(|e| e.to_string())?).map_err(|e| e.to_string())?;
+    std::fs::write(&files.meta, serde_json::to_string_pretty(&meta).map_err(|e| e.to_string())?)
+        .map_err(|e| e.to_string())?;
     let log_exists = files.log.exists() && opts.resume;
     let mut log = std::fs::OpenOptions::new()
         .create(true)
@@ -289,11 +290,8 @@ pub fn train(opts: &TrainOptions) -> Result<Manifest, String> {
     last_held = held_loss(&model)?;
     if last_train.is_nan() {
         // nothing trained in this run (a resume at its last step): the log has it
-        last_train = super::plot::read_log(&files.log)?
-            .iter()
-            .rev()
-            .find(|r| r.0 as usize <= step)
-            .map_or(f64::NAN, |r| r.1);
+        last_train =
+            super::plot::read_log(&files.log)?.iter().rev().find(|r| r.0 as usize <= step).map_or(f64::NAN, |r| r.1);
     }
     save(&varmap, step, wall)?;
     varmap.save(&files.weights).map_err(e)?;
