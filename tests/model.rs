@@ -142,3 +142,48 @@ fn a_take_the_weights_do_not_fit_says_so() {
     let e = RgnTprFill::load(&out).err().unwrap();
     assert!(e.contains("cannot load weights"), "{e}");
 }
+
+#[test]
+fn the_plus_network_can_fit_a_fixed_batch_better_than_interpolation() {
+    use candle_nn::Optimizer;
+    use gapless::model::data;
+    use rand::SeedableRng;
+    let (names, parents, layout) = cmu_layout();
+    let mut cfg = Config::tiny(names.len(), layout.parts[0].len());
+    cfg.variant = rgn_tpr::Variant::Plus;
+    cfg.d_model = 32;
+    let take = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
+    let clip = data::clip_from_take(&take, 0);
+    let mirror = parts::mirror_map(&layout, names.len());
+    let mut rng = rand::rngs::StdRng::seed_from_u64(4);
+    let (mut xs, mut ms, mut ts) = (vec![], vec![], vec![]);
+    let b = 4;
+    for i in 0..b {
+        let s = data::sample(&mut rng, &clip, i * 15, cfg.window, Some(&mirror), &[], false, cfg.variant);
+        xs.extend(s.x);
+        ms.extend(s.m);
+        ts.extend(s.truth);
+    }
+    let dev = Device::Cpu;
+    let (t, j) = (cfg.window, cfg.joints);
+    let x = Tensor::from_vec(xs, (b, t, j, 3), &dev).unwrap();
+    let m = Tensor::from_vec(ms, (b, t, j), &dev).unwrap();
+    let truth = Tensor::from_vec(ts, (b, t, j, 3), &dev).unwrap();
+    let varmap = VarMap::new();
+    let model = RgnTpr::load(VarBuilder::from_varmap(&varmap, DType::F32, &dev), &cfg, &layout).unwrap();
+    let bones: Vec<(usize, usize)> = parents.iter().enumerate().filter_map(|(c, p)| p.map(|p| (c, p))).collect();
+    let mut opt = candle_nn::AdamW::new(varmap.all_vars(), candle_nn::ParamsAdamW { lr: 3e-3, ..Default::default() }).unwrap();
+    let loss_now = |model: &RgnTpr| {
+        let rec = model.reconstruct(&x, &m).unwrap();
+        rgn_tpr::loss(&rec, &truth, &m, &bones, 1.0).unwrap().1.to_scalar::<f32>().unwrap()
+    };
+    let first = loss_now(&model);
+    for _ in 0..300 {
+        let rec = model.reconstruct(&x, &m).unwrap();
+        let (l, _, _) = rgn_tpr::loss(&rec, &truth, &m, &bones, 1.0).unwrap();
+        opt.backward_step(&l).unwrap();
+    }
+    let last = loss_now(&model);
+    println!("reconstruction loss: interpolation {first:.6}, after fitting {last:.6}");
+    assert!(last < 0.5 * first, "interpolation {first}, fitted {last}");
+}
