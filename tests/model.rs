@@ -172,7 +172,8 @@ fn the_plus_network_can_fit_a_fixed_batch_better_than_interpolation() {
     let varmap = VarMap::new();
     let model = RgnTpr::load(VarBuilder::from_varmap(&varmap, DType::F32, &dev), &cfg, &layout).unwrap();
     let bones: Vec<(usize, usize)> = parents.iter().enumerate().filter_map(|(c, p)| p.map(|p| (c, p))).collect();
-    let mut opt = candle_nn::AdamW::new(varmap.all_vars(), candle_nn::ParamsAdamW { lr: 3e-3, ..Default::default() }).unwrap();
+    let mut opt =
+        candle_nn::AdamW::new(varmap.all_vars(), candle_nn::ParamsAdamW { lr: 3e-3, ..Default::default() }).unwrap();
     let loss_now = |model: &RgnTpr| {
         let rec = model.reconstruct(&x, &m).unwrap();
         rgn_tpr::loss(&rec, &truth, &m, &bones, 1.0).unwrap().1.to_scalar::<f32>().unwrap()
@@ -186,4 +187,25 @@ fn the_plus_network_can_fit_a_fixed_batch_better_than_interpolation() {
     let last = loss_now(&model);
     println!("reconstruction loss: interpolation {first:.6}, after fitting {last:.6}");
     assert!(last < 0.5 * first, "interpolation {first}, fitted {last}");
+}
+
+#[test]
+fn adapt_to_take_fits_a_marker_set_the_weights_do_not_cover() {
+    use gapless::model::adapt::AdaptFill;
+    let truth = read_take(&gapless::samples::c3d(), &ReadOptions::default()).unwrap();
+    let mut take = truth.clone();
+    let removed = gapless::domain::corrupt::corrupt(&mut take, "occlusion:5".parse().unwrap(), 3);
+    let adapt = AdaptFill { seconds: 4.0, ..Default::default() };
+    // markers: parts from L/R prefixes and heights
+    let s_adapt = gapless::eval::score(&adapt, &take, &truth, &removed).unwrap();
+    let s_lin = gapless::eval::score(&gapless::fill::interp::Linear, &take, &truth, &removed).unwrap();
+    println!("adapt {:.3} cm, linear {:.3} cm", s_adapt.rmse_cm(), s_lin.rmse_cm());
+    assert!(s_adapt.rmse_cm().is_finite());
+    assert!(s_adapt.rmse_cm() < 3.0 * s_lin.rmse_cm().max(1.0), "adapted fill is in the range of the classical ones");
+    // too short a take for one window is a clear error
+    let mut short = truth.clone();
+    gapless::eval::truncate(&mut short, 100);
+    let gaps = gapless::fill::select_gaps(&short, &Default::default());
+    let e = gapless::fill::fill_quiet(&adapt, &short, &gaps).unwrap_err();
+    assert!(e.to_string().contains("fewer than one"), "{e}");
 }

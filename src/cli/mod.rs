@@ -66,6 +66,12 @@ enum Command {
         /// Allow OUT to be the input file
         #[arg(long)]
         in_place: bool,
+        /// Fine-tune the learned fill on this take first (any skeleton or marker set)
+        #[arg(long)]
+        adapt: bool,
+        /// Time budget for --adapt
+        #[arg(long, default_value_t = 60.0)]
+        adapt_seconds: f64,
         #[command(flatten)]
         read: ReadArgs,
     },
@@ -195,8 +201,9 @@ fn run(cli: Cli) -> Result<(), CliError> {
         None => crate::app::run(None).map_err(CliError),
         Some(Command::Edit { file }) => crate::app::run(file).map_err(CliError),
         Some(Command::Info { file, json, read }) => info(&file, json, &read),
-        Some(Command::Fill { input, output, method, max_gap, edges, in_place, read }) => {
+        Some(Command::Fill { input, output, method, max_gap, edges, in_place, adapt, adapt_seconds, read }) => {
             let opts = FillOptions { edges, max_gap };
+            let method = if adapt { format!("adapt-to-take:{adapt_seconds}") } else { method };
             fill_cmd(&input, &output, &method, &opts, in_place, &read)
         }
         Some(Command::Convert { input, output, in_place, read }) => {
@@ -358,7 +365,12 @@ fn fill_cmd(
     read: &ReadArgs,
 ) -> Result<(), CliError> {
     check_output(input, output, in_place)?;
-    let m = fill::method_by_name(method).map_err(|e| file_err(input, e))?;
+    let m: Box<dyn fill::FillMethod> = match method.strip_prefix("adapt-to-take:") {
+        Some(secs) => {
+            Box::new(crate::model::adapt::AdaptFill { seconds: secs.parse().unwrap_or(60.0), ..Default::default() })
+        }
+        None => fill::method_by_name(method).map_err(|e| file_err(input, e))?,
+    };
     let mut take = read_take(input, read)?;
     let gaps = fill::select_gaps(&take, opts);
     let pb = progress_bar(1000, m.name());

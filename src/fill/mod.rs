@@ -116,6 +116,7 @@ pub fn method_by_name(name: &str) -> Result<Box<dyn FillMethod>, String> {
         "pattern" => Ok(Box::new(rigid::RigidBody::pattern())),
         "rgn-tpr" => Ok(Box::new(crate::model::fill::RgnTprFill::load(&crate::model::shipped_dir())?)),
         "rgn-tpr-plus" => Ok(Box::new(crate::model::fill::RgnTprFill::load(&crate::model::shipped_plus_dir())?)),
+        "adapt-to-take" => Ok(Box::new(crate::model::adapt::AdaptFill::default())),
         _ => Err(format!("unknown method '{name}': choose one of {}", METHOD_NAMES.join(", "))),
     }
 }
@@ -126,6 +127,9 @@ pub fn method_with_smoothing(name: &str, smooth: usize) -> Result<Box<dyn FillMe
     let dir = match name {
         "rgn-tpr" => crate::model::shipped_dir(),
         "rgn-tpr-plus" => crate::model::shipped_plus_dir(),
+        "adapt-to-take" => {
+            return Ok(Box::new(crate::model::adapt::AdaptFill { smooth, ..Default::default() }));
+        }
         _ => return method_by_name(name),
     };
     let mut m = crate::model::fill::RgnTprFill::load(&dir)?;
@@ -133,8 +137,8 @@ pub fn method_with_smoothing(name: &str, smooth: usize) -> Result<Box<dyn FillMe
     Ok(Box::new(m))
 }
 
-pub const METHOD_NAMES: [&str; 8] =
-    ["linear", "spline", "pca", "pca-seeded", "rigid", "pattern", "rgn-tpr", "rgn-tpr-plus"];
+pub const METHOD_NAMES: [&str; 9] =
+    ["linear", "spline", "pca", "pca-seeded", "rigid", "pattern", "rgn-tpr", "rgn-tpr-plus", "adapt-to-take"];
 
 /// Run a method with no progress display and no cancel.
 pub fn fill_quiet(method: &dyn FillMethod, take: &Take, gaps: &[Gap]) -> Result<FillResult, FillError> {

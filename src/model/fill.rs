@@ -51,6 +51,11 @@ impl RgnTprFill {
         Ok(RgnTprFill { model, meta, short_gap: 3, smooth: 5, batch: 32 })
     }
 
+    /// A fill from a model in memory (adapt-to-take).
+    pub fn from_model(model: RgnTpr, meta: ModelMeta) -> RgnTprFill {
+        RgnTprFill { model, meta, short_gap: 3, smooth: 5, batch: 32 }
+    }
+
     /// Track index of each model joint, or why the take does not fit.
     pub fn joint_map(&self, take: &Take) -> Result<Vec<usize>, String> {
         let missing: Vec<&String> = self.meta.track_names.iter().filter(|n| take.track_index(n).is_none()).collect();

@@ -1,6 +1,7 @@
 //! The RGN-TPR model: network ([`rgn_tpr`]), body parts ([`parts`]),
 //! training data ([`data`]), training ([`train`]) and the fill ([`fill`]).
 
+pub mod adapt;
 pub mod data;
 pub mod fill;
 pub mod parts;

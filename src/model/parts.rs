@@ -116,3 +116,70 @@ pub fn mirror_map(layout: &PartLayout, joints: usize) -> Vec<usize> {
     }
     map
 }
+
+/// Parts for a marker set without a hierarchy: the side from L/R label
+/// prefixes (or the lateral coordinate where a label has none), upper or lower
+/// body from the marker's mean height against the set's median, markers with
+/// no side to the spine. Edges and bones: each marker to its nearest marker in
+/// its part (a minimum spanning tree over mean distances).
+pub fn derive_markers(names: &[String], mean: &[[f64; 3]], up: usize) -> (PartLayout, Vec<(usize, usize)>) {
+    let n = names.len();
+    let side = |i: usize| -> i8 {
+        let s = names[i].as_str();
+        let b = s.as_bytes();
+        let marker = |c: u8| b.first() == Some(&c) && (b.len() == 1 || !b[1].is_ascii_lowercase());
+        if marker(b'L') || s.starts_with("Left") || s.to_ascii_lowercase().starts_with("left") {
+            1
+        } else if marker(b'R') || s.starts_with("Right") || s.to_ascii_lowercase().starts_with("right") {
+            -1
+        } else {
+            0
+        }
+    };
+    let mut heights: Vec<f64> = mean.iter().map(|p| p[up]).collect();
+    heights.sort_by(|a, b| a.total_cmp(b));
+    let median = heights.get(n / 2).copied().unwrap_or(0.0);
+    let mut groups: Vec<Vec<usize>> = vec![vec![]; 5];
+    for i in 0..n {
+        let upper = mean[i][up] >= median;
+        let k = match (side(i), upper) {
+            (0, _) => 0,
+            (1, true) => 1,
+            (-1, true) => 2,
+            (1, false) => 3,
+            _ => 4,
+        };
+        groups[k].push(i);
+    }
+    let dist = |a: usize, b: usize| -> f64 { (0..3).map(|k| (mean[a][k] - mean[b][k]).powi(2)).sum::<f64>().sqrt() };
+    let mut bones = Vec::new();
+    let mut edges = Vec::new();
+    for g in &groups {
+        // Prim's algorithm over the part
+        let mut e = Vec::new();
+        if !g.is_empty() {
+            let mut inside = vec![false; g.len()];
+            inside[0] = true;
+            for _ in 1..g.len() {
+                let mut best: Option<(f64, usize, usize)> = None;
+                for a in (0..g.len()).filter(|&a| inside[a]) {
+                    for b in (0..g.len()).filter(|&b| !inside[b]) {
+                        let d = dist(g[a], g[b]);
+                        if best.is_none_or(|x| d < x.0) {
+                            best = Some((d, a, b));
+                        }
+                    }
+                }
+                if let Some((_, a, b)) = best {
+                    inside[b] = true;
+                    e.push((a, b));
+                    bones.push((g[b], g[a]));
+                }
+            }
+        }
+        edges.push(e);
+    }
+    let p = groups.iter().map(|g| g.len()).max().unwrap_or(1).max(1);
+    let parts = groups.iter().map(|g| (0..p).map(|i| g.get(i).copied()).collect()).collect();
+    (PartLayout { parts, edges }, bones)
+}

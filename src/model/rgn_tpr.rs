@@ -411,11 +411,29 @@ pub fn loss(
     bones: &[(usize, usize)],
     lambda: f64,
 ) -> Result<(Tensor, Tensor, Tensor)> {
+    loss_known(rec, truth, m, None, bones, lambda)
+}
+
+/// The same where only some of the truth is known (`known`, (B, T, J), 1 =
+/// observed in the source): entries never observed count for nothing, and a
+/// bone counts only where both ends are known. Used to adapt to a take with
+/// gaps of its own.
+pub fn loss_known(
+    rec: &Tensor,
+    truth: &Tensor,
+    m: &Tensor,
+    known: Option<&Tensor>,
+    bones: &[(usize, usize)],
+    lambda: f64,
+) -> Result<(Tensor, Tensor, Tensor)> {
     let mm = m.unsqueeze(3)?;
-    let missing = (1.0 - &mm)?;
+    let mut missing = (1.0 - &mm)?;
+    if let Some(k) = known {
+        missing = missing.broadcast_mul(&k.unsqueeze(3)?)?;
+    }
     let count = (missing.sum_all()? * 3.0)?.clamp(1.0, f64::MAX)?;
     let rec_loss = ((rec - truth)?.sqr()?.broadcast_mul(&missing)?.sum_all()? / count)?;
-    let xstar = (mm.broadcast_mul(truth)? + missing.broadcast_mul(rec)?)?;
+    let xstar = (mm.broadcast_mul(truth)? + (1.0 - &mm)?.broadcast_mul(rec)?)?;
     let (a, b): (Vec<u32>, Vec<u32>) = bones.iter().map(|(c, p)| (*c as u32, *p as u32)).unzip();
     let dev = rec.device();
     let ia = Tensor::from_vec(a, bones.len(), dev)?;
@@ -424,7 +442,14 @@ pub fn loss(
         let d = (x.index_select(&ia, 2)? - x.index_select(&ib, 2)?)?;
         (d.sqr()?.sum(D::Minus1)? + 1e-9)?.sqrt()
     };
-    let bone_loss = (len(&xstar)? - len(truth)?)?.sqr()?.mean_all()?;
+    let err = (len(&xstar)? - len(truth)?)?.sqr()?;
+    let bone_loss = match known {
+        None => err.mean_all()?,
+        Some(k) => {
+            let w = (k.index_select(&ia, 2)? * k.index_select(&ib, 2)?)?;
+            (err.mul(&w)?.sum_all()? / w.sum_all()?.clamp(1.0, f64::MAX)?)?
+        }
+    };
     let total = (&rec_loss + (bone_loss.clone() * lambda)?)?;
     Ok((total, rec_loss, bone_loss))
 }

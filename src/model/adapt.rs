@@ -1,0 +1,176 @@
+//! Adapt-to-take (`--adapt`, the editor's "adapt-to-take"): fine-tune the
+//! plus network on the take's own observed samples for a bounded time, then
+//! fill with it. Masks are drawn from the training mixture on top of the
+//! take's own gaps, and only samples the take really has count in the loss.
+//! Parts come from the hierarchy, or for marker sets from L/R label prefixes
+//! and heights ([`super::parts::derive_markers`]). Where the take has the
+//! shipped model's layout, adaptation starts from the shipped weights.
+
+use super::data::{self, centre, model_input, stride};
+use super::fill::RgnTprFill;
+use super::rgn_tpr::{self, Config, RgnTpr, Variant};
+use super::{ModelFiles, ModelMeta, parts};
+use crate::domain::{Format, Gap, Take};
+use crate::fill::{FillError, FillMethod, FillResult, Progress};
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarBuilder, VarMap};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+use std::time::Instant;
+
+pub struct AdaptFill {
+    /// Wall-clock budget for the fine-tuning.
+    pub seconds: f64,
+    pub smooth: usize,
+    pub seed: u64,
+}
+
+impl Default for AdaptFill {
+    fn default() -> Self {
+        AdaptFill { seconds: 60.0, smooth: 5, seed: 1 }
+    }
+}
+
+/// Parts and bones for any take.
+fn layout_for(take: &Take) -> (rgn_tpr::PartLayout, Vec<(usize, usize)>) {
+    let names: Vec<String> = take.tracks.iter().map(|t| t.name.clone()).collect();
+    if let Some(s) = take.skeleton.as_ref() {
+        let parents = s.track_parents();
+        if let Ok(l) = parts::derive(&names, &parents) {
+            let bones = parents.iter().enumerate().filter_map(|(c, p)| p.map(|p| (c, p))).collect();
+            return (l, bones);
+        }
+    }
+    let mean: Vec<[f64; 3]> = take
+        .tracks
+        .iter()
+        .map(|t| {
+            let (mut s, mut n) = (glam::DVec3::ZERO, 0.0);
+            for (p, v) in t.positions.iter().zip(&t.valid) {
+                if *v {
+                    s += *p;
+                    n += 1.0;
+                }
+            }
+            let m = if n > 0.0 { s / n } else { s };
+            [m.x, m.y, m.z]
+        })
+        .collect();
+    let up = match take.provenance.format {
+        Format::Bvh | Format::AsfAmc => 1,
+        _ => 2,
+    };
+    parts::derive_markers(&names, &mean, up)
+}
+
+impl AdaptFill {
+    /// Fine-tune on the take and return the adapted fill.
+    pub fn adapt(&self, take: &Take, progress: &Progress) -> Result<RgnTprFill, FillError> {
+        let fail = |e: candle_core::Error| FillError::Failed(format!("adapt: {e}"));
+        let names: Vec<String> = take.tracks.iter().map(|t| t.name.clone()).collect();
+        let dev = Device::Cpu;
+        let shipped = ModelFiles::in_dir(&super::shipped_plus_dir());
+        let base_meta: Option<ModelMeta> = std::fs::read_to_string(&shipped.meta)
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok())
+            .filter(|m: &ModelMeta| m.track_names == names);
+        let from_shipped = base_meta.is_some() && shipped.weights.exists();
+        let (bones, meta) = match base_meta {
+            Some(m) => {
+                let (_, bones) = layout_for(take);
+                (bones, m)
+            }
+            None => {
+                let (layout, bones) = layout_for(take);
+                let mut cfg = Config::tiny(names.len(), layout.parts[0].len());
+                cfg.variant = Variant::Plus;
+                cfg.d_model = 32;
+                cfg.joint_dim = 8;
+                cfg.part_dim = 16;
+                cfg.window = 32;
+                (
+                    bones,
+                    ModelMeta { config: cfg, layout, track_names: names.clone(), canonical_rate: data::CANONICAL_RATE },
+                )
+            }
+        };
+        let cfg = meta.config.clone();
+        let (t, j) = (cfg.window, names.len());
+        let s = stride(take.frame_rate);
+        let per_phase = take.frames() / s;
+        if per_phase < t {
+            return Err(FillError::Failed(format!(
+                "adapt: the take has {per_phase} frames at {} Hz, fewer than one {t}-frame window",
+                data::CANONICAL_RATE
+            )));
+        }
+        let mut varmap = VarMap::new();
+        let model =
+            RgnTpr::load(VarBuilder::from_varmap(&varmap, DType::F32, &dev), &cfg, &meta.layout).map_err(fail)?;
+        if from_shipped {
+            varmap.load(&shipped.weights).map_err(fail)?;
+        }
+        let mut opt = AdamW::new(varmap.all_vars(), ParamsAdamW { lr: 1e-3, ..Default::default() }).map_err(fail)?;
+        let mut rng = StdRng::seed_from_u64(self.seed);
+        let start = Instant::now();
+        let b = 8;
+        while start.elapsed().as_secs_f64() < self.seconds {
+            progress.check((start.elapsed().as_secs_f64() / self.seconds * 0.9) as f32)?;
+            let (mut xs, mut ms, mut ts, mut ks) = (vec![], vec![], vec![], vec![]);
+            for _ in 0..b {
+                let phase = rng.random_range(0..s);
+                let len = (take.frames() - phase).div_ceil(s);
+                let st = rng.random_range(0..=len - t);
+                let mut pts = Vec::with_capacity(t * j);
+                let mut known = Vec::with_capacity(t * j);
+                for c in st..st + t {
+                    let f = phase + c * s;
+                    for tr in &take.tracks {
+                        let p = tr.positions[f] / 1000.0;
+                        pts.push([p.x as f32, p.y as f32, p.z as f32]);
+                        known.push(if tr.valid[f] { 1f32 } else { 0.0 });
+                    }
+                }
+                let drawn = data::draw_mask(&mut rng, t, j, &[]);
+                let m: Vec<f32> = drawn.iter().zip(&known).map(|(a, k)| a * k).collect();
+                let ctr = centre(&pts, &m);
+                let mut x = Vec::with_capacity(t * j * 3);
+                for (p, k) in pts.iter().zip(&known) {
+                    for a in 0..3 {
+                        ts.push((p[a] - ctr[a]) * k);
+                    }
+                }
+                for (p, mv) in pts.iter().zip(&m) {
+                    for a in 0..3 {
+                        x.push((p[a] - ctr[a]) * mv);
+                    }
+                }
+                model_input(&mut x, &m, t, j, cfg.variant);
+                xs.extend(x);
+                ms.extend(m);
+                ks.extend(known);
+            }
+            let x = Tensor::from_vec(xs, (b, t, j, 3), &dev).map_err(fail)?;
+            let m = Tensor::from_vec(ms, (b, t, j), &dev).map_err(fail)?;
+            let truth = Tensor::from_vec(ts, (b, t, j, 3), &dev).map_err(fail)?;
+            let known = Tensor::from_vec(ks, (b, t, j), &dev).map_err(fail)?;
+            let rec = model.reconstruct(&x, &m).map_err(fail)?;
+            let (l, _, _) = rgn_tpr::loss_known(&rec, &truth, &m, Some(&known), &bones, 1.0).map_err(fail)?;
+            opt.backward_step(&l).map_err(fail)?;
+        }
+        let mut fill = RgnTprFill::from_model(model, meta);
+        fill.smooth = self.smooth;
+        Ok(fill)
+    }
+}
+
+impl FillMethod for AdaptFill {
+    fn name(&self) -> &'static str {
+        "adapt-to-take"
+    }
+
+    fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError> {
+        let adapted = self.adapt(take, progress)?;
+        adapted.fill(take, gaps, progress)
+    }
+}
