@@ -22,6 +22,9 @@ use std::path::{Path, PathBuf};
 use timeline::Timeline;
 use viewport::{GhostMode, Viewport};
 
+/// Per track (track, RMSE cm, samples) and per frame ([frame, mean error cm]).
+pub type TruthErrors = (Vec<(usize, f64, usize)>, Vec<[f64; 2]>);
+
 /// Which gaps a fill works on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Scope {
@@ -292,21 +295,21 @@ impl GaplessApp {
 
     /// Against the truth, over the simulated gaps: RMSE per track (cm) and the
     /// mean error per frame (cm), from the preview where there is one.
-    pub fn truth_errors(&self) -> Option<(Vec<(usize, f64, usize)>, Vec<[f64; 2]>)> {
+    pub fn truth_errors(&self) -> Option<TruthErrors> {
         let (take, truth) = (self.doc.take.as_ref()?, self.doc.truth.as_ref()?);
         let n = take.frames();
         let mut per_track = vec![(0.0, 0usize); take.tracks.len()];
         let mut per_frame = vec![(0.0, 0usize); n];
         for g in &self.doc.original_gaps {
-            for f in g.start..g.end() {
+            for (f, pf) in per_frame.iter_mut().enumerate().take(g.end()).skip(g.start) {
                 let t = &take.tracks[g.track];
                 let p = self.doc.preview_at(g.track, f).or_else(|| t.valid[f].then(|| t.positions[f]));
                 if let Some(p) = p {
                     let d = p.distance(truth.tracks[g.track].positions[f]);
                     per_track[g.track].0 += d * d;
                     per_track[g.track].1 += 1;
-                    per_frame[f].0 += d;
-                    per_frame[f].1 += 1;
+                    pf.0 += d;
+                    pf.1 += 1;
                 }
             }
         }

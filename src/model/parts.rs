@@ -140,8 +140,8 @@ pub fn derive_markers(names: &[String], mean: &[[f64; 3]], up: usize) -> (PartLa
     heights.sort_by(|a, b| a.total_cmp(b));
     let median = heights.get(n / 2).copied().unwrap_or(0.0);
     let mut groups: Vec<Vec<usize>> = vec![vec![]; 5];
-    for i in 0..n {
-        let upper = mean[i][up] >= median;
+    for (i, m) in mean.iter().enumerate() {
+        let upper = m[up] >= median;
         let k = match (side(i), upper) {
             (0, _) => 0,
             (1, true) => 1,
