@@ -140,6 +140,9 @@ enum Command {
         /// Evaluate on N takes spread evenly over the list (quicker runs)
         #[arg(long)]
         limit: Option<usize>,
+        /// A markdown file to put after the header (notes that go with the numbers)
+        #[arg(long)]
+        notes: Option<PathBuf>,
     },
     /// Benchmark the fills on a 2000-frame 31-joint take at 20 % missing, and the readers
     Bench {
@@ -243,8 +246,12 @@ fn run(cli: Cli) -> Result<(), CliError> {
             );
             Ok(())
         }
-        Some(Command::Eval { dir, protocol, methods, seed, held_out, max_frames, out, limit }) => {
-            eval_cmd(&dir, &protocol, &methods, seed, held_out, max_frames, out.as_deref(), limit)
+        Some(Command::Eval { dir, protocol, methods, seed, held_out, max_frames, out, limit, notes }) => {
+            let notes = match notes {
+                Some(p) => Some(std::fs::read_to_string(&p).map_err(|e| file_err(&p, e))?),
+                None => None,
+            };
+            eval_cmd(&dir, &protocol, &methods, seed, held_out, max_frames, out.as_deref(), limit, notes)
         }
         Some(Command::Bench { methods, repeats }) => bench_cmd(&methods, repeats),
         Some(Command::PlotLog { csv, output, title }) => {
@@ -442,6 +449,7 @@ fn eval_cmd(
     max_frames: usize,
     out: Option<&Path>,
     limit: Option<usize>,
+    notes: Option<String>,
 ) -> Result<(), CliError> {
     let protocols = crate::eval::protocols(protocol).map_err(|e| file_err(dir, e))?;
     let paths: Vec<PathBuf> = if held_out {
@@ -487,8 +495,19 @@ fn eval_cmd(
         frames,
         if held_out { ", held out of training" } else { "" }
     );
-    let mut header = header;
+    let mut header = format!("# Accuracy\n\n{header}");
+    if let Some(n) = notes {
+        header.push('\n');
+        header.push_str(&n);
+    }
     header.push_str(&method_notes(&names));
+    header.push_str(&format!(
+        "\nRegenerate: `gapless eval {} --protocol {protocol} --methods {methods} --seed {seed}{}{}{}`\n",
+        dir.display(),
+        if held_out { " --held-out" } else { "" },
+        limit.map_or(String::new(), |n| format!(" --limit {n}")),
+        if max_frames != 2000 { format!(" --max-frames {max_frames}") } else { String::new() },
+    ));
     let md = crate::eval::report(&rows, &names, &header);
     println!("{md}");
     if let Some(out) = out {
@@ -599,13 +618,17 @@ fn method_notes(names: &[String]) -> String {
                 match m {
                     Some(m) => format!(
                         "{what}; {} parameters, trained {} steps (batch {}, seed {}) in {:.0} min on this 2-core \
-                         machine, held-out loss {:.5}; gaps of up to 3 frames go to linear inside the method",
+                         machine; shipped weights from step {}, held-out loss {:.5}{}; gaps of up to 3 frames go to \
+                         linear inside the method",
                         m.parameters,
                         m.steps,
                         m.batch,
                         m.seed,
                         m.wall_time_s / 60.0,
-                        m.held_out_loss
+                        if m.best_step > 0 { m.best_step } else { m.steps },
+                        m.held_out_loss,
+                        m.interpolation_held_out_loss
+                            .map_or(String::new(), |l| format!(" (its input, linear interpolation, alone: {l:.5})"))
                     ),
                     None => what.to_string(),
                 }

@@ -44,7 +44,17 @@ pub struct Manifest {
     pub wall_time_s: f64,
     pub step_time_s: f64,
     pub train_loss: f64,
+    /// Held-out loss of the shipped weights (the best seen).
     pub held_out_loss: f64,
+    /// The step the shipped weights come from.
+    #[serde(default)]
+    pub best_step: usize,
+    /// Held-out loss at the last step.
+    #[serde(default)]
+    pub final_held_out_loss: f64,
+    /// Plus variant: the held-out loss of its input alone (linear interpolation).
+    #[serde(default)]
+    pub interpolation_held_out_loss: Option<f64>,
     pub parameters: usize,
     pub config: Config,
     pub canonical_rate: f64,
@@ -207,9 +217,13 @@ pub fn train(opts: &TrainOptions) -> Result<Manifest, String> {
         }
         Ok(s / held_batches.len() as f64)
     };
-    if cfg.variant == rgn_tpr::Variant::Plus && step == 0 {
-        eprintln!("held-out loss of the untrained plus network (= the interpolated input): {:.6}", held_loss(&model)?);
-    }
+    let interpolation_loss = if cfg.variant == rgn_tpr::Variant::Plus && step == 0 {
+        let l = held_loss(&model)?;
+        eprintln!("held-out loss of the untrained plus network (= the interpolated input): {l:.6}");
+        Some(l)
+    } else {
+        None
+    };
     // the metadata first, so checkpoints are usable while training runs
     let meta = super::ModelMeta {
         config: cfg.clone(),
@@ -241,6 +255,8 @@ pub fn train(opts: &TrainOptions) -> Result<Manifest, String> {
     let (mut avg, mut avg_rec, mut avg_bone, mut navg) = (0.0, 0.0, 0.0, 0.0);
     let mut last_train = f64::NAN;
     let mut last_held = f64::NAN;
+    // (step, held-out loss) of the weights written to `files.weights`
+    let mut best = (0usize, f64::INFINITY);
     let save = |varmap: &VarMap, step: usize, wall: f64| -> Result<(), String> {
         varmap.save(&files.checkpoint).map_err(e)?;
         std::fs::write(&files.checkpoint_state, serde_json::json!({"step": step, "wall_time_s": wall}).to_string())
@@ -280,8 +296,13 @@ pub fn train(opts: &TrainOptions) -> Result<Manifest, String> {
             .map_err(|e| e.to_string())?;
             bar.set_message(format!("loss {last_train:.5} held-out {last_held:.5}"));
             (avg, avg_rec, avg_bone, navg) = (0.0, 0.0, 0.0, 0.0);
-            if held.is_some() {
+            if let Some(h) = held {
                 save(&varmap, step, wall)?;
+                // the shipped weights are the best held-out ones so far
+                if h < best.1 {
+                    best = (step, h);
+                    varmap.save(&files.weights).map_err(e)?;
+                }
             }
         }
     }
@@ -294,7 +315,10 @@ pub fn train(opts: &TrainOptions) -> Result<Manifest, String> {
             super::plot::read_log(&files.log)?.iter().rev().find(|r| r.0 as usize <= step).map_or(f64::NAN, |r| r.1);
     }
     save(&varmap, step, wall)?;
-    varmap.save(&files.weights).map_err(e)?;
+    if last_held < best.1 || !files.weights.exists() {
+        best = (step, last_held);
+        varmap.save(&files.weights).map_err(e)?;
+    }
     let manifest = Manifest {
         data: vec!["CMU 01, 02".into(), "HDM05 bd, bk, dg".into()],
         train_takes: train_p.iter().map(|p| rel(&opts.data, p)).collect(),
@@ -305,7 +329,10 @@ pub fn train(opts: &TrainOptions) -> Result<Manifest, String> {
         wall_time_s: wall,
         step_time_s: if step > 0 { wall / step as f64 } else { 0.0 },
         train_loss: last_train,
-        held_out_loss: last_held,
+        held_out_loss: best.1,
+        best_step: best.0,
+        final_held_out_loss: last_held,
+        interpolation_held_out_loss: interpolation_loss,
         parameters: params,
         config: cfg.clone(),
         canonical_rate: CANONICAL_RATE,
