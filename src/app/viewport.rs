@@ -11,6 +11,7 @@ const OBSERVED: [u8; 4] = [120, 190, 255, 255];
 const PREVIEW: [u8; 4] = [255, 160, 40, 255];
 const ACCEPTED: [u8; 4] = [90, 220, 120, 255];
 const GHOST: [u8; 4] = [200, 200, 200, 110];
+const MISSING: [u8; 4] = [230, 70, 70, 200];
 const BONE: [u8; 4] = [230, 230, 230, 255];
 const SELECTED: [u8; 4] = [255, 255, 80, 255];
 
@@ -126,6 +127,9 @@ impl Viewport {
             if let Some((p, c)) = sh {
                 let (size, c) = if Some(i) == selected { (12.0, SELECTED) } else { (8.0, *c) };
                 s.primitives.push(Primitive::point(v(*p), size, c));
+            } else if let Some(p) = missing_marker(doc, i, frame) {
+                // a missing sample: where the samples either side of its gap point, in red
+                s.primitives.push(Primitive::point(v(p), 6.0, MISSING));
             }
         }
         s
@@ -193,6 +197,20 @@ impl Viewport {
             );
         }
         if resp.clicked() { nearest.map(|(i, _, _)| i) } else { None }
+    }
+}
+
+/// Where a missing sample is drawn: between the observed samples either side
+/// of its gap (O(gaps of the track), not O(frames)).
+fn missing_marker(doc: &Document, track: usize, frame: usize) -> Option<DVec3> {
+    let take = doc.take.as_ref()?;
+    let g = doc.gaps.iter().find(|g| g.track == track && frame >= g.start && frame < g.end())?;
+    let t = &take.tracks[track];
+    match (g.start.checked_sub(1), (g.end() < t.valid.len()).then_some(g.end())) {
+        (Some(a), Some(b)) => Some(t.positions[a].lerp(t.positions[b], (frame - a) as f64 / (b - a) as f64)),
+        (Some(a), None) => Some(t.positions[a]),
+        (None, Some(b)) => Some(t.positions[b]),
+        (None, None) => None,
     }
 }
 
