@@ -67,19 +67,16 @@ fn bundled_data() -> tempfile::TempDir {
     d
 }
 
+/// `gapless train --data DATA --out OUT ARGS…`
+fn train_cli(data: &std::path::Path, out: &std::path::Path, args: &[&str]) -> std::process::Output {
+    common::gapless().arg("train").arg("--data").arg(data).arg("--out").arg(out).args(args).output().unwrap()
+}
+
 #[test]
 fn tiny_training_learns_and_its_weights_fill_gaps() {
     let data = bundled_data();
     let out = data.path().join("model");
-    let o = common::gapless()
-        .arg("train")
-        .arg("--data")
-        .arg(data.path())
-        .arg("--out")
-        .arg(&out)
-        .args(["--tiny", "--steps", "250", "--batch", "8", "--seed", "3"])
-        .output()
-        .unwrap();
+    let o = train_cli(data.path(), &out, &["--tiny", "--steps", "250", "--batch", "8", "--seed", "3"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let log = std::fs::read_to_string(out.join("train_log.csv")).unwrap();
     let losses: Vec<f64> = log.lines().skip(1).map(|l| l.split(',').nth(2).unwrap().parse().unwrap()).collect();
@@ -90,15 +87,7 @@ fn tiny_training_learns_and_its_weights_fill_gaps() {
     assert_eq!(manifest["held_out_takes"].as_array().unwrap().len(), 1);
     assert_eq!(manifest["steps"], 250);
     // resume continues from the checkpoint
-    let o = common::gapless()
-        .arg("train")
-        .arg("--data")
-        .arg(data.path())
-        .arg("--out")
-        .arg(&out)
-        .args(["--tiny", "--steps", "300", "--batch", "8", "--resume"])
-        .output()
-        .unwrap();
+    let o = train_cli(data.path(), &out, &["--tiny", "--steps", "300", "--batch", "8", "--resume"]);
     assert!(o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("resuming from step 250"));
     // the trained model fills a corrupted take; observed samples stay
@@ -121,15 +110,7 @@ fn tiny_training_learns_and_its_weights_fill_gaps() {
 fn a_take_the_weights_do_not_fit_says_so() {
     let data = bundled_data();
     let out = data.path().join("model");
-    let o = common::gapless()
-        .arg("train")
-        .arg("--data")
-        .arg(data.path())
-        .arg("--out")
-        .arg(&out)
-        .args(["--tiny", "--steps", "5"])
-        .output()
-        .unwrap();
+    let o = train_cli(data.path(), &out, &["--tiny", "--steps", "5"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let fill = RgnTprFill::load(&out).unwrap();
     let c3d = read_take(&gapless::samples::c3d(), &ReadOptions::default()).unwrap();

@@ -107,7 +107,7 @@ fn refine(skel: &Skeleton, take: &Take, f: usize, row: &mut [f64], joints: &[usi
             for (a, row_m) in m.iter_mut().enumerate() {
                 row_m[a] += lambda * (jtj[a][a] + 1e-9);
             }
-            let step = solve_dense(m, jtr.clone());
+            let step = super::linalg::solve_dense(m, jtr.clone());
             let old: Vec<f64> = vars.iter().map(|&c| row[c]).collect();
             for (a, &c) in vars.iter().enumerate() {
                 row[c] += step[a].clamp(-30.0, 30.0);
@@ -130,35 +130,6 @@ fn refine(skel: &Skeleton, take: &Take, f: usize, row: &mut [f64], joints: &[usi
             break;
         }
     }
-}
-
-/// Gaussian elimination with partial pivoting (small dense systems).
-pub fn solve_dense(mut m: Vec<Vec<f64>>, mut g: Vec<f64>) -> Vec<f64> {
-    let n = g.len();
-    for c in 0..n {
-        let p = (c..n).max_by(|&a, &b| m[a][c].abs().total_cmp(&m[b][c].abs())).unwrap_or(c);
-        m.swap(c, p);
-        g.swap(c, p);
-        let d = m[c][c];
-        if d.abs() < 1e-300 {
-            continue;
-        }
-        for r in c + 1..n {
-            let f = m[r][c] / d;
-            if f != 0.0 {
-                for k in c..n {
-                    m[r][k] -= f * m[c][k];
-                }
-                g[r] -= f * g[c];
-            }
-        }
-    }
-    let mut x = vec![0.0; n];
-    for i in (0..n).rev() {
-        let s: f64 = (i + 1..n).map(|k| m[i][k] * x[k]).sum();
-        x[i] = if m[i][i].abs() > 1e-300 { (g[i] - s) / m[i][i] } else { 0.0 };
-    }
-    x
 }
 
 fn direct_points(skel: &Skeleton, row: &[f64], j: usize, tracks: &HashMap<TrackSource, usize>) -> Vec<(usize, DVec3)> {
@@ -219,58 +190,11 @@ pub fn align(pairs: &[(DVec3, DVec3)]) -> DQuat {
         [szx - sxz, sxy + syx, -sxx + syy - szz, syz + szy],
         [sxy - syx, szx + sxz, syz + szy, -sxx - syy + szz],
     ];
-    let v = largest_eigenvector(n);
+    let (_, vecs) = super::linalg::symmetric_eigen(n.iter().map(|r| r.to_vec()).collect());
+    let v = [vecs[0][0], vecs[1][0], vecs[2][0], vecs[3][0]];
     // Horn's vector is (w, x, y, z)
     let q = DQuat::from_xyzw(v[1], v[2], v[3], v[0]);
     if q.length() < 1e-12 { DQuat::IDENTITY } else { q.normalize() }
-}
-
-/// Jacobi eigenvalue iteration for a symmetric 4×4 matrix.
-fn largest_eigenvector(mut a: [[f64; 4]; 4]) -> [f64; 4] {
-    let mut v = [[0.0; 4]; 4];
-    for (i, row) in v.iter_mut().enumerate() {
-        row[i] = 1.0;
-    }
-    for _ in 0..60 {
-        let mut off = 0.0;
-        for i in 0..4 {
-            for k in i + 1..4 {
-                off += a[i][k] * a[i][k];
-            }
-        }
-        if off < 1e-24 {
-            break;
-        }
-        for p in 0..4 {
-            for q in p + 1..4 {
-                if a[p][q].abs() < 1e-300 {
-                    continue;
-                }
-                let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let t = if theta == 0.0 { 1.0 } else { t };
-                let c = 1.0 / (t * t + 1.0).sqrt();
-                let s = t * c;
-                for k in 0..4 {
-                    let (akp, akq) = (a[k][p], a[k][q]);
-                    a[k][p] = c * akp - s * akq;
-                    a[k][q] = s * akp + c * akq;
-                }
-                for k in 0..4 {
-                    let (apk, aqk) = (a[p][k], a[q][k]);
-                    a[p][k] = c * apk - s * aqk;
-                    a[q][k] = s * apk + c * aqk;
-                }
-                for row in v.iter_mut() {
-                    let (vkp, vkq) = (row[p], row[q]);
-                    row[p] = c * vkp - s * vkq;
-                    row[q] = s * vkp + c * vkq;
-                }
-            }
-        }
-    }
-    let best = (0..4).max_by(|&i, &k| a[i][i].total_cmp(&a[k][k])).unwrap_or(0);
-    [v[0][best], v[1][best], v[2][best], v[3][best]]
 }
 
 fn rotvec(q: DQuat) -> DVec3 {
@@ -328,7 +252,7 @@ pub fn channels_for_rotation(skel: &Skeleton, j: usize, target: DQuat, init: &[f
             m[a][a] += 1e-12;
             g[a] = -cols[a].dot(r);
         }
-        let step = solve_small(m, g, n);
+        let step = super::linalg::solve_dense((0..n).map(|a| m[a][..n].to_vec()).collect(), g[..n].to_vec());
         let mut changed = 0.0f64;
         for (a, &k) in rot.iter().enumerate() {
             vals[k] += step[a];
@@ -372,33 +296,6 @@ fn euler_guess(skel: &Skeleton, j: usize, local: DQuat) -> Option<[f64; 3]> {
         EulerConvention::FirstOutermost => e,
         EulerConvention::FirstInnermost => [e[2], e[1], e[0]],
     })
-}
-
-fn solve_small(mut m: [[f64; 3]; 3], mut g: [f64; 3], n: usize) -> [f64; 3] {
-    for c in 0..n {
-        let p = (c..n).max_by(|&a, &b| m[a][c].abs().total_cmp(&m[b][c].abs())).unwrap_or(c);
-        m.swap(c, p);
-        g.swap(c, p);
-        if m[c][c].abs() < 1e-300 {
-            continue;
-        }
-        for r in 0..n {
-            if r != c {
-                let f = m[r][c] / m[c][c];
-                for k in 0..n {
-                    m[r][k] -= f * m[c][k];
-                }
-                g[r] -= f * g[c];
-            }
-        }
-    }
-    let mut x = [0.0; 3];
-    for i in 0..n {
-        if m[i][i].abs() > 1e-300 {
-            x[i] = g[i] / m[i][i];
-        }
-    }
-    x
 }
 
 /// Does a joint's translation vary over the take (a moving root or hips)?

@@ -5,6 +5,7 @@ pub mod corrupt;
 pub mod detect;
 pub mod gaps;
 pub mod ik;
+pub mod linalg;
 pub mod skeleton;
 pub mod take;
 

@@ -16,6 +16,7 @@
 
 use super::interp::{Linear, linear_gap};
 use super::{FillError, FillMethod, FillResult, GapFill, Progress};
+use crate::domain::linalg::symmetric_eigen;
 use crate::domain::{Gap, Take, mask_gaps};
 use glam::DVec3;
 
@@ -35,54 +36,6 @@ impl Pca {
     pub fn seeded() -> Pca {
         Pca { seeded: true, ..Pca::r2() }
     }
-}
-
-/// Eigen-decomposition of a symmetric matrix by cyclic Jacobi rotations:
-/// (eigenvalues, eigenvectors as columns), sorted descending.
-pub fn symmetric_eigen(mut a: Vec<Vec<f64>>) -> (Vec<f64>, Vec<Vec<f64>>) {
-    let n = a.len();
-    let mut v = vec![vec![0.0; n]; n];
-    for i in 0..n {
-        v[i][i] = 1.0;
-    }
-    for _sweep in 0..50 {
-        let off: f64 = (0..n).flat_map(|i| (i + 1..n).map(move |k| (i, k))).map(|(i, k)| a[i][k] * a[i][k]).sum();
-        let diag: f64 = (0..n).map(|i| a[i][i] * a[i][i]).sum();
-        if off <= 1e-22 * diag.max(1e-300) {
-            break;
-        }
-        for p in 0..n {
-            for q in p + 1..n {
-                if a[p][q].abs() < 1e-300 {
-                    continue;
-                }
-                let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
-                let t = if theta == 0.0 { 1.0 } else { theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt()) };
-                let c = 1.0 / (t * t + 1.0).sqrt();
-                let s = t * c;
-                for k in 0..n {
-                    let (akp, akq) = (a[k][p], a[k][q]);
-                    a[k][p] = c * akp - s * akq;
-                    a[k][q] = s * akp + c * akq;
-                }
-                for k in 0..n {
-                    let (apk, aqk) = (a[p][k], a[q][k]);
-                    a[p][k] = c * apk - s * aqk;
-                    a[q][k] = s * apk + c * aqk;
-                }
-                for row in v.iter_mut() {
-                    let (vkp, vkq) = (row[p], row[q]);
-                    row[p] = c * vkp - s * vkq;
-                    row[q] = s * vkp + c * vkq;
-                }
-            }
-        }
-    }
-    let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&i, &k| a[k][k].total_cmp(&a[i][i]));
-    let vals = order.iter().map(|&i| a[i][i].max(0.0)).collect();
-    let vecs = (0..n).map(|r| order.iter().map(|&i| v[r][i]).collect()).collect();
-    (vals, vecs)
 }
 
 impl Pca {
