@@ -284,3 +284,19 @@ fn delete_range_is_one_undoable_edit_and_compare_shows_errors() {
     h.get_by_label("error over time").click();
     h.run_steps(2);
 }
+
+#[test]
+fn keys_run_the_fill_and_accept_it() {
+    let path = gapless::samples::c3d();
+    let take = read_take(&path, &ReadOptions::default()).unwrap();
+    let mut h = harness(GaplessApp::new(Some(take), Some(path)));
+    h.run_steps(1);
+    h.key_press(egui::Key::F);
+    h.step();
+    wait_for_fill(&mut h);
+    assert!(!h.state().doc.preview.is_empty());
+    h.key_press(egui::Key::A);
+    h.run_steps(1);
+    assert!(h.state().doc.preview.is_empty());
+    assert_eq!(h.state().doc.gaps.len(), 34, "the 4 interior gaps were accepted");
+}

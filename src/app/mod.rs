@@ -401,6 +401,34 @@ impl GaplessApp {
         if n && let Some(g) = self.gap_list.step(&self.doc, !shift) {
             self.jump_to(g);
         }
+        let (f, a, r, home) = ctx
+            .input(|i| (i.key_pressed(Key::F), i.key_pressed(Key::A), i.key_pressed(Key::R), i.key_pressed(Key::Home)));
+        if f {
+            self.start_fill(ctx);
+        }
+        if a {
+            self.accept(false);
+        }
+        if r {
+            self.reject(false);
+        }
+        if home {
+            self.viewport.frame_take(&self.doc);
+        }
+        let open = KeyboardShortcut::new(Modifiers::COMMAND, Key::O);
+        let save = KeyboardShortcut::new(Modifiers::COMMAND, Key::S);
+        if ctx.input_mut(|i| i.consume_shortcut(&open))
+            && let Some(p) = rfd::FileDialog::new()
+                .add_filter("mocap", &["c3d", "trc", "bvh", "amc", session::EXTENSION])
+                .pick_file()
+        {
+            self.open(&p);
+        }
+        if ctx.input_mut(|i| i.consume_shortcut(&save))
+            && let Some(p) = rfd::FileDialog::new().add_filter("Gapless session", &[session::EXTENSION]).save_file()
+        {
+            self.save_session(&p);
+        }
     }
 
     fn menu_ui(&mut self, ui: &mut egui::Ui) {
