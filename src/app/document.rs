@@ -130,10 +130,6 @@ impl Document {
         !self.redo.is_empty()
     }
 
-    pub fn history_len(&self) -> usize {
-        self.undo.len()
-    }
-
     fn write(&mut self, changes: &[Change], after: bool) {
         let Some(take) = self.take.as_mut() else { return };
         for c in changes {

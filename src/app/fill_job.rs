@@ -60,9 +60,4 @@ impl FillJob {
             Err(TryRecvError::Disconnected) => JobState::Done(Err(FillError::Failed("fill thread stopped".into()))),
         }
     }
-
-    /// Block until done (tests and the CLI).
-    pub fn wait(self) -> Result<FillResult, FillError> {
-        self.rx.recv().unwrap_or_else(|_| Err(FillError::Failed("fill thread stopped".into())))
-    }
 }

@@ -5,7 +5,7 @@
 //! written back is bit-for-bit what was read); `unit_mm` converts FK output to
 //! millimetres.
 
-use glam::{DMat3, DQuat, DVec3};
+use glam::{DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -321,19 +321,6 @@ impl Skeleton {
     }
 }
 
-/// Rotation for a list of Euler angles (degrees) about `axes` in a convention.
-pub fn euler_to_quat(axes: &[Channel], degrees: &[f64], convention: EulerConvention) -> DQuat {
-    let mut r = DQuat::IDENTITY;
-    for (c, v) in axes.iter().zip(degrees) {
-        let q = DQuat::from_axis_angle(c.axis(), v.to_radians());
-        r = match convention {
-            EulerConvention::FirstOutermost => r * q,
-            EulerConvention::FirstInnermost => q * r,
-        };
-    }
-    r
-}
-
 /// Rotation matrix from an ASF `axis a b c XYZ` (first letter applied first).
 pub fn asf_axis(angles_deg: DVec3, order: &str) -> DQuat {
     let mut q = DQuat::IDENTITY;
@@ -351,9 +338,4 @@ pub fn asf_axis(angles_deg: DVec3, order: &str) -> DQuat {
 /// Bone lengths between each track and its parent track at a frame (mm).
 pub fn bone_lengths(positions: &[DVec3], parents: &[Option<usize>]) -> Vec<f64> {
     parents.iter().enumerate().filter_map(|(t, p)| p.map(|p| positions[t].distance(positions[p]))).collect()
-}
-
-/// Matrix form, for writers that need it.
-pub fn quat_to_mat(q: DQuat) -> DMat3 {
-    DMat3::from_quat(q)
 }
