@@ -219,7 +219,8 @@ pub fn train(opts: &TrainOptions) -> Result<Manifest, String> {
     };
     let interpolation_loss = if cfg.variant == rgn_tpr::Variant::Plus {
         // an untrained plus network returns its input: the interpolation's loss
-        let fresh = RgnTpr::load(VarBuilder::from_varmap(&VarMap::new(), DType::F32, &dev), &cfg, &layout).map_err(e)?;
+        let fresh =
+            RgnTpr::load(VarBuilder::from_varmap(&VarMap::new(), DType::F32, &dev), &cfg, &layout).map_err(e)?;
         let l = held_loss(&fresh)?;
         eprintln!("held-out loss of the untrained plus network (= the interpolated input): {l:.6}");
         Some(l)
