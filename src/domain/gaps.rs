@@ -24,6 +24,15 @@ impl Gap {
 }
 
 /// Maximal runs of `false` in one validity mask.
+///
+/// ```
+/// use gapless::domain::{Gap, mask_gaps};
+/// let valid = [true, false, false, true, false];
+/// assert_eq!(
+///     mask_gaps(7, &valid),
+///     vec![Gap { track: 7, start: 1, len: 2 }, Gap { track: 7, start: 4, len: 1 }]
+/// );
+/// ```
 pub fn mask_gaps(track: usize, valid: &[bool]) -> Vec<Gap> {
     let mut out = Vec::new();
     let mut f = 0;
