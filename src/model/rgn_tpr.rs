@@ -3,9 +3,10 @@
 //!
 //! Shapes: B windows, T frames, J joints, K = 5 parts padded to P joints.
 //! Choices the paper leaves open, made here: sinusoidal temporal position
-//! encoding; the ReLU edge products are scaled by 1/√dim (without it they
-//! grow with the embedding and training diverges); layer norm and softmax in
-//! composite form, because candle's fused versions return no gradient.
+//! encoding; the ReLU edge products are scaled by 1/√dim, as attention
+//! scores are, to keep them from growing with the embedding width (a choice,
+//! not the paper's, and not ablated); layer norm and softmax in composite
+//! form, because candle's fused versions return no gradient.
 
 use candle_core::{D, DType, Device, Module, Result, Tensor};
 use candle_nn::{Linear, VarBuilder, linear};
