@@ -26,16 +26,26 @@ fn the_editor_window_draws_the_skeleton() {
         );
         return;
     }
-    let display = format!(":{}", 50 + std::process::id() % 200);
-    let _xvfb = Guard(
-        Command::new("Xvfb")
+    // a free display: Xvfb exits at once when the number is taken
+    let mut server = None;
+    for k in 0..8 {
+        let display = format!(":{}", 50 + (std::process::id() + 37 * k) % 400);
+        let mut child = Command::new("Xvfb")
             .args([display.as_str(), "-screen", "0", "1400x900x24", "-nolisten", "tcp"])
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .spawn()
-            .unwrap(),
-    );
-    std::thread::sleep(Duration::from_secs(2));
+            .unwrap();
+        std::thread::sleep(Duration::from_secs(2));
+        if child.try_wait().unwrap().is_none() {
+            server = Some((display, Guard(child)));
+            break;
+        }
+    }
+    let Some((display, _xvfb)) = server else {
+        println!("SKIPPED the_editor_window_draws_the_skeleton: Xvfb would not start on any display");
+        return;
+    };
     let runtime = tempfile::tempdir().unwrap();
     let _app = Guard(
         Command::new(env!("CARGO_BIN_EXE_gapless"))
