@@ -94,12 +94,11 @@ pub fn score(method: &dyn FillMethod, corrupted: &Take, truth: &Take, removed: &
             }
         }
         let was_removed = |t: usize, f: usize| !corrupted.tracks[t].valid[f] && truth.tracks[t].valid[f];
+        let bones: Vec<(usize, usize)> = parents.iter().enumerate().filter_map(|(c, p)| p.map(|p| (c, p))).collect();
         for f in (0..truth.frames()).filter(|&f| touched[f]) {
             let pf: Vec<_> = filled.tracks.iter().map(|t| t.positions[f]).collect();
             let pt: Vec<_> = truth.tracks.iter().map(|t| t.positions[f]).collect();
             let (lf, lt) = (bone_lengths(&pf, &parents), bone_lengths(&pt, &parents));
-            let bones: Vec<(usize, usize)> =
-                parents.iter().enumerate().filter_map(|(c, p)| p.map(|p| (c, p))).collect();
             for (k, (c, p)) in bones.iter().enumerate() {
                 if was_removed(*c, f) || was_removed(*p, f) {
                     s.bone_sum += (lf[k] - lt[k]).abs();

@@ -13,6 +13,12 @@ fn harness(app: GaplessApp) -> Harness<'static, GaplessApp> {
     Harness::builder().with_size([1400.0, 900.0]).build_ui_state(|ui, app: &mut GaplessApp| app.show(ui), app)
 }
 
+/// The editor on a bundled sample, as `gapless edit FILE` opens it.
+fn open(path: &std::path::Path) -> Harness<'static, GaplessApp> {
+    let take = read_take(path, &ReadOptions::default()).unwrap();
+    harness(GaplessApp::new(Some(take), Some(path.to_path_buf())))
+}
+
 fn wait_for_fill(h: &mut Harness<'_, GaplessApp>) {
     for _ in 0..500 {
         h.step();
@@ -83,8 +89,7 @@ fn open_select_fill_preview_accept_undo_redo_export() {
 #[test]
 fn next_gap_key_walks_the_list() {
     let path = gapless::samples::c3d();
-    let take = read_take(&path, &ReadOptions::default()).unwrap();
-    let mut h = harness(GaplessApp::new(Some(take), Some(path)));
+    let mut h = open(&path);
     h.run_steps(2);
     let rows = h.state().gap_list.rows(&h.state().doc);
     h.key_press(egui::Key::N);
@@ -124,8 +129,7 @@ fn compare_mode_simulates_gaps_and_scores_the_fill() {
 #[test]
 fn a_broken_file_keeps_the_current_take() {
     let path = gapless::samples::c3d();
-    let take = read_take(&path, &ReadOptions::default()).unwrap();
-    let mut h = harness(GaplessApp::new(Some(take), Some(path.clone())));
+    let mut h = open(&path);
     h.run_steps(1);
     let d = tempfile::tempdir().unwrap();
     let bad = d.path().join("bad.c3d");
@@ -142,8 +146,7 @@ fn a_broken_file_keeps_the_current_take() {
 #[test]
 fn a_session_file_keeps_previews_and_history() {
     let path = gapless::samples::c3d();
-    let take = read_take(&path, &ReadOptions::default()).unwrap();
-    let mut h = harness(GaplessApp::new(Some(take), Some(path.clone())));
+    let mut h = open(&path);
     h.run_steps(1);
     h.get_by_label("Run fill").click();
     h.step();
@@ -222,8 +225,7 @@ fn bad_data_is_found_marked_and_refilled() {
 #[test]
 fn closing_with_unsaved_work_asks() {
     let path = gapless::samples::c3d();
-    let take = read_take(&path, &ReadOptions::default()).unwrap();
-    let mut h = harness(GaplessApp::new(Some(take), Some(path)));
+    let mut h = open(&path);
     h.run_steps(1);
     let t = h.state().doc.gaps[0].track;
     assert!(h.state_mut().doc.mark_missing(t, 300, 5));
@@ -239,8 +241,7 @@ fn closing_with_unsaved_work_asks() {
 #[test]
 fn exporting_bvh_from_the_editor_solves_the_skeleton_and_reports() {
     let path = gapless::samples::cmu_amc();
-    let take = read_take(&path, &ReadOptions::default()).unwrap();
-    let mut h = harness(GaplessApp::new(Some(take), Some(path)));
+    let mut h = open(&path);
     h.run_steps(1);
     h.state_mut().protocol = "random:10".into();
     h.get_by_label("Simulate gaps").click();
@@ -262,8 +263,7 @@ fn exporting_bvh_from_the_editor_solves_the_skeleton_and_reports() {
 #[test]
 fn delete_range_is_one_undoable_edit_and_compare_shows_errors() {
     let path = gapless::samples::cmu_amc();
-    let take = read_take(&path, &ReadOptions::default()).unwrap();
-    let mut h = harness(GaplessApp::new(Some(take), Some(path)));
+    let mut h = open(&path);
     h.run_steps(1);
     assert!(h.state_mut().delete_range(100, 10));
     h.run_steps(1);
@@ -288,8 +288,7 @@ fn delete_range_is_one_undoable_edit_and_compare_shows_errors() {
 #[test]
 fn keys_run_the_fill_and_accept_it() {
     let path = gapless::samples::c3d();
-    let take = read_take(&path, &ReadOptions::default()).unwrap();
-    let mut h = harness(GaplessApp::new(Some(take), Some(path)));
+    let mut h = open(&path);
     h.run_steps(1);
     h.key_press(egui::Key::F);
     h.step();

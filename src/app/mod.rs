@@ -61,6 +61,8 @@ pub struct GaplessApp {
     pub recovery_offer: Option<PathBuf>,
     confirm_close: bool,
     allow_close: bool,
+    /// Comparison against the truth, for the document version it was computed on.
+    truth_cache: Option<(u64, Option<((f64, usize), TruthErrors)>)>,
 }
 
 impl GaplessApp {
@@ -87,6 +89,7 @@ impl GaplessApp {
             recovery_offer: None,
             confirm_close: false,
             allow_close: false,
+            truth_cache: None,
         };
         if let Some(t) = take {
             app.set_take(t, path);
@@ -276,21 +279,10 @@ impl GaplessApp {
 
     /// Error of the current take against the truth over the simulated gaps (cm).
     pub fn truth_rmse_cm(&self) -> Option<(f64, usize)> {
-        let (take, truth) = (self.doc.take.as_ref()?, self.doc.truth.as_ref()?);
-        let (mut se, mut n) = (0.0, 0);
-        for g in &self.doc.original_gaps {
-            for f in g.start..g.end() {
-                let p = self.doc.preview_at(g.track, f).or_else(|| {
-                    let t = &take.tracks[g.track];
-                    t.valid[f].then(|| t.positions[f])
-                });
-                if let Some(p) = p {
-                    se += p.distance_squared(truth.tracks[g.track].positions[f]);
-                    n += 1;
-                }
-            }
-        }
-        (n > 0).then(|| ((se / n as f64).sqrt() / 10.0, n))
+        let (tracks, _) = self.truth_errors()?;
+        let n: usize = tracks.iter().map(|t| t.2).sum();
+        let se: f64 = tracks.iter().map(|(_, e, c)| e * e * *c as f64).sum();
+        (n > 0).then(|| ((se / n as f64).sqrt(), n))
     }
 
     /// Against the truth, over the simulated gaps: RMSE per track (cm) and the
@@ -337,8 +329,7 @@ impl GaplessApp {
     /// Export the take (accepted fills only) to `path`, never over the input.
     pub fn export(&mut self, path: &Path) -> bool {
         let Some(take) = self.doc.take.as_ref() else { return false };
-        let same = |a: &Path| a.canonicalize().ok().zip(path.canonicalize().ok()).is_some_and(|(x, y)| x == y);
-        if self.path.as_deref().is_some_and(|p| p == path || same(p)) {
+        if self.path.as_deref().is_some_and(|p| io::same_file(p, path)) {
             self.error = Some(format!("{}: is the opened input; choose another name", path.display()));
             return false;
         }
@@ -599,28 +590,26 @@ impl GaplessApp {
         if ui.button("Simulate gaps").clicked() {
             self.simulate_gaps();
         }
-        if let Some((rmse, n)) = self.truth_rmse_cm() {
+        // the comparison walks every simulated-gap sample: once per change, not per frame
+        if self.truth_cache.as_ref().is_none_or(|(v, _)| *v != self.doc.version) {
+            self.truth_cache = Some((self.doc.version, self.truth_rmse_cm().zip(self.truth_errors())));
+        }
+        if let Some((_, Some(((rmse, n), (tracks, frames))))) = &self.truth_cache {
             ui.label(format!("RMSE vs truth: {rmse:.2} cm over {n} filled samples"));
-            if let Some((tracks, frames)) = self.truth_errors() {
-                let names: Vec<String> = self
-                    .doc
-                    .take
-                    .as_ref()
-                    .map(|t| t.tracks.iter().map(|x| x.name.clone()).collect())
-                    .unwrap_or_default();
-                egui::CollapsingHeader::new("error per track").show(ui, |ui| {
-                    egui::ScrollArea::vertical().id_salt("track errors").max_height(120.0).show(ui, |ui| {
-                        for (t, e, c) in &tracks {
-                            ui.monospace(format!("{:<12} {e:6.2} cm  ({c} samples)", names[*t]));
-                        }
-                    });
+            let take = self.doc.take.as_ref();
+            let name = |t: usize| take.map_or("?", |tk| tk.tracks[t].name.as_str());
+            egui::CollapsingHeader::new("error per track").show(ui, |ui| {
+                egui::ScrollArea::vertical().id_salt("track errors").max_height(120.0).show(ui, |ui| {
+                    for (t, e, c) in tracks {
+                        ui.monospace(format!("{:<12} {e:6.2} cm  ({c} samples)", name(*t)));
+                    }
                 });
-                egui::CollapsingHeader::new("error over time").show(ui, |ui| {
-                    egui_plot::Plot::new("error over time").height(100.0).allow_scroll(false).show(ui, |p| {
-                        p.line(egui_plot::Line::new("mean error (cm)", egui_plot::PlotPoints::from(frames)));
-                    });
+            });
+            egui::CollapsingHeader::new("error over time").show(ui, |ui| {
+                egui_plot::Plot::new("error over time").height(100.0).allow_scroll(false).show(ui, |p| {
+                    p.line(egui_plot::Line::new("mean error (cm)", egui_plot::PlotPoints::from(frames.clone())));
                 });
-            }
+            });
         }
     }
 

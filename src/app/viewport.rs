@@ -117,8 +117,7 @@ impl Viewport {
         }
         if let Some(parents) = &parents {
             for (i, p) in parents.iter().enumerate() {
-                if let (Some(p), Some((a, _)), Some(Some((b, _)))) = (p, shown[i], p.map(|p| shown[p])) {
-                    let _ = p;
+                if let (Some((a, _)), Some(Some((b, _)))) = (shown[i], p.map(|p| shown[p])) {
                     s.primitives.push(Primitive::line(v(a), v(b), 2.5, BONE));
                 }
             }

@@ -284,11 +284,7 @@ fn write(path: &Path, take: &Take) -> Result<(), CliError> {
 
 /// Refuse to overwrite the input unless asked.
 fn check_output(input: &Path, output: &Path, in_place: bool) -> Result<(), CliError> {
-    let same = match (input.canonicalize(), output.canonicalize()) {
-        (Ok(a), Ok(b)) => a == b,
-        _ => input == output,
-    };
-    if same && !in_place {
+    if io::same_file(input, output) && !in_place {
         return Err(file_err(output, "is the input file; pass --in-place to overwrite it"));
     }
     Ok(())

@@ -138,6 +138,14 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> IoResult<()> {
     Ok(())
 }
 
+/// Do two paths name the same file (after resolving links and `..`)?
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => a == b,
+    }
+}
+
 /// Run a third-party parser, turning a panic inside it into an error.
 pub(crate) fn no_panic<T>(path: &Path, what: &str, f: impl FnOnce() -> T) -> IoResult<T> {
     let hook = std::panic::take_hook();
