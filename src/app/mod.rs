@@ -25,6 +25,9 @@ use viewport::{GhostMode, Viewport};
 /// Per track (track, RMSE cm, samples) and per frame ([frame, mean error cm]).
 pub type TruthErrors = (Vec<(usize, f64, usize)>, Vec<[f64; 2]>);
 
+/// Overall (RMSE cm, samples) and the per-track/per-frame errors.
+type TruthSummary = ((f64, usize), TruthErrors);
+
 /// Which gaps a fill works on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Scope {
@@ -62,7 +65,7 @@ pub struct GaplessApp {
     confirm_close: bool,
     allow_close: bool,
     /// Comparison against the truth, for the document version it was computed on.
-    truth_cache: Option<(u64, Option<((f64, usize), TruthErrors)>)>,
+    truth_cache: Option<(u64, Option<TruthSummary>)>,
 }
 
 impl GaplessApp {
