@@ -132,8 +132,13 @@ fn refine(skel: &Skeleton, take: &Take, f: usize, row: &mut [f64], joints: &[usi
     }
 }
 
-fn direct_points(skel: &Skeleton, row: &[f64], j: usize, tracks: &HashMap<TrackSource, usize>) -> Vec<(usize, DVec3)> {
-    let offs = skel.channel_offsets();
+fn direct_points(
+    skel: &Skeleton,
+    offs: &[usize],
+    row: &[f64],
+    j: usize,
+    tracks: &HashMap<TrackSource, usize>,
+) -> Vec<(usize, DVec3)> {
     let mut out = Vec::new();
     let unit = skel.unit_mm;
     if let (Some(e), Some(&t)) = (skel.joints[j].end_site, tracks.get(&TrackSource::EndSite(j))) {
@@ -299,8 +304,8 @@ fn euler_guess(skel: &Skeleton, j: usize, local: DQuat) -> Option<[f64; 3]> {
 }
 
 /// Does a joint's translation vary over the take (a moving root or hips)?
-fn translation_varies(skel: &Skeleton, j: usize) -> bool {
-    let off = skel.channel_offsets()[j];
+fn translation_varies(skel: &Skeleton, offs: &[usize], j: usize) -> bool {
+    let off = offs[j];
     let joint = &skel.joints[j];
     (0..joint.channels.len()).filter(|&k| !joint.channels[k].is_rotation()).any(|k| {
         let first = skel.motion.first().map(|r| r[off + k]);
@@ -334,7 +339,7 @@ pub fn sync_skeleton(take: &mut Take) -> Result<Option<IkReport>, String> {
     let skel = take.skeleton.as_ref().ok_or("no skeleton")?;
     let tracks: HashMap<TrackSource, usize> = skel.track_sources.iter().enumerate().map(|(i, s)| (*s, i)).collect();
     let offs = skel.channel_offsets();
-    let varies: Vec<bool> = (0..skel.joints.len()).map(|j| translation_varies(skel, j)).collect();
+    let varies: Vec<bool> = (0..skel.joints.len()).map(|j| translation_varies(skel, &offs, j)).collect();
     let n = skel.motion.len();
     // nearest untouched frames before and after each frame
     let (mut prev_ok, mut next_ok) = (vec![None; n], vec![None; n]);
@@ -407,7 +412,7 @@ pub fn sync_skeleton(take: &mut Take) -> Result<Option<IkReport>, String> {
             }
             let pj = pp + gp * skel.local_translation(j, &row[range.clone()]) * skel.unit_mm;
             let l_orig = skel.local_rotation(j, &orig[range.clone()]);
-            let pts: Vec<(DVec3, DVec3)> = direct_points(skel, orig, j, &tracks)
+            let pts: Vec<(DVec3, DVec3)> = direct_points(skel, &offs, orig, j, &tracks)
                 .into_iter()
                 .filter(|(t, _)| take.tracks[*t].valid[f])
                 .map(|(t, o)| (o, take.tracks[t].positions[f] - pj))
