@@ -140,7 +140,17 @@ fn the_plus_network_can_fit_a_fixed_batch_better_than_interpolation() {
     let (mut xs, mut ms, mut ts) = (vec![], vec![], vec![]);
     let b = 4;
     for i in 0..b {
-        let s = data::sample(&mut rng, &clip, i * 15, cfg.window, Some(&mirror), &[], false, cfg.variant);
+        let s = data::sample(
+            &mut rng,
+            &clip,
+            i * 15,
+            cfg.window,
+            Some(&mirror),
+            &[],
+            false,
+            cfg.interpolated_input(),
+            cfg.normalisation,
+        );
         xs.extend(s.x);
         ms.extend(s.m);
         ts.extend(s.truth);
@@ -189,4 +199,35 @@ fn adapt_to_take_fits_a_marker_set_the_weights_do_not_cover() {
     let gaps = gapless::fill::select_gaps(&short, &Default::default());
     let e = gapless::fill::fill_quiet(&adapt, &short, &gaps).unwrap_err();
     assert!(e.to_string().contains("fewer than one"), "{e}");
+}
+
+#[test]
+fn windows_are_centred_on_the_root_trajectory_interpolated_where_the_root_is_missing() {
+    use gapless::model::data;
+    use gapless::model::rgn_tpr::Normalisation;
+    // 2 joints, 5 frames: the root walks along x, joint 1 sits 1 m above it
+    let (t, j) = (5, 2);
+    let x: Vec<[f32; 3]> = (0..t).flat_map(|f| [[f as f32, 0.0, 0.0], [f as f32, 1.0, 0.0]]).collect();
+    let mut m = vec![1f32; t * j];
+    // the root is missing on frames 1..=3 and its samples there are garbage
+    let mut xg = x.clone();
+    for f in 1..=3 {
+        m[f * j] = 0.0;
+        xg[f * j] = [99.0, 99.0, 99.0];
+    }
+    let r = data::reference(&xg, &m, t, j, Normalisation::RootTrajectory);
+    for (f, p) in r.iter().enumerate() {
+        assert!((p[0] - f as f32).abs() < 1e-6 && p[1].abs() < 1e-6, "frame {f}: {p:?}");
+    }
+    // missing root at the window's start: held at its first observed sample
+    m[0] = 0.0;
+    let r = data::reference(&xg, &m, t, j, Normalisation::RootTrajectory);
+    assert_eq!(r[0], [4.0, 0.0, 0.0]);
+    // no root at all in the window: the mean of the observed samples
+    m[4 * j] = 0.0;
+    let r = data::reference(&xg, &m, t, j, Normalisation::RootTrajectory);
+    assert_eq!(r[2], [2.0, 1.0, 0.0]);
+    // the first shipped weights' normalisation: one point per window
+    let r = data::reference(&x, &vec![1.0; t * j], t, j, Normalisation::WindowMean);
+    assert!(r.iter().all(|p| *p == [2.0, 0.5, 0.0]));
 }

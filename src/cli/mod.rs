@@ -113,6 +113,15 @@ enum Command {
         /// Continue from the checkpoint in OUT
         #[arg(long)]
         resume: bool,
+        /// Ablation: the paper's network with change (1) alone (no l2-normalisation in eq 3.5)
+        #[arg(long)]
+        no_l2_norm: bool,
+        /// Ablation: the paper's network with change (2) alone (interpolated input, predicted correction)
+        #[arg(long)]
+        interpolated_input: bool,
+        /// Ablation: centre each window on its mean instead of removing the root trajectory
+        #[arg(long)]
+        window_mean: bool,
         /// Read at most this many training takes (quick runs)
         #[arg(long)]
         limit_takes: Option<usize>,
@@ -216,7 +225,22 @@ fn run(cli: Cli) -> Result<(), CliError> {
             println!("wrote {}", output.display());
             Ok(())
         }
-        Some(Command::Train { data, out, minutes, steps, batch, seed, lr, tiny, plus, resume, limit_takes }) => {
+        Some(Command::Train {
+            data,
+            out,
+            minutes,
+            steps,
+            batch,
+            seed,
+            lr,
+            tiny,
+            plus,
+            resume,
+            no_l2_norm,
+            interpolated_input,
+            window_mean,
+            limit_takes,
+        }) => {
             let opts = crate::model::train::TrainOptions {
                 data: data.clone(),
                 out: out.clone(),
@@ -232,6 +256,9 @@ fn run(cli: Cli) -> Result<(), CliError> {
                 },
                 resume,
                 lr,
+                l2_normalise: no_l2_norm.then_some(false),
+                interpolated_input: interpolated_input.then_some(true),
+                window_mean,
                 limit_takes,
             };
             let m = crate::model::train::train(&opts).map_err(|e| file_err(&data, e))?;
@@ -529,6 +556,36 @@ fn bench_take(frames: usize) -> Result<Take, CliError> {
     Ok(t)
 }
 
+/// The network alone, as `tools/torch_rgn_tpr_bench.py` times it in PyTorch.
+fn network_bench(repeats: usize) -> Result<(), CliError> {
+    use crate::model::bench;
+    use crate::model::rgn_tpr::Variant;
+    let dir = crate::model::shipped_dir();
+    let files = crate::model::ModelFiles::in_dir(&dir);
+    let meta: crate::model::ModelMeta = std::fs::read_to_string(&files.meta)
+        .map_err(|e| file_err(&files.meta, e))
+        .and_then(|s| serde_json::from_str(&s).map_err(|e| file_err(&files.meta, e)))?;
+    let threads = std::env::var("CANDLE_NUM_THREADS").unwrap_or_else(|_| "all cores".into());
+    println!(
+        "network benchmark (candle, {threads} threads, fresh weights, T={}): forward = {} windows in batches of {}, \
+         step = batch {} forward + loss + backward + AdamW",
+        meta.config.window,
+        bench::TAKE_WINDOWS,
+        bench::FILL_BATCH,
+        bench::TRAIN_BATCH
+    );
+    for (name, v) in [("rgn-tpr", Variant::Paper), ("rgn-tpr-plus", Variant::Plus)] {
+        let t = bench::time_network(&meta, v, repeats).map_err(|e| CliError(e.to_string()))?;
+        println!(
+            "{name:<12} {:>8} params  forward {:>8.1} ms  step {:>8.1} ms",
+            t.parameters,
+            t.take_forward_s * 1e3,
+            t.train_step_s * 1e3
+        );
+    }
+    Ok(())
+}
+
 fn bench_cmd(methods: &str, repeats: usize) -> Result<(), CliError> {
     use std::time::Instant;
     let truth = bench_take(2000)?;
@@ -564,6 +621,7 @@ fn bench_cmd(methods: &str, repeats: usize) -> Result<(), CliError> {
             s / base
         );
     }
+    network_bench(repeats)?;
     println!("reader benchmark: best of {repeats}");
     for p in [crate::samples::c3d(), crate::samples::cmu_amc()] {
         let bytes = std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0) as f64;

@@ -107,6 +107,9 @@ pub fn apply(take: &mut Take, result: &FillResult) {
 /// The fills by name, as the CLI and the editor list them. `rgn-tpr` loads
 /// the shipped weights, which can fail (missing or corrupt file).
 pub fn method_by_name(name: &str) -> Result<Box<dyn FillMethod>, String> {
+    if let Some(dir) = model_dir_of(name) {
+        return Ok(Box::new(crate::model::fill::RgnTprFill::load(std::path::Path::new(dir))?));
+    }
     match name {
         "linear" => Ok(Box::new(interp::Linear)),
         "spline" => Ok(Box::new(interp::Spline::default())),
@@ -117,7 +120,10 @@ pub fn method_by_name(name: &str) -> Result<Box<dyn FillMethod>, String> {
         "rgn-tpr" => Ok(Box::new(crate::model::fill::RgnTprFill::load(&crate::model::shipped_dir())?)),
         "rgn-tpr-plus" => Ok(Box::new(crate::model::fill::RgnTprFill::load(&crate::model::shipped_plus_dir())?)),
         "adapt-to-take" => Ok(Box::new(crate::model::adapt::AdaptFill::default())),
-        _ => Err(format!("unknown method '{name}': choose one of {}", METHOD_NAMES.join(", "))),
+        _ => Err(format!(
+            "unknown method '{name}': choose one of {}, or rgn-tpr@DIR (a model folder from `gapless train`)",
+            METHOD_NAMES.join(", ")
+        )),
     }
 }
 
@@ -125,6 +131,7 @@ pub fn method_by_name(name: &str) -> Result<Box<dyn FillMethod>, String> {
 /// learned fills take; the classical ones ignore it.
 pub fn method_with_smoothing(name: &str, smooth: usize) -> Result<Box<dyn FillMethod>, String> {
     let dir = match name {
+        _ if model_dir_of(name).is_some() => model_dir_of(name).map(std::path::PathBuf::from).unwrap_or_default(),
         "rgn-tpr" => crate::model::shipped_dir(),
         "rgn-tpr-plus" => crate::model::shipped_plus_dir(),
         "adapt-to-take" => {
@@ -135,6 +142,11 @@ pub fn method_with_smoothing(name: &str, smooth: usize) -> Result<Box<dyn FillMe
     let mut m = crate::model::fill::RgnTprFill::load(&dir)?;
     m.smooth = smooth;
     Ok(Box::new(m))
+}
+
+/// `rgn-tpr@DIR`: a network trained into DIR (ablations, your own training).
+fn model_dir_of(name: &str) -> Option<&str> {
+    name.strip_prefix("rgn-tpr@").filter(|d| !d.is_empty())
 }
 
 pub const METHOD_NAMES: [&str; 9] =

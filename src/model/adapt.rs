@@ -6,7 +6,7 @@
 //! and heights ([`super::parts::derive_markers`]). Where the take has the
 //! shipped model's layout, adaptation starts from the shipped weights.
 
-use super::data::{self, centre, model_input, stride};
+use super::data::{self, model_input, reference, stride};
 use super::fill::RgnTprFill;
 use super::rgn_tpr::{self, Config, RgnTpr, Variant};
 use super::{ModelFiles, ModelMeta, parts};
@@ -133,19 +133,19 @@ impl AdaptFill {
                 }
                 let drawn = data::draw_mask(&mut rng, t, j, &[]);
                 let m: Vec<f32> = drawn.iter().zip(&known).map(|(a, k)| a * k).collect();
-                let ctr = centre(&pts, &m);
+                let refs = reference(&pts, &m, t, j, cfg.normalisation);
                 let mut x = Vec::with_capacity(t * j * 3);
-                for (p, k) in pts.iter().zip(&known) {
+                for (i, (p, k)) in pts.iter().zip(&known).enumerate() {
                     for a in 0..3 {
-                        ts.push((p[a] - ctr[a]) * k);
+                        ts.push((p[a] - refs[i / j][a]) * k);
                     }
                 }
-                for (p, mv) in pts.iter().zip(&m) {
+                for (i, (p, mv)) in pts.iter().zip(&m).enumerate() {
                     for a in 0..3 {
-                        x.push((p[a] - ctr[a]) * mv);
+                        x.push((p[a] - refs[i / j][a]) * mv);
                     }
                 }
-                model_input(&mut x, &m, t, j, cfg.variant);
+                model_input(&mut x, &m, t, j, cfg.interpolated_input());
                 xs.extend(x);
                 ms.extend(m);
                 ks.extend(known);

@@ -1,6 +1,7 @@
 //! Training windows: takes resampled to the canonical rate, per-window
 //! normalisation, augmentation and the mixture of missing-data masks.
 
+use super::rgn_tpr::Normalisation;
 use rand::Rng;
 use rand::rngs::StdRng;
 use rand_distr::{Distribution, LogNormal};
@@ -54,6 +55,34 @@ pub fn centre(x: &[[f32; 3]], m: &[f32]) -> [f32; 3] {
         return [0.0; 3];
     }
     [(c[0] / n) as f32, (c[1] / n) as f32, (c[2] / n) as f32]
+}
+
+/// What is subtracted from each frame of a window before the network sees it
+/// (and added back to its output), one point per frame.
+/// [`Normalisation::RootTrajectory`]: the root joint's (model joint 0)
+/// trajectory, linearly interpolated over the frames where it is missing and
+/// held at the window's ends; where the root is missing in the whole window,
+/// the mean of the observed samples. [`Normalisation::WindowMean`]: that mean
+/// at every frame (how the first shipped weights were trained).
+pub fn reference(x: &[[f32; 3]], m: &[f32], t: usize, j: usize, norm: Normalisation) -> Vec<[f32; 3]> {
+    let mean = centre(x, m);
+    if norm == Normalisation::WindowMean {
+        return vec![mean; t];
+    }
+    let obs: Vec<usize> = (0..t).filter(|&f| m[f * j] > 0.5).collect();
+    if obs.is_empty() {
+        return vec![mean; t];
+    }
+    (0..t)
+        .map(|f| {
+            let next = obs.partition_point(|&o| o < f);
+            let a = obs[next.saturating_sub(1).min(obs.len() - 1)];
+            let b = obs[next.min(obs.len() - 1)];
+            let (pa, pb) = (x[a * j], x[b * j]);
+            let w = if b > a && f > a { (f - a) as f32 / (b - a) as f32 } else { 0.0 };
+            [pa[0] + (pb[0] - pa[0]) * w, pa[1] + (pb[1] - pa[1]) * w, pa[2] + (pb[2] - pa[2]) * w]
+        })
+        .collect()
 }
 
 /// One training sample: positions (T·J·3), their mask (T·J), and the truth.
@@ -150,7 +179,8 @@ pub fn sample(
     mirror: Option<&[usize]>,
     pairs: &[(usize, usize)],
     augment: bool,
-    variant: super::rgn_tpr::Variant,
+    interpolate: bool,
+    norm: Normalisation,
 ) -> Sample {
     let j = clip.frames[0].len();
     let ang: f32 = if augment { rng.random_range(0.0..std::f32::consts::TAU) } else { 0.0 };
@@ -168,25 +198,26 @@ pub fn sample(
         }
     }
     let m = draw_mask(rng, t, j, pairs);
-    let ctr = centre(&pts, &m);
+    let refs = reference(&pts, &m, t, j, norm);
     let mut x = Vec::with_capacity(t * j * 3);
     let mut truth = Vec::with_capacity(t * j * 3);
-    for (p, mv) in pts.iter().zip(&m) {
+    for (i, (p, mv)) in pts.iter().zip(&m).enumerate() {
+        let r = refs[i / j];
         for a in 0..3 {
-            let v = p[a] - ctr[a];
+            let v = p[a] - r[a];
             truth.push(v);
             x.push(v * mv);
         }
     }
-    model_input(&mut x, &m, t, j, variant);
+    model_input(&mut x, &m, t, j, interpolate);
     Sample { x, m, truth }
 }
 
 /// What the network is given for missing entries: zeros (the paper), or
 /// per-joint linear interpolation held at the window's ends (the plus
 /// variant). `x` is `[frame][joint][xyz]` flattened, already centred.
-pub fn model_input(x: &mut [f32], m: &[f32], t: usize, j: usize, variant: super::rgn_tpr::Variant) {
-    if variant == super::rgn_tpr::Variant::Paper {
+pub fn model_input(x: &mut [f32], m: &[f32], t: usize, j: usize, interpolate: bool) {
+    if !interpolate {
         return;
     }
     for jj in 0..j {

@@ -10,7 +10,7 @@
 //! end is spread linearly across the gap, and a moving average of `smooth`
 //! frames removes the rest of any step.
 
-use super::data::{centre, model_input, stride};
+use super::data::{model_input, reference, stride};
 use super::rgn_tpr::RgnTpr;
 use super::{ModelFiles, ModelMeta};
 use crate::domain::{Gap, Take};
@@ -125,17 +125,17 @@ impl RgnTprFill {
                         }
                     }
                 }
-                let ctr = centre(&pts, &m);
+                let refs = reference(&pts, &m, t, j, self.meta.config.normalisation);
                 let mut xw = Vec::with_capacity(t * j * 3);
-                for (p, mv) in pts.iter().zip(&m) {
+                for (i, (p, mv)) in pts.iter().zip(&m).enumerate() {
                     for a in 0..3 {
-                        xw.push((p[a] - ctr[a]) * mv);
+                        xw.push((p[a] - refs[i / j][a]) * mv);
                     }
                 }
-                model_input(&mut xw, &m, t, j, self.meta.config.variant);
+                model_input(&mut xw, &m, t, j, self.meta.config.interpolated_input());
                 xs.extend(xw);
                 ms.extend(m);
-                centres.push(ctr);
+                centres.push(refs);
             }
             let b = chunk.len();
             let x = Tensor::from_vec(xs, (b, t, j, 3), &Device::Cpu).map_err(fail)?;
@@ -143,12 +143,12 @@ impl RgnTprFill {
             let rec = self.model.reconstruct(&x, &m).map_err(fail)?;
             let rec: Vec<f32> = rec.flatten_all().and_then(|r| r.to_vec1()).map_err(fail)?;
             for (wi, &(phase, st, len)) in chunk.iter().enumerate() {
-                let ctr = centres[wi];
                 for (k, &w) in hann.iter().enumerate() {
                     let c = st + k;
                     if c >= len {
                         break;
                     }
+                    let ctr = centres[wi][k];
                     let f = phase + c * s;
                     wsum[f] += w;
                     for jj in 0..j {

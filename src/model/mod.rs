@@ -2,6 +2,7 @@
 //! training data ([`data`]), training ([`train`]) and the fill ([`fill`]).
 
 pub mod adapt;
+pub mod bench;
 pub mod data;
 pub mod fill;
 pub mod parts;

@@ -26,10 +26,35 @@ pub enum Variant {
     Plus,
 }
 
+/// How a window is centred before the network sees it (see
+/// [`super::data::reference`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum Normalisation {
+    /// One point per window: the mean of its observed samples. Leaves the
+    /// root's travel in the input (a walker moves ~2 m per window); the
+    /// first shipped weights were trained so, and their metadata says so by
+    /// lacking the field.
+    #[default]
+    WindowMean,
+    /// The root trajectory removed frame by frame (the issue's
+    /// normalisation): the network sees the pose, not the travel.
+    RootTrajectory,
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Config {
     #[serde(default)]
     pub variant: Variant,
+    #[serde(default)]
+    pub normalisation: Normalisation,
+    /// Ablation switch for change (1): l2-normalise the local joint features
+    /// (eq 3.5). None = as the variant says (the paper: yes, plus: no).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub l2_normalise: Option<bool>,
+    /// Ablation switch for change (2): missing entries enter interpolated and
+    /// the network predicts a correction. None = as the variant says.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub interpolated_input: Option<bool>,
     pub joints: usize,
     pub parts: usize,
     /// Joints per part after padding.
@@ -51,6 +76,9 @@ impl Config {
     pub fn base(joints: usize, part_size: usize) -> Config {
         Config {
             variant: Variant::Paper,
+            normalisation: Normalisation::RootTrajectory,
+            l2_normalise: None,
+            interpolated_input: None,
             joints,
             parts: 5,
             part_size,
@@ -62,6 +90,16 @@ impl Config {
             decoder_layers: 2,
             window: 64,
         }
+    }
+
+    /// Change (1) off: the joint features are l2-normalised (eq 3.5).
+    pub fn l2_normalise(&self) -> bool {
+        self.l2_normalise.unwrap_or(self.variant == Variant::Paper)
+    }
+
+    /// Change (2) on: interpolated input, the network predicts a correction.
+    pub fn interpolated_input(&self) -> bool {
+        self.interpolated_input.unwrap_or(self.variant == Variant::Plus)
     }
 
     /// A configuration that trains in seconds, for the tests.
@@ -172,7 +210,7 @@ impl LocalGraphEncoder {
             parts: k,
             part_size: p,
             dim: c,
-            normalise: cfg.variant == Variant::Paper,
+            normalise: cfg.l2_normalise(),
         })
     }
 
@@ -350,10 +388,10 @@ impl RgnTpr {
             enc_ln: LayerNorm::load(vb.pp("enc_ln"), d)?,
             decoder,
             dec_ln: LayerNorm::load(vb.pp("dec_ln"), d)?,
-            head: match cfg.variant {
-                Variant::Paper => linear(d, cfg.joints * 3, vb.pp("head"))?,
+            head: match cfg.interpolated_input() {
+                false => linear(d, cfg.joints * 3, vb.pp("head"))?,
                 // a correction that starts at zero: the untrained network returns the interpolation
-                Variant::Plus => {
+                true => {
                     let w = vb.pp("head").get_with_hints((cfg.joints * 3, d), "weight", candle_nn::Init::Const(0.0))?;
                     let b = vb.pp("head").get_with_hints(cfg.joints * 3, "bias", candle_nn::Init::Const(0.0))?;
                     Linear::new(w, Some(b))
@@ -388,10 +426,11 @@ impl RgnTpr {
         }
         let h = self.dec_ln.forward(&h)?;
         let out = self.head.forward(&h)?.reshape((b, t, j, 3))?;
-        match self.cfg.variant {
-            Variant::Paper => Ok(out),
+        if self.cfg.interpolated_input() {
             // a correction to the interpolated input
-            Variant::Plus => out + x,
+            out + x
+        } else {
+            Ok(out)
         }
     }
 

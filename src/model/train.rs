@@ -28,6 +28,11 @@ pub struct TrainOptions {
     pub variant: rgn_tpr::Variant,
     pub resume: bool,
     pub lr: f64,
+    /// Ablations: override the variant's change (1) / change (2).
+    pub l2_normalise: Option<bool>,
+    pub interpolated_input: Option<bool>,
+    /// Ablation: centre windows on their mean instead of removing the root trajectory.
+    pub window_mean: bool,
     /// Stop after reading this many takes per folder (tests).
     pub limit_takes: Option<usize>,
 }
@@ -116,7 +121,17 @@ fn batch(
         }
         let clip = &clips[ci];
         let start = rng.random_range(0..=clip.frames.len() - t);
-        let s = data::sample(rng, clip, start, t, Some(mirror), pairs, augment, cfg.variant);
+        let s = data::sample(
+            rng,
+            clip,
+            start,
+            t,
+            Some(mirror),
+            pairs,
+            augment,
+            cfg.interpolated_input(),
+            cfg.normalisation,
+        );
         xs.extend(s.x);
         ms.extend(s.m);
         ts.extend(s.truth);
@@ -169,6 +184,11 @@ pub fn train(opts: &TrainOptions) -> Result<Manifest, String> {
     let part_size = layout.parts[0].len();
     let mut cfg = if opts.tiny { Config::tiny(names.len(), part_size) } else { Config::base(names.len(), part_size) };
     cfg.variant = opts.variant;
+    cfg.l2_normalise = opts.l2_normalise;
+    cfg.interpolated_input = opts.interpolated_input;
+    if opts.window_mean {
+        cfg.normalisation = rgn_tpr::Normalisation::WindowMean;
+    }
     let bones: Vec<(usize, usize)> = parents.iter().enumerate().filter_map(|(c, p)| p.map(|p| (c, p))).collect();
     let mirror = parts::mirror_map(&layout, names.len());
     let idx = |n: &str| names.iter().position(|x| x == n);
@@ -217,7 +237,7 @@ pub fn train(opts: &TrainOptions) -> Result<Manifest, String> {
         }
         Ok(s / held_batches.len() as f64)
     };
-    let interpolation_loss = if cfg.variant == rgn_tpr::Variant::Plus {
+    let interpolation_loss = if cfg.interpolated_input() {
         // an untrained plus network returns its input: the interpolation's loss
         let fresh =
             RgnTpr::load(VarBuilder::from_varmap(&VarMap::new(), DType::F32, &dev), &cfg, &layout).map_err(e)?;
@@ -245,7 +265,8 @@ pub fn train(opts: &TrainOptions) -> Result<Manifest, String> {
         .open(&files.log)
         .map_err(|e| e.to_string())?;
     if !log_exists {
-        writeln!(log, "step,elapsed_s,train_loss,train_rec,train_bone,held_out_loss").map_err(|e| e.to_string())?;
+        writeln!(log, "step,elapsed_s,train_loss,train_rec,train_bone,held_out_loss,train_interpolation_loss")
+            .map_err(|e| e.to_string())?;
     }
     let start = Instant::now();
     let budget = opts.minutes * 60.0;
@@ -256,6 +277,8 @@ pub fn train(opts: &TrainOptions) -> Result<Manifest, String> {
     );
     bar.set_position(step as u64);
     let (mut avg, mut avg_rec, mut avg_bone, mut navg) = (0.0, 0.0, 0.0, 0.0);
+    // interpolated-input models: their input's loss on the same batches, to see the gain
+    let mut avg_interp = 0.0;
     let mut last_train = f64::NAN;
     let mut last_held = f64::NAN;
     // (step, held-out loss) of the weights written to `files.weights`
@@ -275,6 +298,10 @@ pub fn train(opts: &TrainOptions) -> Result<Manifest, String> {
         let rec = model.reconstruct(&x, &m).map_err(e)?;
         let (l, lr_, lb) = rgn_tpr::loss(&rec, &t, &m, &bones, 1.0).map_err(e)?;
         opt.backward_step(&l).map_err(e)?;
+        if cfg.interpolated_input() {
+            avg_interp +=
+                rgn_tpr::loss(&x, &t, &m, &bones, 1.0).and_then(|r| r.0.to_scalar::<f32>()).map_err(e)? as f64;
+        }
         step += 1;
         avg += l.to_scalar::<f32>().map_err(e)? as f64;
         avg_rec += lr_.to_scalar::<f32>().map_err(e)? as f64;
@@ -290,15 +317,16 @@ pub fn train(opts: &TrainOptions) -> Result<Manifest, String> {
             let wall = elapsed_before + start.elapsed().as_secs_f64();
             writeln!(
                 log,
-                "{step},{wall:.1},{:.6},{:.6},{:.6},{}",
+                "{step},{wall:.1},{:.6},{:.6},{:.6},{},{}",
                 last_train,
                 avg_rec / navg,
                 avg_bone / navg,
-                held.map_or(String::new(), |h| format!("{h:.6}"))
+                held.map_or(String::new(), |h| format!("{h:.6}")),
+                if cfg.interpolated_input() { format!("{:.6}", avg_interp / navg) } else { String::new() }
             )
             .map_err(|e| e.to_string())?;
             bar.set_message(format!("loss {last_train:.5} held-out {last_held:.5}"));
-            (avg, avg_rec, avg_bone, navg) = (0.0, 0.0, 0.0, 0.0);
+            (avg, avg_rec, avg_bone, navg, avg_interp) = (0.0, 0.0, 0.0, 0.0, 0.0);
             if let Some(h) = held {
                 save(&varmap, step, wall)?;
                 // the shipped weights are the best held-out ones so far
