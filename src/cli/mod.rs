@@ -122,6 +122,10 @@ enum Command {
         /// Ablation: centre each window on its mean instead of removing the root trajectory
         #[arg(long)]
         window_mean: bool,
+        /// Multiply the network's output by this (metres per unit); default 1 (metres) for the paper's
+        /// network, 0.1 for --plus (its change 3)
+        #[arg(long)]
+        output_scale: Option<f64>,
         /// Read at most this many training takes (quick runs)
         #[arg(long)]
         limit_takes: Option<usize>,
@@ -239,6 +243,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
             no_l2_norm,
             interpolated_input,
             window_mean,
+            output_scale,
             limit_takes,
         }) => {
             let opts = crate::model::train::TrainOptions {
@@ -259,6 +264,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
                 l2_normalise: no_l2_norm.then_some(false),
                 interpolated_input: interpolated_input.then_some(true),
                 window_mean,
+                output_scale: output_scale.unwrap_or(if plus { 0.1 } else { 1.0 }),
                 limit_takes,
             };
             let m = crate::model::train::train(&opts).map_err(|e| file_err(&data, e))?;
@@ -645,6 +651,37 @@ fn bench_cmd(methods: &str, repeats: usize) -> Result<(), CliError> {
 }
 
 /// What each evaluated method is, and for the learned ones how they were trained.
+/// What a trained model is, from its metadata: the paper's network and which
+/// of the plus changes and training choices it has.
+fn model_description(dir: &Path) -> String {
+    use crate::model::rgn_tpr::{Normalisation, Variant};
+    let meta = std::fs::read_to_string(crate::model::ModelFiles::in_dir(dir).meta)
+        .ok()
+        .and_then(|t| serde_json::from_str::<crate::model::ModelMeta>(&t).ok());
+    let Some(meta) = meta else { return format!("a model in {} (no readable metadata)", dir.display()) };
+    let c = &meta.config;
+    let mut changes = Vec::new();
+    if !c.l2_normalise() {
+        changes.push("(1) no l2-normalisation of the local joint features (eq 3.5)".to_string());
+    }
+    if c.interpolated_input() {
+        changes.push("(2) missing entries enter as linear interpolation and the network predicts a correction".into());
+    }
+    if c.output_scale != 1.0 {
+        changes.push(format!("(3) the head's output scaled by {} m", c.output_scale));
+    }
+    let base = match (c.variant, changes.is_empty()) {
+        (Variant::Paper, true) => "the network as the paper writes it".to_string(),
+        (Variant::Paper, false) => format!("the paper's network with {}", changes.join(", ")),
+        (Variant::Plus, _) => format!("the variant: {}", changes.join(", ")),
+    };
+    let norm = match c.normalisation {
+        Normalisation::RootTrajectory => "windows centred on the root trajectory",
+        Normalisation::WindowMean => "windows centred on their mean (not the root trajectory)",
+    };
+    format!("{base}; {norm}")
+}
+
 fn method_notes(names: &[String]) -> String {
     let mut s = String::from("\n## Methods\n\n");
     for n in names {
@@ -658,14 +695,13 @@ fn method_notes(names: &[String]) -> String {
             "pca-seeded" => "every other marker first filled linearly, then R2".to_string(),
             "rigid" => "rigid-body fill from the 3 nearest donors observed through the gap (Horn/Kabsch)".to_string(),
             "pattern" => "pattern fill from the nearest donor".to_string(),
-            "rgn-tpr" | "rgn-tpr-plus" => {
-                let dir = if n == "rgn-tpr" { crate::model::shipped_dir() } else { crate::model::shipped_plus_dir() };
-                let what = if n == "rgn-tpr" {
-                    "the network as the paper writes it"
-                } else {
-                    "the variant: (1) no l2-normalisation of the local joint features (eq 3.5), (2) missing entries \
-                     enter as linear interpolation and the network predicts a correction"
+            _ if n == "rgn-tpr" || n == "rgn-tpr-plus" || n.starts_with("rgn-tpr@") => {
+                let dir = match n.strip_prefix("rgn-tpr@") {
+                    Some(d) => PathBuf::from(d),
+                    None if n == "rgn-tpr" => crate::model::shipped_dir(),
+                    None => crate::model::shipped_plus_dir(),
                 };
+                let what = model_description(&dir);
                 let m = std::fs::read_to_string(crate::model::ModelFiles::in_dir(&dir).manifest)
                     .ok()
                     .and_then(|t| serde_json::from_str::<crate::model::train::Manifest>(&t).ok());

@@ -22,7 +22,10 @@ pub enum Variant {
     /// local encoder (eq 3.5), which throws away their magnitude and with it
     /// the coordinates' scale; (2) missing entries enter as linear
     /// interpolation (held at the window's ends) instead of zeros, and the
-    /// network predicts a correction to it.
+    /// network predicts a correction to it; (3) the head's output is scaled
+    /// to 0.1 m per unit ([`Config::output_scale`], set by `gapless train
+    /// --plus`), so Adam's steps move a correction by millimetres, not
+    /// decimetres.
     Plus,
 }
 
@@ -55,6 +58,12 @@ pub struct Config {
     /// the network predicts a correction. None = as the variant says.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub interpolated_input: Option<bool>,
+    /// The head's output is multiplied by this (metres per unit). Adam moves
+    /// every weight by about the learning rate per step whatever its
+    /// gradient, so a head that outputs metres moves a prediction by ~0.1 m a
+    /// step: too coarse for centimetre corrections. 1 = the head in metres.
+    #[serde(default = "one")]
+    pub output_scale: f64,
     pub joints: usize,
     pub parts: usize,
     /// Joints per part after padding.
@@ -71,6 +80,10 @@ pub struct Config {
     pub window: usize,
 }
 
+fn one() -> f64 {
+    1.0
+}
+
 impl Config {
     /// The shipped configuration.
     pub fn base(joints: usize, part_size: usize) -> Config {
@@ -79,6 +92,7 @@ impl Config {
             normalisation: Normalisation::RootTrajectory,
             l2_normalise: None,
             interpolated_input: None,
+            output_scale: 1.0,
             joints,
             parts: 5,
             part_size,
@@ -426,6 +440,7 @@ impl RgnTpr {
         }
         let h = self.dec_ln.forward(&h)?;
         let out = self.head.forward(&h)?.reshape((b, t, j, 3))?;
+        let out = if self.cfg.output_scale == 1.0 { out } else { (out * self.cfg.output_scale)? };
         if self.cfg.interpolated_input() {
             // a correction to the interpolated input
             out + x

@@ -33,6 +33,8 @@ pub struct TrainOptions {
     pub interpolated_input: Option<bool>,
     /// Ablation: centre windows on their mean instead of removing the root trajectory.
     pub window_mean: bool,
+    /// Multiplier of the head's output (see [`Config::output_scale`]).
+    pub output_scale: f64,
     /// Stop after reading this many takes per folder (tests).
     pub limit_takes: Option<usize>,
 }
@@ -186,6 +188,7 @@ pub fn train(opts: &TrainOptions) -> Result<Manifest, String> {
     cfg.variant = opts.variant;
     cfg.l2_normalise = opts.l2_normalise;
     cfg.interpolated_input = opts.interpolated_input;
+    cfg.output_scale = opts.output_scale;
     if opts.window_mean {
         cfg.normalisation = rgn_tpr::Normalisation::WindowMean;
     }
