@@ -164,6 +164,9 @@ enum Command {
         methods: String,
         #[arg(long, default_value_t = 3)]
         repeats: usize,
+        /// Only the network timings (forward over a take's windows, one training step)
+        #[arg(long)]
+        network_only: bool,
     },
     /// Plot a training log (CSV) as a PNG of training and held-out loss
     PlotLog {
@@ -286,7 +289,13 @@ fn run(cli: Cli) -> Result<(), CliError> {
             };
             eval_cmd(&dir, &protocol, &methods, seed, held_out, max_frames, out.as_deref(), limit, notes)
         }
-        Some(Command::Bench { methods, repeats }) => bench_cmd(&methods, repeats),
+        Some(Command::Bench { methods, repeats, network_only }) => {
+            if network_only {
+                network_bench(repeats)
+            } else {
+                bench_cmd(&methods, repeats)
+            }
+        }
         Some(Command::PlotLog { csv, output, title }) => {
             crate::model::plot::loss_png(&csv, &output, &title).map_err(CliError)?;
             println!("wrote {}", output.display());

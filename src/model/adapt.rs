@@ -84,6 +84,7 @@ impl AdaptFill {
                 let (layout, bones) = layout_for(take);
                 let mut cfg = Config::tiny(names.len(), layout.parts[0].len());
                 cfg.variant = Variant::Plus;
+                cfg.output_scale = 0.1;
                 cfg.d_model = 32;
                 cfg.joint_dim = 8;
                 cfg.part_dim = 16;

@@ -162,6 +162,29 @@ impl LayerNorm {
     }
 }
 
+/// A linear layer over the last dimension, run as one 2-D matrix product.
+/// candle's `Linear` broadcasts its weight over the leading dimensions of a
+/// 3-D input, so its backward pass builds one weight gradient per batch
+/// element and sums them (a fifth of a training step here); flattening the
+/// leading dimensions first computes the same thing with one gradient.
+pub struct Dense(Linear);
+
+impl Dense {
+    pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        let dims = x.dims().to_vec();
+        let (din, lead) = match dims.split_last() {
+            Some((d, rest)) => (*d, rest.iter().product::<usize>()),
+            None => return self.0.forward(x),
+        };
+        let y = self.0.forward(&x.reshape((lead, din))?)?;
+        let mut out = dims;
+        if let Some(last) = out.last_mut() {
+            *last = y.dim(1)?;
+        }
+        y.reshape(out)
+    }
+}
+
 /// Per-part weights: K matrices applied batch-wise.
 struct PartLinear {
     w: Tensor,
@@ -268,10 +291,10 @@ impl LocalGraphEncoder {
 /// i ≠ j, then the parts concatenated and projected by f_s to d.
 pub struct GlobalGraphEncoder {
     project: PartLinear,
-    w4: Linear,
-    w5: Linear,
-    w6: Linear,
-    f_s: Linear,
+    w4: Dense,
+    w5: Dense,
+    w6: Dense,
+    f_s: Dense,
     off_diagonal: Tensor,
     dim: usize,
 }
@@ -285,10 +308,10 @@ impl GlobalGraphEncoder {
         }
         Ok(GlobalGraphEncoder {
             project: PartLinear::load(vb.pp("project"), k, part_in, h)?,
-            w4: linear(h, h, vb.pp("w4"))?,
-            w5: linear(h, h, vb.pp("w5"))?,
-            w6: linear(h, h, vb.pp("w6"))?,
-            f_s: linear(k * h, cfg.d_model, vb.pp("f_s"))?,
+            w4: Dense(linear(h, h, vb.pp("w4"))?),
+            w5: Dense(linear(h, h, vb.pp("w5"))?),
+            w6: Dense(linear(h, h, vb.pp("w6"))?),
+            f_s: Dense(linear(k * h, cfg.d_model, vb.pp("f_s"))?),
             off_diagonal: Tensor::from_vec(off, (1, k, k), dev)?,
             dim: h,
         })
@@ -313,11 +336,11 @@ impl GlobalGraphEncoder {
 /// Pre-LayerNorm transformer layer: multi-head self-attention + MLP (3.11–3.14).
 pub struct TransformerLayer {
     ln1: LayerNorm,
-    qkv: Linear,
-    out: Linear,
+    qkv: Dense,
+    out: Dense,
     ln2: LayerNorm,
-    fc1: Linear,
-    fc2: Linear,
+    fc1: Dense,
+    fc2: Dense,
     heads: usize,
 }
 
@@ -325,11 +348,11 @@ impl TransformerLayer {
     pub fn load(vb: VarBuilder, d: usize, heads: usize) -> Result<Self> {
         Ok(TransformerLayer {
             ln1: LayerNorm::load(vb.pp("ln1"), d)?,
-            qkv: linear(d, 3 * d, vb.pp("qkv"))?,
-            out: linear(d, d, vb.pp("out"))?,
+            qkv: Dense(linear(d, 3 * d, vb.pp("qkv"))?),
+            out: Dense(linear(d, d, vb.pp("out"))?),
             ln2: LayerNorm::load(vb.pp("ln2"), d)?,
-            fc1: linear(d, 4 * d, vb.pp("fc1"))?,
-            fc2: linear(4 * d, d, vb.pp("fc2"))?,
+            fc1: Dense(linear(d, 4 * d, vb.pp("fc1"))?),
+            fc2: Dense(linear(4 * d, d, vb.pp("fc2"))?),
             heads,
         })
     }
@@ -375,7 +398,7 @@ pub struct RgnTpr {
     enc_ln: LayerNorm,
     decoder: Vec<TransformerLayer>,
     dec_ln: LayerNorm,
-    head: Linear,
+    head: Dense,
     pe: Tensor,
 }
 
@@ -403,12 +426,12 @@ impl RgnTpr {
             decoder,
             dec_ln: LayerNorm::load(vb.pp("dec_ln"), d)?,
             head: match cfg.interpolated_input() {
-                false => linear(d, cfg.joints * 3, vb.pp("head"))?,
+                false => Dense(linear(d, cfg.joints * 3, vb.pp("head"))?),
                 // a correction that starts at zero: the untrained network returns the interpolation
                 true => {
                     let w = vb.pp("head").get_with_hints((cfg.joints * 3, d), "weight", candle_nn::Init::Const(0.0))?;
                     let b = vb.pp("head").get_with_hints(cfg.joints * 3, "bias", candle_nn::Init::Const(0.0))?;
-                    Linear::new(w, Some(b))
+                    Dense(Linear::new(w, Some(b)))
                 }
             },
             pe: position_encoding(cfg.window, d, &dev)?,
