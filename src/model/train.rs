@@ -51,9 +51,10 @@ pub struct Manifest {
     pub wall_time_s: f64,
     pub step_time_s: f64,
     pub train_loss: f64,
-    /// Held-out loss of the shipped weights (the best seen).
+    /// Held-out loss of the shipped weights (those of the last step: the
+    /// held-out takes are never used to pick a checkpoint).
     pub held_out_loss: f64,
-    /// The step the shipped weights come from.
+    /// The step the shipped weights come from (the last).
     #[serde(default)]
     pub best_step: usize,
     /// Held-out loss at the last step.
@@ -284,8 +285,6 @@ pub fn train(opts: &TrainOptions) -> Result<Manifest, String> {
     let mut avg_interp = 0.0;
     let mut last_train = f64::NAN;
     let mut last_held = f64::NAN;
-    // (step, held-out loss) of the weights written to `files.weights`
-    let mut best = (0usize, f64::INFINITY);
     let save = |varmap: &VarMap, step: usize, wall: f64| -> Result<(), String> {
         varmap.save(&files.checkpoint).map_err(e)?;
         std::fs::write(&files.checkpoint_state, serde_json::json!({"step": step, "wall_time_s": wall}).to_string())
@@ -330,13 +329,10 @@ pub fn train(opts: &TrainOptions) -> Result<Manifest, String> {
             .map_err(|e| e.to_string())?;
             bar.set_message(format!("loss {last_train:.5} held-out {last_held:.5}"));
             (avg, avg_rec, avg_bone, navg, avg_interp) = (0.0, 0.0, 0.0, 0.0, 0.0);
-            if let Some(h) = held {
+            if held.is_some() {
                 save(&varmap, step, wall)?;
-                // the shipped weights are the best held-out ones so far
-                if h < best.1 {
-                    best = (step, h);
-                    varmap.save(&files.weights).map_err(e)?;
-                }
+                // usable weights while training runs; the held-out loss only reports
+                varmap.save(&files.weights).map_err(e)?;
             }
         }
     }
@@ -349,10 +345,7 @@ pub fn train(opts: &TrainOptions) -> Result<Manifest, String> {
             super::plot::read_log(&files.log)?.iter().rev().find(|r| r.0 as usize <= step).map_or(f64::NAN, |r| r.1);
     }
     save(&varmap, step, wall)?;
-    if last_held < best.1 || !files.weights.exists() {
-        best = (step, last_held);
-        varmap.save(&files.weights).map_err(e)?;
-    }
+    varmap.save(&files.weights).map_err(e)?;
     let manifest = Manifest {
         data: vec!["CMU 01, 02".into(), "HDM05 bd, bk, dg".into()],
         train_takes: train_p.iter().map(|p| rel(&opts.data, p)).collect(),
@@ -363,8 +356,8 @@ pub fn train(opts: &TrainOptions) -> Result<Manifest, String> {
         wall_time_s: wall,
         step_time_s: if step > 0 { wall / step as f64 } else { 0.0 },
         train_loss: last_train,
-        held_out_loss: best.1,
-        best_step: best.0,
+        held_out_loss: last_held,
+        best_step: step,
         final_held_out_loss: last_held,
         interpolation_held_out_loss: interpolation_loss,
         parameters: params,
