@@ -5,7 +5,12 @@ use plotters::prelude::*;
 use std::path::Path;
 
 /// (step, train loss, held-out loss if logged) rows of a training log.
-pub fn read_log(csv: &Path) -> Result<Vec<(f64, f64, Option<f64>)>, String> {
+/// Rows of a training log: step, training loss, held-out loss (every 250
+/// steps), and for interpolated-input models the interpolation's own loss on
+/// the same training batches.
+pub type LogRow = (f64, f64, Option<f64>, Option<f64>);
+
+pub fn read_log(csv: &Path) -> Result<Vec<LogRow>, String> {
     let text = std::fs::read_to_string(csv).map_err(|e| format!("{}: {e}", csv.display()))?;
     let mut rows = Vec::new();
     for (i, line) in text.lines().enumerate().skip(1) {
@@ -14,7 +19,7 @@ pub fn read_log(csv: &Path) -> Result<Vec<(f64, f64, Option<f64>)>, String> {
         let (Some(step), Some(train)) = (num(0), num(2)) else {
             return Err(format!("{}:{}: not a log row", csv.display(), i + 1));
         };
-        rows.push((step, train, num(5)));
+        rows.push((step, train, num(5), num(6)));
     }
     Ok(rows)
 }
@@ -58,6 +63,13 @@ pub fn loss_png(csv: &Path, png: &Path, title: &str) -> Result<(), String> {
         .map_err(|x| e(&x))?
         .label("held-out loss")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED));
+    if rows.iter().any(|r| r.3.is_some()) {
+        chart
+            .draw_series(LineSeries::new(rows.iter().filter_map(|r| r.3.map(|v| (r.0, v))), &GREEN))
+            .map_err(|x| e(&x))?
+            .label("its input alone (linear interpolation), training batches")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], GREEN));
+    }
     chart
         .configure_series_labels()
         .background_style(WHITE.mix(0.8))
