@@ -231,3 +231,23 @@ fn windows_are_centred_on_the_root_trajectory_interpolated_where_the_root_is_mis
     let r = data::reference(&x, &vec![1.0; t * j], t, j, Normalisation::WindowMean);
     assert!(r.iter().all(|p| *p == [2.0, 0.5, 0.0]));
 }
+
+#[test]
+fn the_fast_gelu_matches_candles_erf_gelu_and_its_gradient() {
+    use candle_core::Var;
+    let xs: Vec<f32> = (-4000..=4000).map(|i| i as f32 * 0.0025).chain([-30.0, -90.0, 30.0, 90.0]).collect();
+    let x = Var::from_vec(xs.clone(), xs.len(), &Device::Cpu).unwrap();
+    let ours = gapless::model::ops::gelu(x.as_tensor()).unwrap();
+    let theirs = x.as_tensor().gelu_erf().unwrap();
+    let (a, b): (Vec<f32>, Vec<f32>) = (ours.to_vec1().unwrap(), theirs.to_vec1().unwrap());
+    for ((v, p), q) in xs.iter().zip(&a).zip(&b) {
+        assert!((p - q).abs() <= 1e-6 * (1.0 + v.abs()), "gelu({v}) = {p}, candle {q}");
+    }
+    let ga = ours.sum_all().unwrap().backward().unwrap();
+    let gb = theirs.sum_all().unwrap().backward().unwrap();
+    let (da, db): (Vec<f32>, Vec<f32>) =
+        (ga.get(&x).unwrap().to_vec1().unwrap(), gb.get(&x).unwrap().to_vec1().unwrap());
+    for ((v, p), q) in xs.iter().zip(&da).zip(&db) {
+        assert!((p - q).abs() <= 1e-6, "gelu'({v}) = {p}, candle {q}");
+    }
+}

@@ -5,6 +5,7 @@ pub mod adapt;
 pub mod bench;
 pub mod data;
 pub mod fill;
+pub mod ops;
 pub mod parts;
 pub mod plot;
 pub mod rgn_tpr;

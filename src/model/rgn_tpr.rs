@@ -370,7 +370,7 @@ impl TransformerLayer {
         let y = att.matmul(&v)?.transpose(1, 2)?.reshape((b, t, d))?;
         let x = (x + self.out.forward(&y)?)?;
         // eq 3.13: MLP(LN(x)) + x
-        let m = self.fc2.forward(&self.fc1.forward(&self.ln2.forward(&x)?)?.gelu_erf()?)?;
+        let m = self.fc2.forward(&super::ops::gelu(&self.fc1.forward(&self.ln2.forward(&x)?)?)?)?;
         x + m
     }
 }
