@@ -251,3 +251,34 @@ fn the_fast_gelu_matches_candles_erf_gelu_and_its_gradient() {
         assert!((p - q).abs() <= 1e-6, "gelu'({v}) = {p}, candle {q}");
     }
 }
+
+#[test]
+fn the_shipped_networks_fill_the_bundled_cmu_take() {
+    use gapless::fill::{FillMethod, fill_quiet, method_by_name};
+    let truth = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
+    let mut take = truth.clone();
+    let gaps = gapless::domain::corrupt::corrupt(&mut take, "continuous:500".parse().unwrap(), 2);
+    let interior: Vec<_> = gaps.iter().copied().filter(|g| g.is_interior(take.frames())).collect();
+    assert!(!interior.is_empty());
+    let rmse = |m: &dyn FillMethod| -> f64 {
+        let r = fill_quiet(m, &take, &interior).unwrap();
+        assert_eq!(r.fills.len(), interior.len(), "{}: every gap filled", m.name());
+        let (mut s, mut n) = (0.0, 0.0);
+        for f in &r.fills {
+            for (k, p) in f.positions.iter().enumerate() {
+                assert!(p.is_finite(), "{}: finite", m.name());
+                s += (*p - truth.tracks[f.gap.track].positions[f.gap.start + k]).length_squared();
+                n += 1.0;
+            }
+        }
+        (s / n).sqrt() / 10.0
+    };
+    let linear = rmse(method_by_name("linear").unwrap().as_ref());
+    for name in ["rgn-tpr", "rgn-tpr-plus"] {
+        let m = method_by_name(name).unwrap();
+        let e = rmse(m.as_ref());
+        // the shipped weights fit this code (layout, normalisation, output scale): a
+        // mismatch lands metres off, while either network is within a few times linear
+        assert!(e < 3.0 * linear + 2.0, "{name}: {e:.2} cm vs linear {linear:.2} cm");
+    }
+}
