@@ -282,3 +282,17 @@ fn the_shipped_networks_fill_the_bundled_cmu_take() {
         assert!(e < 3.0 * linear + 2.0, "{name}: {e:.2} cm vs linear {linear:.2} cm");
     }
 }
+
+#[test]
+fn dense_computes_what_candles_linear_computes_on_3d_input() {
+    use candle_core::Module;
+    let vm = VarMap::new();
+    let vb = VarBuilder::from_varmap(&vm, DType::F32, &Device::Cpu);
+    let lin = candle_nn::linear(8, 5, vb.pp("l")).unwrap();
+    let dense = rgn_tpr::Dense::new(lin.clone());
+    let x = Tensor::randn(0f32, 1.0, (3, 7, 8), &Device::Cpu).unwrap();
+    let (a, b) = (lin.forward(&x).unwrap(), dense.forward(&x).unwrap());
+    assert_eq!(b.dims(), &[3, 7, 5]);
+    let d: f32 = (a - b).unwrap().abs().unwrap().max_all().unwrap().to_scalar().unwrap();
+    assert!(d < 1e-5, "{d}");
+}

@@ -170,6 +170,10 @@ impl LayerNorm {
 pub struct Dense(Linear);
 
 impl Dense {
+    pub fn new(linear: Linear) -> Dense {
+        Dense(linear)
+    }
+
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
         let dims = x.dims().to_vec();
         let (din, lead) = match dims.split_last() {
