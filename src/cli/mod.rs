@@ -580,7 +580,7 @@ fn network_bench(repeats: usize) -> Result<(), CliError> {
     let meta: crate::model::ModelMeta = std::fs::read_to_string(&files.meta)
         .map_err(|e| file_err(&files.meta, e))
         .and_then(|s| serde_json::from_str(&s).map_err(|e| file_err(&files.meta, e)))?;
-    let threads = std::env::var("CANDLE_NUM_THREADS").unwrap_or_else(|_| "all cores".into());
+    let threads = std::env::var("CANDLE_NUM_THREADS").unwrap_or_else(|_| "all cores' worth of".into());
     println!(
         "network benchmark (candle, {threads} threads, fresh weights, T={}): forward = {} windows in batches of {}, \
          step = batch {} forward + loss + backward + AdamW",
