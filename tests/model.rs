@@ -296,3 +296,32 @@ fn dense_computes_what_candles_linear_computes_on_3d_input() {
     let d: f32 = (a - b).unwrap().abs().unwrap().max_all().unwrap().to_scalar().unwrap();
     assert!(d < 1e-5, "{d}");
 }
+
+#[test]
+fn the_layer_norm_and_softmax_ops_match_their_composite_forms_and_gradients() {
+    use candle_core::{D, Var};
+    let x = Var::from_tensor(&(Tensor::randn(0f32, 2.0, (6, 5, 96), &Device::Cpu).unwrap() + 0.5).unwrap()).unwrap();
+    let w = Tensor::randn(0f32, 1.0, (6, 5, 96), &Device::Cpu).unwrap();
+    let close = |a: &Tensor, b: &Tensor, tol: f32, what: &str| {
+        let d: f32 = (a - b).unwrap().abs().unwrap().max_all().unwrap().to_scalar().unwrap();
+        assert!(d < tol, "{what}: {d}");
+    };
+    // normalisation: composite (x - mean) / sqrt(var + eps)
+    let xt = x.as_tensor();
+    let mean = xt.mean_keepdim(D::Minus1).unwrap();
+    let xc = xt.broadcast_sub(&mean).unwrap();
+    let var = xc.sqr().unwrap().mean_keepdim(D::Minus1).unwrap();
+    let composite = xc.broadcast_div(&(var + 1e-5).unwrap().sqrt().unwrap()).unwrap();
+    let ours = gapless::model::ops::normalise_last_dim(xt, 1e-5).unwrap();
+    close(&ours, &composite, 1e-5, "normalise");
+    let ga = ours.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
+    let gb = composite.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
+    close(ga.get(&x).unwrap(), gb.get(&x).unwrap(), 1e-4, "normalise gradient");
+    // softmax
+    let ours = gapless::model::ops::softmax_last_dim(xt).unwrap();
+    let composite = candle_nn::ops::softmax(xt, D::Minus1).unwrap();
+    close(&ours, &composite, 1e-6, "softmax");
+    let ga = ours.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
+    let gb = composite.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
+    close(ga.get(&x).unwrap(), gb.get(&x).unwrap(), 1e-5, "softmax gradient");
+}

@@ -1,11 +1,17 @@
-//! GELU (erf form) as a custom candle op with its own backward pass.
+//! Custom candle ops with their own backward passes: GELU (erf form), the
+//! normalisation step of layer norm, and softmax over the last dimension.
+//! candle's fused layer norm and `softmax_last_dim` return no gradient, and
+//! the composite forms make one pass and one allocation per element-wise op
+//! (7 forward and about twice that backward for a layer norm); these make one.
+//!
+//! GELU:
 //! candle's `gelu_erf` calls libm's scalar `erff` per element in the forward
 //! and again in the backward pass, about a tenth of a training step here;
 //! this evaluates erf with Abramowitz & Stegun 7.1.26 (absolute error below
 //! 1.5e-7, under f32 rounding at these magnitudes) and exp with the Cephes
 //! polynomial, in plain arithmetic the compiler vectorises.
 
-use candle_core::{CpuStorage, CustomOp1, Layout, Result, Shape, Tensor};
+use candle_core::{CpuStorage, CustomOp1, CustomOp2, D, Layout, Result, Shape, Tensor};
 
 /// e^x for x <= 0 (clamped at -87, below which the callers need 0 anyway).
 #[inline(always)]
@@ -85,4 +91,122 @@ impl CustomOp1 for GeluGrad {
 /// GELU, erf form, with a gradient (same values as `Tensor::gelu_erf` to f32 rounding).
 pub fn gelu(x: &Tensor) -> Result<Tensor> {
     x.contiguous()?.apply_op1(Gelu)
+}
+
+/// The rows (last dimension) of a contiguous f32 tensor.
+fn rows<'a>(storage: &'a CpuStorage, layout: &Layout, name: &str) -> Result<(&'a [f32], usize)> {
+    let CpuStorage::F32(vs) = storage else {
+        candle_core::bail!("{name}: f32 only");
+    };
+    let Some((a, b)) = layout.contiguous_offsets() else {
+        candle_core::bail!("{name}: input must be contiguous");
+    };
+    let d = layout.dims().last().copied().unwrap_or(1).max(1);
+    Ok((&vs[a..b], d))
+}
+
+/// (x − mean) / √(var + ε) over the last dimension.
+struct Normalise {
+    eps: f32,
+}
+/// Its gradient: dx = (g − mean(g) − x̂·mean(g·x̂)) / σ, from (x, g).
+struct NormaliseGrad {
+    eps: f32,
+}
+
+fn mean_inv_std(row: &[f32], eps: f32) -> (f32, f32) {
+    let n = row.len() as f32;
+    let mean = row.iter().sum::<f32>() / n;
+    let var = row.iter().map(|v| (v - mean) * (v - mean)).sum::<f32>() / n;
+    (mean, 1.0 / (var + eps).sqrt())
+}
+
+impl CustomOp1 for Normalise {
+    fn name(&self) -> &'static str {
+        "normalise-last-dim"
+    }
+
+    fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> Result<(CpuStorage, Shape)> {
+        let (xs, d) = rows(storage, layout, self.name())?;
+        let mut out = vec![0f32; xs.len()];
+        for (row, o) in xs.chunks_exact(d).zip(out.chunks_exact_mut(d)) {
+            let (mean, inv) = mean_inv_std(row, self.eps);
+            for (v, y) in row.iter().zip(o.iter_mut()) {
+                *y = (v - mean) * inv;
+            }
+        }
+        Ok((CpuStorage::F32(out), layout.shape().clone()))
+    }
+
+    fn bwd(&self, arg: &Tensor, _res: &Tensor, grad_res: &Tensor) -> Result<Option<Tensor>> {
+        Ok(Some(arg.apply_op2_no_bwd(&grad_res.contiguous()?, &NormaliseGrad { eps: self.eps })?))
+    }
+}
+
+impl CustomOp2 for NormaliseGrad {
+    fn name(&self) -> &'static str {
+        "normalise-last-dim-grad"
+    }
+
+    fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> Result<(CpuStorage, Shape)> {
+        let (xs, d) = rows(s1, l1, self.name())?;
+        let (gs, _) = rows(s2, l2, self.name())?;
+        let mut out = vec![0f32; xs.len()];
+        let n = d as f32;
+        for ((row, g), o) in xs.chunks_exact(d).zip(gs.chunks_exact(d)).zip(out.chunks_exact_mut(d)) {
+            let (mean, inv) = mean_inv_std(row, self.eps);
+            let (mut gm, mut gx) = (0f32, 0f32);
+            for (v, gv) in row.iter().zip(g) {
+                gm += gv;
+                gx += gv * (v - mean) * inv;
+            }
+            let (gm, gx) = (gm / n, gx / n);
+            for ((v, gv), y) in row.iter().zip(g).zip(o.iter_mut()) {
+                *y = (gv - gm - (v - mean) * inv * gx) * inv;
+            }
+        }
+        Ok((CpuStorage::F32(out), l1.shape().clone()))
+    }
+}
+
+/// Layer norm's normalisation (no affine), with a gradient.
+pub fn normalise_last_dim(x: &Tensor, eps: f64) -> Result<Tensor> {
+    x.contiguous()?.apply_op1(Normalise { eps: eps as f32 })
+}
+
+struct Softmax;
+
+impl CustomOp1 for Softmax {
+    fn name(&self) -> &'static str {
+        "softmax-last-dim"
+    }
+
+    fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> Result<(CpuStorage, Shape)> {
+        let (xs, d) = rows(storage, layout, self.name())?;
+        let mut out = vec![0f32; xs.len()];
+        for (row, o) in xs.chunks_exact(d).zip(out.chunks_exact_mut(d)) {
+            let max = row.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+            let mut sum = 0f32;
+            for (v, y) in row.iter().zip(o.iter_mut()) {
+                *y = exp_nonpositive(v - max);
+                sum += *y;
+            }
+            let inv = 1.0 / sum;
+            for y in o.iter_mut() {
+                *y *= inv;
+            }
+        }
+        Ok((CpuStorage::F32(out), layout.shape().clone()))
+    }
+
+    fn bwd(&self, _arg: &Tensor, res: &Tensor, grad_res: &Tensor) -> Result<Option<Tensor>> {
+        // dx = y ⊙ (g − Σ g ⊙ y)
+        let gy = grad_res.mul(res)?;
+        Ok(Some(gy.broadcast_sub(&gy.sum_keepdim(D::Minus1)?.broadcast_mul(res)?)?))
+    }
+}
+
+/// Softmax over the last dimension, with a gradient.
+pub fn softmax_last_dim(x: &Tensor) -> Result<Tensor> {
+    x.contiguous()?.apply_op1(Softmax)
 }

@@ -140,7 +140,8 @@ pub struct PartLayout {
     pub edges: Vec<Vec<(usize, usize)>>,
 }
 
-/// Layer norm over the last dimension, in composite form (has a gradient).
+/// Layer norm over the last dimension (the normalisation is a custom op with
+/// a gradient, `super::ops`; candle's fused one has none).
 pub struct LayerNorm {
     weight: Tensor,
     bias: Tensor,
@@ -154,10 +155,7 @@ impl LayerNorm {
     }
 
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        let mean = x.mean_keepdim(D::Minus1)?;
-        let xc = x.broadcast_sub(&mean)?;
-        let var = xc.sqr()?.mean_keepdim(D::Minus1)?;
-        let xn = xc.broadcast_div(&(var + 1e-5)?.sqrt()?)?;
+        let xn = super::ops::normalise_last_dim(x, 1e-5)?;
         xn.broadcast_mul(&self.weight)?.broadcast_add(&self.bias)
     }
 }
@@ -370,7 +368,7 @@ impl TransformerLayer {
         let k = qkv.narrow(2, 1, 1)?.squeeze(2)?.transpose(1, 2)?.contiguous()?;
         let v = qkv.narrow(2, 2, 1)?.squeeze(2)?.transpose(1, 2)?.contiguous()?;
         let att = (q.matmul(&k.t()?)? / (dh as f64).sqrt())?;
-        let att = candle_nn::ops::softmax(&att, D::Minus1)?;
+        let att = super::ops::softmax_last_dim(&att)?;
         let y = att.matmul(&v)?.transpose(1, 2)?.reshape((b, t, d))?;
         let x = (x + self.out.forward(&y)?)?;
         // eq 3.13: MLP(LN(x)) + x
