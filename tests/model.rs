@@ -140,17 +140,7 @@ fn the_plus_network_can_fit_a_fixed_batch_better_than_interpolation() {
     let (mut xs, mut ms, mut ts) = (vec![], vec![], vec![]);
     let b = 4;
     for i in 0..b {
-        let s = data::sample(
-            &mut rng,
-            &clip,
-            i * 15,
-            cfg.window,
-            Some(&mirror),
-            &[],
-            false,
-            cfg.interpolated_input(),
-            cfg.normalisation,
-        );
+        let s = data::sample(&mut rng, &clip, i * 15, Some(&mirror), &[], false, &cfg);
         xs.extend(s.x);
         ms.extend(s.m);
         ts.extend(s.truth);

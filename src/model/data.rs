@@ -169,19 +169,18 @@ pub fn draw_mask(rng: &mut StdRng, t: usize, j: usize, pairs: &[(usize, usize)])
 }
 
 /// A window from a clip with augmentation (rotation about the vertical Y axis,
-/// left/right mirroring) and a drawn mask; centred on its observed samples.
-#[allow(clippy::too_many_arguments)] // the sampler's inputs, each used once
+/// left/right mirroring) and a drawn mask, `cfg.window` frames from `start`,
+/// normalised and filled in as `cfg` says ([`reference`], [`model_input`]).
 pub fn sample(
     rng: &mut StdRng,
     clip: &Clip,
     start: usize,
-    t: usize,
     mirror: Option<&[usize]>,
     pairs: &[(usize, usize)],
     augment: bool,
-    interpolate: bool,
-    norm: Normalisation,
+    cfg: &super::rgn_tpr::Config,
 ) -> Sample {
+    let t = cfg.window;
     let j = clip.frames[0].len();
     let ang: f32 = if augment { rng.random_range(0.0..std::f32::consts::TAU) } else { 0.0 };
     let (s, c) = ang.sin_cos();
@@ -198,7 +197,7 @@ pub fn sample(
         }
     }
     let m = draw_mask(rng, t, j, pairs);
-    let refs = reference(&pts, &m, t, j, norm);
+    let refs = reference(&pts, &m, t, j, cfg.normalisation);
     let mut x = Vec::with_capacity(t * j * 3);
     let mut truth = Vec::with_capacity(t * j * 3);
     for (i, (p, mv)) in pts.iter().zip(&m).enumerate() {
@@ -209,7 +208,7 @@ pub fn sample(
             x.push(v * mv);
         }
     }
-    model_input(&mut x, &m, t, j, interpolate);
+    model_input(&mut x, &m, t, j, cfg.interpolated_input());
     Sample { x, m, truth }
 }
 

@@ -124,17 +124,7 @@ fn batch(
         }
         let clip = &clips[ci];
         let start = rng.random_range(0..=clip.frames.len() - t);
-        let s = data::sample(
-            rng,
-            clip,
-            start,
-            t,
-            Some(mirror),
-            pairs,
-            augment,
-            cfg.interpolated_input(),
-            cfg.normalisation,
-        );
+        let s = data::sample(rng, clip, start, Some(mirror), pairs, augment, cfg);
         xs.extend(s.x);
         ms.extend(s.m);
         ts.extend(s.truth);
