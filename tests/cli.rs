@@ -141,3 +141,37 @@ fn bvh_from_markers_is_refused_and_amc_converts_to_bvh() {
     assert_eq!(t.skeleton.as_ref().unwrap().joints.len(), 31);
     assert_eq!(t.frame_rate, 120.0);
 }
+
+#[test]
+fn root_relative_fill_carries_a_track_with_the_root() {
+    use gapless::domain::Gap;
+    use gapless::fill::{fill_quiet, interp};
+    let mut take = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
+    let root = interp::root_track(&take).unwrap();
+    assert_eq!(take.tracks[root].name, "root");
+    // a track rigidly attached to the walking root, 10 cm in front of it
+    let k = take.track_index("lwrist").unwrap();
+    let root_path = take.tracks[root].positions.clone();
+    for (p, r) in take.tracks[k].positions.iter_mut().zip(&root_path) {
+        *p = *r + glam::DVec3::new(0.0, 0.0, 100.0);
+    }
+    let gaps = [Gap { track: k, start: 100, len: 120 }, Gap { track: k, start: 0, len: 30 }];
+    let truth = take.clone();
+    for g in &gaps {
+        for f in g.start..g.end() {
+            take.tracks[k].valid[f] = false;
+        }
+    }
+    let err = |m: &dyn gapless::fill::FillMethod| -> f64 {
+        let r = fill_quiet(m, &take, &gaps).unwrap();
+        let mut worst = 0f64;
+        for f in &r.fills {
+            for (i, p) in f.positions.iter().enumerate() {
+                worst = worst.max((*p - truth.tracks[k].positions[f.gap.start + i]).length());
+            }
+        }
+        worst
+    };
+    assert!(err(&interp::RootRelative) < 1e-9, "the offset is constant: exact");
+    assert!(err(&interp::Linear) > 1.0, "a straight line cuts the root's path (mm)");
+}

@@ -697,6 +697,9 @@ fn method_notes(names: &[String]) -> String {
         let line = match n.as_str() {
             "linear" => "straight line between the samples either side of each gap".to_string(),
             "spline" => "natural cubic spline through up to 4 observed samples each side".to_string(),
+            "root-relative" => "linear interpolation of the offset from the skeleton's root track, added to the \
+                                root's samples (plain linear where the root is missing too)"
+                .to_string(),
             "pca" => "PCA after Gløersen & Federolf 2016, strategy R2 (σ = 200 mm, target weight 0.02, 99 % of the \
                       summed singular values); where R2 has no model (fewer than 3 near neighbours observed through \
                       the gap) it falls back to linear"

@@ -159,3 +159,61 @@ mod tests {
         assert!((spline_eval(&x, &y2, &m2, 3.5) - (3.5f64 * 0.3).sin()).abs() < 1e-3);
     }
 }
+
+/// Linear interpolation of each track's offset from the skeleton's root
+/// track, added back to the root's own samples: through a gap the track
+/// moves with the body, where a straight line in the capture's coordinates
+/// cuts across the root's path. Gaps at a track's ends hold the offset.
+/// Plain linear (edges held) where the root is missing anywhere from one
+/// frame before the gap to one after, for the root itself, and on takes
+/// without a skeleton.
+pub struct RootRelative;
+
+/// The skeleton's root track (the one with no parent).
+pub fn root_track(take: &Take) -> Option<usize> {
+    take.skeleton.as_ref()?.track_parents().iter().position(|p| p.is_none())
+}
+
+fn root_relative_gap(take: &Take, g: &Gap, root: usize) -> Option<Vec<DVec3>> {
+    let (t, r) = (&take.tracks[g.track], &take.tracks[root]);
+    let n = t.positions.len();
+    let lo = g.start.saturating_sub(1);
+    let hi = (g.end() + 1).min(n);
+    if g.track == root || !r.valid[lo..hi].iter().all(|v| *v) {
+        return None;
+    }
+    let off = |f: usize| t.positions[f] - r.positions[f];
+    let a = (g.start > 0).then(|| off(g.start - 1));
+    let b = (g.end() < n).then(|| off(g.end()));
+    let (a, b) = match (a, b) {
+        (Some(a), Some(b)) => (a, b),
+        (Some(a), None) => (a, a),
+        (None, Some(b)) => (b, b),
+        (None, None) => return None,
+    };
+    Some((0..g.len).map(|k| r.positions[g.start + k] + a.lerp(b, (k + 1) as f64 / (g.len + 1) as f64)).collect())
+}
+
+impl FillMethod for RootRelative {
+    fn name(&self) -> &'static str {
+        "root-relative"
+    }
+
+    fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError> {
+        let Some(root) = root_track(take) else { return Linear.fill(take, gaps, progress) };
+        let n = take.frames();
+        let mut fills = Vec::with_capacity(gaps.len());
+        for (i, g) in gaps.iter().enumerate() {
+            if i % 64 == 0 {
+                progress.check(i as f32 / gaps.len().max(1) as f32)?;
+            }
+            let positions = root_relative_gap(take, g, root)
+                .or_else(|| if g.is_interior(n) { Some(linear_gap(take, g)) } else { hold(take, g) });
+            if let Some(positions) = positions {
+                fills.push(GapFill { gap: *g, positions });
+            }
+        }
+        progress.check(1.0)?;
+        Ok(FillResult { fills })
+    }
+}

@@ -113,6 +113,7 @@ pub fn method_by_name(name: &str) -> Result<Box<dyn FillMethod>, String> {
     match name {
         "linear" => Ok(Box::new(interp::Linear)),
         "spline" => Ok(Box::new(interp::Spline::default())),
+        "root-relative" => Ok(Box::new(interp::RootRelative)),
         "pca" => Ok(Box::new(pca::Pca::r2())),
         "pca-seeded" => Ok(Box::new(pca::Pca::seeded())),
         "rigid" => Ok(Box::new(rigid::RigidBody::rigid())),
@@ -149,8 +150,18 @@ fn model_dir_of(name: &str) -> Option<&str> {
     name.strip_prefix("rgn-tpr@").filter(|d| !d.is_empty())
 }
 
-pub const METHOD_NAMES: [&str; 9] =
-    ["linear", "spline", "pca", "pca-seeded", "rigid", "pattern", "rgn-tpr", "rgn-tpr-plus", "adapt-to-take"];
+pub const METHOD_NAMES: [&str; 10] = [
+    "linear",
+    "spline",
+    "root-relative",
+    "pca",
+    "pca-seeded",
+    "rigid",
+    "pattern",
+    "rgn-tpr",
+    "rgn-tpr-plus",
+    "adapt-to-take",
+];
 
 /// Run a method with no progress display and no cancel.
 pub fn fill_quiet(method: &dyn FillMethod, take: &Take, gaps: &[Gap]) -> Result<FillResult, FillError> {
