@@ -143,23 +143,6 @@ impl FillMethod for Spline {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn spline_reproduces_a_cubic() {
-        // a natural spline is exact for straight lines and close for smooth curves
-        let x: Vec<f64> = (0..8).map(|v| v as f64).collect();
-        let y: Vec<f64> = x.iter().map(|v| 2.0 * v + 1.0).collect();
-        let m = natural_spline_m(&x, &y);
-        assert!((spline_eval(&x, &y, &m, 3.5) - 8.0).abs() < 1e-12);
-        let y2: Vec<f64> = x.iter().map(|v| (v * 0.3).sin()).collect();
-        let m2 = natural_spline_m(&x, &y2);
-        assert!((spline_eval(&x, &y2, &m2, 3.5) - (3.5f64 * 0.3).sin()).abs() < 1e-3);
-    }
-}
-
 /// Linear interpolation of each track's offset from the skeleton's root
 /// track, added back to the root's own samples: through a gap the track
 /// moves with the body, where a straight line in the capture's coordinates
@@ -215,5 +198,22 @@ impl FillMethod for RootRelative {
         }
         progress.check(1.0)?;
         Ok(FillResult { fills })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spline_reproduces_a_cubic() {
+        // a natural spline is exact for straight lines and close for smooth curves
+        let x: Vec<f64> = (0..8).map(|v| v as f64).collect();
+        let y: Vec<f64> = x.iter().map(|v| 2.0 * v + 1.0).collect();
+        let m = natural_spline_m(&x, &y);
+        assert!((spline_eval(&x, &y, &m, 3.5) - 8.0).abs() < 1e-12);
+        let y2: Vec<f64> = x.iter().map(|v| (v * 0.3).sin()).collect();
+        let m2 = natural_spline_m(&x, &y2);
+        assert!((spline_eval(&x, &y2, &m2, 3.5) - (3.5f64 * 0.3).sin()).abs() < 1e-3);
     }
 }
