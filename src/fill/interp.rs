@@ -24,6 +24,7 @@ pub fn hold_all(take: &Take, gaps: &[Gap]) -> FillResult {
     FillResult { fills: gaps.iter().filter_map(|g| Some(GapFill { gap: *g, positions: hold(take, g)? })).collect() }
 }
 
+/// `interior` for gaps with samples on both sides, edge gaps held.
 fn fill_each(
     take: &Take,
     gaps: &[Gap],
@@ -31,13 +32,21 @@ fn fill_each(
     interior: impl Fn(&Gap) -> Vec<DVec3>,
 ) -> Result<FillResult, FillError> {
     let n = take.frames();
+    fill_gaps(gaps, progress, |g| if g.is_interior(n) { Some(interior(g)) } else { hold(take, g) })
+}
+
+/// Each gap through `fill` (None: left unfilled), with progress and cancel.
+fn fill_gaps(
+    gaps: &[Gap],
+    progress: &Progress,
+    fill: impl Fn(&Gap) -> Option<Vec<DVec3>>,
+) -> Result<FillResult, FillError> {
     let mut fills = Vec::with_capacity(gaps.len());
     for (i, g) in gaps.iter().enumerate() {
         if i % 64 == 0 {
             progress.check(i as f32 / gaps.len().max(1) as f32)?;
         }
-        let positions = if g.is_interior(n) { Some(interior(g)) } else { hold(take, g) };
-        if let Some(positions) = positions {
+        if let Some(positions) = fill(g) {
             fills.push(GapFill { gap: *g, positions });
         }
     }
@@ -185,19 +194,10 @@ impl FillMethod for RootRelative {
     fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError> {
         let Some(root) = root_track(take) else { return Linear.fill(take, gaps, progress) };
         let n = take.frames();
-        let mut fills = Vec::with_capacity(gaps.len());
-        for (i, g) in gaps.iter().enumerate() {
-            if i % 64 == 0 {
-                progress.check(i as f32 / gaps.len().max(1) as f32)?;
-            }
-            let positions = root_relative_gap(take, g, root)
-                .or_else(|| if g.is_interior(n) { Some(linear_gap(take, g)) } else { hold(take, g) });
-            if let Some(positions) = positions {
-                fills.push(GapFill { gap: *g, positions });
-            }
-        }
-        progress.check(1.0)?;
-        Ok(FillResult { fills })
+        fill_gaps(gaps, progress, |g| {
+            root_relative_gap(take, g, root)
+                .or_else(|| if g.is_interior(n) { Some(linear_gap(take, g)) } else { hold(take, g) })
+        })
     }
 }
 

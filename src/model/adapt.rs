@@ -6,7 +6,7 @@
 //! and heights ([`super::parts::derive_markers`]). Where the take has the
 //! shipped model's layout, adaptation starts from the shipped weights.
 
-use super::data::{self, model_input, reference, stride};
+use super::data::{self, stride, window_input};
 use super::fill::RgnTprFill;
 use super::rgn_tpr::{self, Config, RgnTpr, Variant};
 use super::{ModelFiles, ModelMeta, parts};
@@ -134,19 +134,8 @@ impl AdaptFill {
                 }
                 let drawn = data::draw_mask(&mut rng, t, j, &[]);
                 let m: Vec<f32> = drawn.iter().zip(&known).map(|(a, k)| a * k).collect();
-                let refs = reference(&pts, &m, t, j, cfg.normalisation);
-                let mut x = Vec::with_capacity(t * j * 3);
-                for (i, (p, k)) in pts.iter().zip(&known).enumerate() {
-                    for a in 0..3 {
-                        ts.push((p[a] - refs[i / j][a]) * k);
-                    }
-                }
-                for (i, (p, mv)) in pts.iter().zip(&m).enumerate() {
-                    for a in 0..3 {
-                        x.push((p[a] - refs[i / j][a]) * mv);
-                    }
-                }
-                model_input(&mut x, &m, t, j, cfg.interpolated_input());
+                let (x, refs) = window_input(&pts, &m, j, &cfg);
+                ts.extend(data::relative_to(&pts, &refs, &known, j));
                 xs.extend(x);
                 ms.extend(m);
                 ks.extend(known);

@@ -65,13 +65,12 @@ pub fn centre(x: &[[f32; 3]], m: &[f32]) -> [f32; 3] {
 /// the mean of the observed samples. [`Normalisation::WindowMean`]: that mean
 /// at every frame (how the first shipped weights were trained).
 pub fn reference(x: &[[f32; 3]], m: &[f32], t: usize, j: usize, norm: Normalisation) -> Vec<[f32; 3]> {
-    let mean = centre(x, m);
-    if norm == Normalisation::WindowMean {
-        return vec![mean; t];
-    }
-    let obs: Vec<usize> = (0..t).filter(|&f| m[f * j] > 0.5).collect();
+    let obs: Vec<usize> = match norm {
+        Normalisation::WindowMean => vec![],
+        Normalisation::RootTrajectory => (0..t).filter(|&f| m[f * j] > 0.5).collect(),
+    };
     if obs.is_empty() {
-        return vec![mean; t];
+        return vec![centre(x, m); t];
     }
     (0..t)
         .map(|f| {
@@ -83,6 +82,28 @@ pub fn reference(x: &[[f32; 3]], m: &[f32], t: usize, j: usize, norm: Normalisat
             [pa[0] + (pb[0] - pa[0]) * w, pa[1] + (pb[1] - pa[1]) * w, pa[2] + (pb[2] - pa[2]) * w]
         })
         .collect()
+}
+
+/// `pts` (`[frame][joint]`) minus each frame's reference, flattened, each
+/// entry multiplied by `weight` (1 = keep, 0 = zero it).
+pub fn relative_to(pts: &[[f32; 3]], refs: &[[f32; 3]], weight: &[f32], j: usize) -> Vec<f32> {
+    let mut out = Vec::with_capacity(pts.len() * 3);
+    for (i, (p, w)) in pts.iter().zip(weight).enumerate() {
+        let r = refs[i / j];
+        out.extend([(p[0] - r[0]) * w, (p[1] - r[1]) * w, (p[2] - r[2]) * w]);
+    }
+    out
+}
+
+/// What the network is given for a window of `pts` with mask `m`: the
+/// positions relative to the window's reference, missing entries as `cfg`
+/// says ([`model_input`]); and the reference, to add back to its output.
+pub fn window_input(pts: &[[f32; 3]], m: &[f32], j: usize, cfg: &super::rgn_tpr::Config) -> (Vec<f32>, Vec<[f32; 3]>) {
+    let t = pts.len() / j.max(1);
+    let refs = reference(pts, m, t, j, cfg.normalisation);
+    let mut x = relative_to(pts, &refs, m, j);
+    model_input(&mut x, m, t, j, cfg.interpolated_input());
+    (x, refs)
 }
 
 /// One training sample: positions (T·J·3), their mask (T·J), and the truth.
@@ -197,18 +218,8 @@ pub fn sample(
         }
     }
     let m = draw_mask(rng, t, j, pairs);
-    let refs = reference(&pts, &m, t, j, cfg.normalisation);
-    let mut x = Vec::with_capacity(t * j * 3);
-    let mut truth = Vec::with_capacity(t * j * 3);
-    for (i, (p, mv)) in pts.iter().zip(&m).enumerate() {
-        let r = refs[i / j];
-        for a in 0..3 {
-            let v = p[a] - r[a];
-            truth.push(v);
-            x.push(v * mv);
-        }
-    }
-    model_input(&mut x, &m, t, j, cfg.interpolated_input());
+    let (x, refs) = window_input(&pts, &m, j, cfg);
+    let truth = relative_to(&pts, &refs, &vec![1.0; pts.len()], j);
     Sample { x, m, truth }
 }
 

@@ -10,7 +10,7 @@
 //! end is spread linearly across the gap, and a moving average of `smooth`
 //! frames removes the rest of any step.
 
-use super::data::{model_input, reference, stride};
+use super::data::{stride, window_input};
 use super::rgn_tpr::RgnTpr;
 use super::{ModelFiles, ModelMeta};
 use crate::domain::{Gap, Take};
@@ -125,14 +125,7 @@ impl RgnTprFill {
                         }
                     }
                 }
-                let refs = reference(&pts, &m, t, j, self.meta.config.normalisation);
-                let mut xw = Vec::with_capacity(t * j * 3);
-                for (i, (p, mv)) in pts.iter().zip(&m).enumerate() {
-                    for a in 0..3 {
-                        xw.push((p[a] - refs[i / j][a]) * mv);
-                    }
-                }
-                model_input(&mut xw, &m, t, j, self.meta.config.interpolated_input());
+                let (xw, refs) = window_input(&pts, &m, j, &self.meta.config);
                 xs.extend(xw);
                 ms.extend(m);
                 centres.push(refs);

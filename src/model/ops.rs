@@ -42,13 +42,8 @@ fn cdf2_and_gauss(x: f32) -> (f32, f32) {
 }
 
 fn map(storage: &CpuStorage, layout: &Layout, f: fn(f32) -> f32, name: &str) -> Result<(CpuStorage, Shape)> {
-    let CpuStorage::F32(vs) = storage else {
-        candle_core::bail!("{name}: f32 only");
-    };
-    let Some((a, b)) = layout.contiguous_offsets() else {
-        candle_core::bail!("{name}: input must be contiguous");
-    };
-    let out: Vec<f32> = vs[a..b].iter().map(|&x| f(x)).collect();
+    let (xs, _) = rows(storage, layout, name)?;
+    let out: Vec<f32> = xs.iter().map(|&x| f(x)).collect();
     Ok((CpuStorage::F32(out), layout.shape().clone()))
 }
 
