@@ -175,3 +175,47 @@ fn root_relative_fill_carries_a_track_with_the_root() {
     assert!(err(&interp::RootRelative) < 1e-9, "the offset is constant: exact");
     assert!(err(&interp::Linear) > 1.0, "a straight line cuts the root's path (mm)");
 }
+
+#[test]
+fn bone_projection_restores_the_skeletons_lengths_and_moves_only_filled_samples() {
+    use gapless::domain::Gap;
+    use gapless::fill::{bones, fill_quiet, interp};
+    let truth = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
+    let mut take = truth.clone();
+    // the left knee missing for 60 frames while the body walks: its hip and ankle stay observed
+    let k = take.track_index("ltibia").unwrap();
+    let gap = Gap { track: k, start: 120, len: 60 };
+    for f in gap.start..gap.end() {
+        take.tracks[k].valid[f] = false;
+    }
+    let lin = fill_quiet(&interp::Linear, &take, &[gap]).unwrap();
+    let mut proj = lin.clone();
+    bones::project_bones(&take, &mut proj.fills, 10);
+    let parents = take.skeleton.as_ref().unwrap().track_parents();
+    let len = |t: &gapless::domain::Take, a: usize, b: usize, f: usize| {
+        t.tracks[a].positions[f].distance(t.tracks[b].positions[f])
+    };
+    let (mut filled, mut worst_bone, mut e_lin, mut e_proj) = (take.clone(), 0f64, 0.0, 0.0);
+    gapless::fill::apply(&mut filled, &proj);
+    for f in gap.start..gap.end() {
+        for (c, p) in parents.iter().enumerate() {
+            let Some(p) = *p else { continue };
+            if c == k || p == k {
+                worst_bone = worst_bone.max((len(&filled, c, p, f) - len(&truth, c, p, f)).abs());
+            }
+        }
+        let t = truth.tracks[k].positions[f];
+        e_lin += lin.fills[0].positions[f - gap.start].distance_squared(t);
+        e_proj += proj.fills[0].positions[f - gap.start].distance_squared(t);
+    }
+    // the CMU skeleton is rigid: its lengths are the take's own medians
+    assert!(worst_bone < 1.0, "bone lengths after projection within 1 mm, worst {worst_bone:.3} mm");
+    assert!(e_proj < 0.5 * e_lin, "projection halves the linear fill's error: {e_proj:.0} vs {e_lin:.0} mm²");
+    assert_eq!(proj.fills.len(), 1, "only the filled gap is returned");
+    // a take without a skeleton has no bones: nothing moves
+    let mut bare = take.clone();
+    bare.skeleton = None;
+    let mut same = lin.clone();
+    bones::project_bones(&bare, &mut same.fills, 10);
+    assert_eq!(same.fills, lin.fills);
+}

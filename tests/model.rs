@@ -125,13 +125,14 @@ fn a_take_the_weights_do_not_fit_says_so() {
 }
 
 #[test]
-fn the_plus_network_can_fit_a_fixed_batch_better_than_interpolation() {
+fn the_interpolated_input_network_can_fit_a_fixed_batch_better_than_interpolation() {
     use candle_nn::Optimizer;
     use gapless::model::data;
     use rand::SeedableRng;
     let (names, parents, layout) = cmu_layout();
     let mut cfg = Config::tiny(names.len(), layout.parts[0].len());
     cfg.variant = rgn_tpr::Variant::Plus;
+    cfg.interpolated_input = Some(true); // ablation change (2), as adapt-to-take uses it
     cfg.d_model = 32;
     let take = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
     let clip = data::clip_from_take(&take, 0);
@@ -314,4 +315,30 @@ fn the_layer_norm_and_softmax_ops_match_their_composite_forms_and_gradients() {
     let ga = ours.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
     let gb = composite.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
     close(ga.get(&x).unwrap(), gb.get(&x).unwrap(), 1e-5, "softmax gradient");
+}
+
+#[test]
+fn short_gaps_go_to_interpolation_inside_the_learned_fill_and_settings_parse() {
+    use gapless::fill::{fill_quiet, interp, method_by_name};
+    let mut take = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
+    let gaps = gapless::domain::corrupt::corrupt(&mut take, "random:20".parse().unwrap(), 3);
+    let longest = gaps.iter().map(|g| g.len).max().unwrap();
+    assert!(longest > 3, "random:20 leaves some gaps longer than 3 frames ({longest})");
+    let n = take.frames();
+    let interpolated = |g: &gapless::domain::Gap| match g.is_interior(n) {
+        true => interp::linear_gap(&take, g),
+        false => interp::hold(&take, g).unwrap(),
+    };
+    // routed at the shipped threshold: every gap is interpolated, none goes to the network
+    let m = method_by_name(&format!("rgn-tpr:short={longest}")).unwrap();
+    let r = fill_quiet(m.as_ref(), &take, &gaps).unwrap();
+    assert_eq!(r.fills.len(), gaps.len());
+    assert!(r.fills.iter().all(|f| f.positions == interpolated(&f.gap)));
+    // below the longest gap, the longer gaps get the network's estimate instead
+    let m = method_by_name("rgn-tpr:short=1").unwrap();
+    let r = fill_quiet(m.as_ref(), &take, &gaps).unwrap();
+    assert!(r.fills.iter().any(|f| f.gap.len > 1 && f.positions != interpolated(&f.gap)));
+    assert!(r.fills.iter().filter(|f| f.gap.len == 1).all(|f| f.positions == interpolated(&f.gap)));
+    let e = method_by_name("rgn-tpr:short=x").err().unwrap();
+    assert!(e.contains("unknown fill option 'short=x'"), "{e}");
 }

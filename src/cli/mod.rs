@@ -122,8 +122,7 @@ enum Command {
         /// Ablation: centre each window on its mean instead of removing the root trajectory
         #[arg(long)]
         window_mean: bool,
-        /// Multiply the network's output by this (metres per unit); default 1 (metres) for the paper's
-        /// network, 0.1 for --plus (its change 3)
+        /// Ablation (3): multiply the network's output by this (metres per unit); default 1 (metres)
         #[arg(long)]
         output_scale: Option<f64>,
         /// Read at most this many training takes (quick runs)
@@ -144,6 +143,9 @@ enum Command {
         /// Only the takes the shipped model held out of training
         #[arg(long)]
         held_out: bool,
+        /// Only the takes the shipped model was trained on: where fill settings are chosen
+        #[arg(long, conflicts_with = "held_out")]
+        training: bool,
         /// Frames per take (the paper's sequences are 2000)
         #[arg(long, default_value_t = 2000)]
         max_frames: usize,
@@ -267,7 +269,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
                 l2_normalise: no_l2_norm.then_some(false),
                 interpolated_input: interpolated_input.then_some(true),
                 window_mean,
-                output_scale: output_scale.unwrap_or(if plus { 0.1 } else { 1.0 }),
+                output_scale: output_scale.unwrap_or(1.0),
                 limit_takes,
             };
             let m = crate::model::train::train(&opts).map_err(|e| file_err(&data, e))?;
@@ -282,12 +284,17 @@ fn run(cli: Cli) -> Result<(), CliError> {
             );
             Ok(())
         }
-        Some(Command::Eval { dir, protocol, methods, seed, held_out, max_frames, out, limit, notes }) => {
+        Some(Command::Eval { dir, protocol, methods, seed, held_out, training, max_frames, out, limit, notes }) => {
             let notes = match notes {
                 Some(p) => Some(std::fs::read_to_string(&p).map_err(|e| file_err(&p, e))?),
                 None => None,
             };
-            eval_cmd(&dir, &protocol, &methods, seed, held_out, max_frames, out.as_deref(), limit, notes)
+            let split = match (held_out, training) {
+                (true, _) => Split::HeldOut,
+                (_, true) => Split::Training,
+                _ => Split::All,
+            };
+            eval_cmd(&dir, &protocol, &methods, seed, split, max_frames, out.as_deref(), limit, notes)
         }
         Some(Command::Bench { methods, repeats, network_only }) => {
             if network_only {
@@ -477,26 +484,36 @@ pub fn mask_path(output: &Path) -> PathBuf {
     PathBuf::from(s)
 }
 
+/// Which takes `eval` scores.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Split {
+    All,
+    HeldOut,
+    Training,
+}
+
 #[allow(clippy::too_many_arguments)] // one per command-line option
 fn eval_cmd(
     dir: &Path,
     protocol: &str,
     methods: &str,
     seed: u64,
-    held_out: bool,
+    split: Split,
     max_frames: usize,
     out: Option<&Path>,
     limit: Option<usize>,
     notes: Option<String>,
 ) -> Result<(), CliError> {
     let protocols = crate::eval::protocols(protocol).map_err(|e| file_err(dir, e))?;
-    let paths: Vec<PathBuf> = if held_out {
+    let held_out = split == Split::HeldOut;
+    let paths: Vec<PathBuf> = if split == Split::All {
+        crate::model::train::collect_takes(dir)
+    } else {
         let mpath = crate::model::ModelFiles::in_dir(&crate::model::shipped_dir()).manifest;
         let text = std::fs::read_to_string(&mpath).map_err(|e| file_err(&mpath, e))?;
         let m: crate::model::train::Manifest = serde_json::from_str(&text).map_err(|e| file_err(&mpath, e))?;
-        m.held_out_takes.iter().map(|t| dir.join(t)).collect()
-    } else {
-        crate::model::train::collect_takes(dir)
+        let list = if held_out { &m.held_out_takes } else { &m.train_takes };
+        list.iter().map(|t| dir.join(t)).collect()
     };
     if paths.is_empty() {
         return Err(file_err(dir, "no takes to evaluate"));
@@ -531,7 +548,11 @@ fn eval_cmd(
          every method fills the same removed entries (edge gaps included, held where a method leaves them).\n",
         takes.len(),
         frames,
-        if held_out { ", held out of training" } else { "" }
+        match split {
+            Split::HeldOut => ", held out of training",
+            Split::Training => ", the shipped model's training takes",
+            Split::All => "",
+        }
     );
     let mut header = format!("# Accuracy\n\n{header}");
     if let Some(n) = notes {
@@ -542,7 +563,11 @@ fn eval_cmd(
     header.push_str(&format!(
         "\nRegenerate: `gapless eval {} --protocol {protocol} --methods {methods} --seed {seed}{}{}{}`\n",
         dir.display(),
-        if held_out { " --held-out" } else { "" },
+        match split {
+            Split::HeldOut => " --held-out",
+            Split::Training => " --training",
+            Split::All => "",
+        },
         limit.map_or(String::new(), |n| format!(" --limit {n}")),
         if max_frames != 2000 { format!(" --max-frames {max_frames}") } else { String::new() },
     ));
@@ -662,13 +687,14 @@ fn bench_cmd(methods: &str, repeats: usize) -> Result<(), CliError> {
 /// What each evaluated method is, and for the learned ones how they were trained.
 /// What a trained model is, from its metadata: the paper's network and which
 /// of the plus changes and training choices it has.
-fn model_description(dir: &Path) -> String {
+fn model_description(dir: &Path, overrides: &str) -> String {
     use crate::model::rgn_tpr::{Normalisation, Variant};
     let meta = std::fs::read_to_string(crate::model::ModelFiles::in_dir(dir).meta)
         .ok()
         .and_then(|t| serde_json::from_str::<crate::model::ModelMeta>(&t).ok());
     let Some(meta) = meta else { return format!("a model in {} (no readable metadata)", dir.display()) };
     let c = &meta.config;
+    let fill = meta.fill.clone().with_overrides(overrides).unwrap_or(meta.fill.clone());
     let mut changes = Vec::new();
     if !c.l2_normalise() {
         changes.push("(1) no l2-normalisation of the local joint features (eq 3.5)".to_string());
@@ -679,6 +705,12 @@ fn model_description(dir: &Path) -> String {
     if c.output_scale != 1.0 {
         changes.push(format!("(3) the head's output scaled by {} m", c.output_scale));
     }
+    if fill.project_bones {
+        changes.push("(4) the filled samples moved to the take's own bone lengths after the fill".into());
+    }
+    if fill.mirror_average {
+        changes.push("the estimate averaged with that of the left/right-mirrored take".into());
+    }
     let base = match (c.variant, changes.is_empty()) {
         (Variant::Paper, true) => "the network as the paper writes it".to_string(),
         (Variant::Paper, false) => format!("the paper's network with {}", changes.join(", ")),
@@ -688,7 +720,10 @@ fn model_description(dir: &Path) -> String {
         Normalisation::RootTrajectory => "windows centred on the root trajectory",
         Normalisation::WindowMean => "windows centred on their mean (not the root trajectory)",
     };
-    format!("{base}; {norm}")
+    format!(
+        "{base}; {norm}; gaps of up to {} frames go to linear interpolation (held at a track's ends) inside the method",
+        fill.short_gap
+    )
 }
 
 fn method_notes(names: &[String]) -> String {
@@ -707,21 +742,21 @@ fn method_notes(names: &[String]) -> String {
             "pca-seeded" => "every other marker first filled linearly, then R2".to_string(),
             "rigid" => "rigid-body fill from the 3 nearest donors observed through the gap (Horn/Kabsch)".to_string(),
             "pattern" => "pattern fill from the nearest donor".to_string(),
-            _ if n == "rgn-tpr" || n == "rgn-tpr-plus" || n.starts_with("rgn-tpr@") => {
-                let dir = match n.strip_prefix("rgn-tpr@") {
+            _ if n.starts_with("rgn-tpr") => {
+                let (base, opts) = n.split_once(':').unwrap_or((n.as_str(), ""));
+                let dir = match base.strip_prefix("rgn-tpr@") {
                     Some(d) => PathBuf::from(d),
-                    None if n == "rgn-tpr" => crate::model::shipped_dir(),
+                    None if base == "rgn-tpr" => crate::model::shipped_dir(),
                     None => crate::model::shipped_plus_dir(),
                 };
-                let what = model_description(&dir);
+                let what = model_description(&dir, opts);
                 let m = std::fs::read_to_string(crate::model::ModelFiles::in_dir(&dir).manifest)
                     .ok()
                     .and_then(|t| serde_json::from_str::<crate::model::train::Manifest>(&t).ok());
                 match m {
                     Some(m) => format!(
                         "{what}; {} parameters, trained {} steps (batch {}, seed {}) in {:.0} min on this 2-core \
-                         machine; shipped weights from step {}, held-out loss {:.5}{}; gaps of up to 3 frames go to \
-                         linear inside the method",
+                         machine; shipped weights from step {}, held-out loss {:.5}{}",
                         m.parameters,
                         m.steps,
                         m.batch,
@@ -735,6 +770,11 @@ fn method_notes(names: &[String]) -> String {
                     None => what.to_string(),
                 }
             }
+            _ if n.ends_with("+bones") => format!(
+                "the {} fill, then its filled samples moved to the take's bone lengths (the projection of \
+                 rgn-tpr-plus's change 4, here after a classical fill, for comparison)",
+                n.trim_end_matches("+bones")
+            ),
             other => other.to_string(),
         };
         s.push_str(&format!("- **{n}**: {line}.\n"));

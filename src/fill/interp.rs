@@ -7,7 +7,7 @@ use crate::domain::{Gap, Take};
 use glam::DVec3;
 
 /// Positions held at the nearest observed sample, for a gap at a track's end.
-fn hold(take: &Take, g: &Gap) -> Option<Vec<DVec3>> {
+pub fn hold(take: &Take, g: &Gap) -> Option<Vec<DVec3>> {
     let t = &take.tracks[g.track];
     let v = if g.start > 0 {
         t.positions[g.start - 1]

@@ -2,6 +2,7 @@
 //! proposal is a separate step, so a failed or cancelled fill changes nothing.
 //! Observed samples are never changed.
 
+pub mod bones;
 pub mod interp;
 pub mod pca;
 pub mod rigid;
@@ -105,10 +106,16 @@ pub fn apply(take: &mut Take, result: &FillResult) {
 }
 
 /// The fills by name, as the CLI and the editor list them. `rgn-tpr` loads
-/// the shipped weights, which can fail (missing or corrupt file).
+/// the shipped weights, which can fail (missing or corrupt file). A learned
+/// fill's name can carry overrides of its folder's fill settings after a
+/// colon, e.g. `rgn-tpr:short=8+mirror` (see [`crate::model::FillSettings`]);
+/// a classical name with `+bones` runs [`bones::project_bones`] after the fill.
 pub fn method_by_name(name: &str) -> Result<Box<dyn FillMethod>, String> {
-    if let Some(dir) = model_dir_of(name) {
-        return Ok(Box::new(crate::model::fill::RgnTprFill::load(std::path::Path::new(dir))?));
+    if let Some(m) = learned_by_name(name)? {
+        return Ok(Box::new(m));
+    }
+    if let Some(base) = name.strip_suffix("+bones").filter(|b| !b.starts_with("rgn-tpr")) {
+        return Ok(Box::new(bones::BoneProjected { inner: method_by_name(base)?, sweeps: 10 }));
     }
     match name {
         "linear" => Ok(Box::new(interp::Linear)),
@@ -118,8 +125,6 @@ pub fn method_by_name(name: &str) -> Result<Box<dyn FillMethod>, String> {
         "pca-seeded" => Ok(Box::new(pca::Pca::seeded())),
         "rigid" => Ok(Box::new(rigid::RigidBody::rigid())),
         "pattern" => Ok(Box::new(rigid::RigidBody::pattern())),
-        "rgn-tpr" => Ok(Box::new(crate::model::fill::RgnTprFill::load(&crate::model::shipped_dir())?)),
-        "rgn-tpr-plus" => Ok(Box::new(crate::model::fill::RgnTprFill::load(&crate::model::shipped_plus_dir())?)),
         "adapt-to-take" => Ok(Box::new(crate::model::adapt::AdaptFill::default())),
         _ => Err(format!(
             "unknown method '{name}': choose one of {}, or rgn-tpr@DIR (a model folder from `gapless train`)",
@@ -131,23 +136,39 @@ pub fn method_by_name(name: &str) -> Result<Box<dyn FillMethod>, String> {
 /// A method with the boundary-smoothing window (native frames) that the
 /// learned fills take; the classical ones ignore it.
 pub fn method_with_smoothing(name: &str, smooth: usize) -> Result<Box<dyn FillMethod>, String> {
-    let dir = match name {
-        _ if model_dir_of(name).is_some() => model_dir_of(name).map(std::path::PathBuf::from).unwrap_or_default(),
-        "rgn-tpr" => crate::model::shipped_dir(),
-        "rgn-tpr-plus" => crate::model::shipped_plus_dir(),
-        "adapt-to-take" => {
-            return Ok(Box::new(crate::model::adapt::AdaptFill { smooth, ..Default::default() }));
+    if name == "adapt-to-take" {
+        return Ok(Box::new(crate::model::adapt::AdaptFill { smooth, ..Default::default() }));
+    }
+    match learned_by_name(name)? {
+        Some(mut m) => {
+            m.smooth = smooth;
+            Ok(Box::new(m))
         }
-        _ => return method_by_name(name),
-    };
-    let mut m = crate::model::fill::RgnTprFill::load(&dir)?;
-    m.smooth = smooth;
-    Ok(Box::new(m))
+        None => method_by_name(name),
+    }
 }
 
-/// `rgn-tpr@DIR`: a network trained into DIR (ablations, your own training).
-fn model_dir_of(name: &str) -> Option<&str> {
-    name.strip_prefix("rgn-tpr@").filter(|d| !d.is_empty())
+/// `rgn-tpr`, `rgn-tpr-plus` or `rgn-tpr@DIR` (a network trained into DIR:
+/// ablations, your own training), each optionally `:OPTIONS`; None for
+/// every other name.
+fn learned_by_name(name: &str) -> Result<Option<crate::model::fill::RgnTprFill>, String> {
+    let (base, opts) = match name.split_once(':') {
+        Some((b, o)) if b.starts_with("rgn-tpr") => (b, Some(o)),
+        _ => (name, None),
+    };
+    let dir = match base {
+        "rgn-tpr" => crate::model::shipped_dir(),
+        "rgn-tpr-plus" => crate::model::shipped_plus_dir(),
+        _ => match base.strip_prefix("rgn-tpr@").filter(|d| !d.is_empty()) {
+            Some(d) => std::path::PathBuf::from(d),
+            None => return Ok(None),
+        },
+    };
+    let mut m = crate::model::fill::RgnTprFill::load(&dir)?;
+    if let Some(o) = opts {
+        m.meta.fill = m.meta.fill.clone().with_overrides(o)?;
+    }
+    Ok(Some(m))
 }
 
 pub const METHOD_NAMES: [&str; 10] = [

@@ -84,6 +84,8 @@ impl AdaptFill {
                 let (layout, bones) = layout_for(take);
                 let mut cfg = Config::tiny(names.len(), layout.parts[0].len());
                 cfg.variant = Variant::Plus;
+                // a fresh network trained for a minute: start from the interpolation and learn a correction
+                cfg.interpolated_input = Some(true);
                 cfg.output_scale = 0.1;
                 cfg.d_model = 32;
                 cfg.joint_dim = 8;
@@ -91,7 +93,13 @@ impl AdaptFill {
                 cfg.window = 32;
                 (
                     bones,
-                    ModelMeta { config: cfg, layout, track_names: names.clone(), canonical_rate: data::CANONICAL_RATE },
+                    ModelMeta {
+                        config: cfg,
+                        layout,
+                        track_names: names.clone(),
+                        canonical_rate: data::CANONICAL_RATE,
+                        fill: Default::default(),
+                    },
                 )
             }
         };

@@ -3,8 +3,10 @@
 //! gets its own estimate. Overlapping windows (hop T/2) are blended with
 //! Hann weights, which fills gaps at any length and any position; gaps longer
 //! than a window are filled from the observed joints around them, window by
-//! window. Gaps of up to `short_gap` native frames go to linear interpolation,
-//! which is more accurate there (measured, see docs/accuracy.md). Each fill
+//! window. Gaps of up to `short_gap` native frames (the model folder's
+//! [`super::FillSettings`]) go to linear interpolation, or hold the nearest
+//! sample at a track's ends, which is more accurate there (chosen on the
+//! training takes, see docs/accuracy.md). Each fill
 //! is then blended into the observed samples at its ends (§3.5): the
 //! difference between the network's estimate and the observed sample at each
 //! end is spread linearly across the gap, and a moving average of `smooth`
@@ -14,7 +16,7 @@ use super::data::{stride, window_input};
 use super::rgn_tpr::RgnTpr;
 use super::{ModelFiles, ModelMeta};
 use crate::domain::{Gap, Take};
-use crate::fill::interp::linear_gap;
+use crate::fill::interp::{hold, linear_gap};
 use crate::fill::{FillError, FillMethod, FillResult, GapFill, Progress};
 use candle_core::{DType, Device, Tensor};
 use candle_nn::VarBuilder;
@@ -23,9 +25,9 @@ use std::path::Path;
 
 pub struct RgnTprFill {
     model: RgnTpr,
+    /// The model folder's metadata; `meta.fill` says how the network is used
+    /// (short gaps to linear, mirror averaging, bone projection).
     pub meta: ModelMeta,
-    /// Gaps up to this many native frames are filled linearly.
-    pub short_gap: usize,
     /// Moving-average window (native frames) at the fill boundaries; 0 = off.
     pub smooth: usize,
     /// Windows per forward pass.
@@ -48,12 +50,12 @@ impl RgnTprFill {
         let vb = VarBuilder::from_tensors(tensors, DType::F32, &dev);
         let model = RgnTpr::load(vb, &meta.config, &meta.layout)
             .map_err(|e| format!("{}: weights do not fit the model: {e}", files.weights.display()))?;
-        Ok(RgnTprFill { model, meta, short_gap: 3, smooth: 5, batch: 32 })
+        Ok(RgnTprFill { model, meta, smooth: 5, batch: 32 })
     }
 
     /// A fill from a model in memory (adapt-to-take).
     pub fn from_model(model: RgnTpr, meta: ModelMeta) -> RgnTprFill {
-        RgnTprFill { model, meta, short_gap: 3, smooth: 5, batch: 32 }
+        RgnTprFill { model, meta, smooth: 5, batch: 32 }
     }
 
     /// Track index of each model joint, or why the take does not fit.
@@ -86,8 +88,9 @@ impl RgnTprFill {
         let s = stride(take.frame_rate);
         let mut acc = vec![DVec3::ZERO; n * j];
         let mut wsum = vec![0f64; n];
-        // windows: (phase, start in canonical frames)
+        // windows: (phase, start in canonical frames, length, mirrored)
         let mut windows = Vec::new();
+        let mirror = super::parts::mirror_map(&self.meta.layout, j);
         for phase in 0..s.min(n) {
             let len = (n - phase).div_ceil(s);
             let mut starts: Vec<usize> = (0..len.saturating_sub(t) + 1).step_by(t / 2).collect();
@@ -97,7 +100,10 @@ impl RgnTprFill {
             for st in starts {
                 let touches = (st..(st + t).min(len)).any(|c| need[phase + c * s]);
                 if touches {
-                    windows.push((phase, st, len));
+                    windows.push((phase, st, len, false));
+                    if self.meta.fill.mirror_average {
+                        windows.push((phase, st, len, true));
+                    }
                 }
             }
         }
@@ -107,16 +113,18 @@ impl RgnTprFill {
         for (bi, chunk) in windows.chunks(self.batch).enumerate() {
             progress.check(bi as f32 * self.batch as f32 / total as f32)?;
             let (mut xs, mut ms, mut centres) = (Vec::new(), Vec::new(), Vec::new());
-            for &(phase, st, len) in chunk {
+            for &(phase, st, len, flip) in chunk {
                 let mut pts = Vec::with_capacity(t * j);
                 let mut m = Vec::with_capacity(t * j);
                 for c in st..st + t {
-                    for &ti in map {
-                        let tr = &take.tracks[ti];
+                    for jj in 0..j {
+                        // mirrored: left and right swapped, reflected in the vertical Y–Z plane (as in training)
+                        let tr = &take.tracks[map[if flip { mirror[jj] } else { jj }]];
                         if c < len {
                             let f = phase + c * s;
                             let p = tr.positions[f] / 1000.0;
-                            pts.push([p.x as f32, p.y as f32, p.z as f32]);
+                            let x = if flip { -p.x } else { p.x };
+                            pts.push([x as f32, p.y as f32, p.z as f32]);
                             m.push(if tr.valid[f] { 1f32 } else { 0.0 });
                         } else {
                             // past the end of a short take: padding, seen as missing
@@ -135,7 +143,7 @@ impl RgnTprFill {
             let m = Tensor::from_vec(ms, (b, t, j), &Device::Cpu).map_err(fail)?;
             let rec = self.model.reconstruct(&x, &m).map_err(fail)?;
             let rec: Vec<f32> = rec.flatten_all().and_then(|r| r.to_vec1()).map_err(fail)?;
-            for (wi, &(phase, st, len)) in chunk.iter().enumerate() {
+            for (wi, &(phase, st, len, flip)) in chunk.iter().enumerate() {
                 for (k, &w) in hann.iter().enumerate() {
                     let c = st + k;
                     if c >= len {
@@ -144,14 +152,20 @@ impl RgnTprFill {
                     let ctr = centres[wi][k];
                     let f = phase + c * s;
                     wsum[f] += w;
-                    for jj in 0..j {
+                    for (jj, &mirrored) in mirror.iter().enumerate() {
                         let o = ((wi * t + k) * j + jj) * 3;
-                        let p = DVec3::new(
+                        let mut p = DVec3::new(
                             (rec[o] + ctr[0]) as f64,
                             (rec[o + 1] + ctr[1]) as f64,
                             (rec[o + 2] + ctr[2]) as f64,
                         ) * 1000.0;
-                        acc[f * j + jj] += p * w;
+                        let target = if flip {
+                            p.x = -p.x;
+                            mirrored
+                        } else {
+                            jj
+                        };
+                        acc[f * j + target] += p * w;
                     }
                 }
             }
@@ -221,7 +235,8 @@ impl FillMethod for RgnTprFill {
     fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError> {
         let map = self.joint_map(take).map_err(FillError::Failed)?;
         let n = take.frames();
-        let long: Vec<&Gap> = gaps.iter().filter(|g| g.len > self.short_gap || !g.is_interior(n)).collect();
+        let short_gap = self.meta.fill.short_gap;
+        let long: Vec<&Gap> = gaps.iter().filter(|g| g.len > short_gap).collect();
         let mut need = vec![false; n];
         for g in &long {
             // the frames either side too: the boundary blend needs the estimate there
@@ -233,8 +248,15 @@ impl FillMethod for RgnTprFill {
         let j = map.len();
         let mut fills = Vec::with_capacity(gaps.len());
         for g in gaps {
-            let positions = if g.len <= self.short_gap && g.is_interior(n) {
-                linear_gap(take, g)
+            let positions = if g.len <= short_gap {
+                // short gaps: interpolation, or the nearest sample held at a track's ends
+                match g.is_interior(n) {
+                    true => linear_gap(take, g),
+                    false => match hold(take, g) {
+                        Some(p) => p,
+                        None => continue,
+                    },
+                }
             } else if let Some(jj) = map.iter().position(|&t| t == g.track) {
                 let e = |f: usize| est[f * j + jj];
                 blend_boundaries(take, g, &e, self.smooth)
@@ -243,6 +265,9 @@ impl FillMethod for RgnTprFill {
                 continue;
             };
             fills.push(GapFill { gap: *g, positions });
+        }
+        if self.meta.fill.project_bones {
+            crate::fill::bones::project_bones(take, &mut fills, 10);
         }
         progress.check(1.0)?;
         Ok(FillResult { fills })

@@ -23,6 +23,66 @@ pub struct ModelMeta {
     /// The track layout the weights fit (CMU/HDM05: 31 bone names).
     pub track_names: Vec<String>,
     pub canonical_rate: f64,
+    /// How the fill uses the network (absent in older metadata: the defaults).
+    #[serde(default)]
+    pub fill: FillSettings,
+}
+
+/// Inference choices of a model folder, made on training takes
+/// (`gapless eval --training`), never on the held-out ones. A method name can
+/// override them for experiments: `rgn-tpr:short=8+mirror+bones`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FillSettings {
+    /// Gaps of up to this many native frames go to linear interpolation.
+    #[serde(default = "default_short_gap")]
+    pub short_gap: usize,
+    /// Average the estimate with that of the left/right-mirrored take.
+    #[serde(default)]
+    pub mirror_average: bool,
+    /// Move the filled samples so that bone lengths match the take's own.
+    #[serde(default)]
+    pub project_bones: bool,
+}
+
+fn default_short_gap() -> usize {
+    3
+}
+
+impl Default for FillSettings {
+    fn default() -> Self {
+        FillSettings { short_gap: default_short_gap(), mirror_average: false, project_bones: false }
+    }
+}
+
+impl FillSettings {
+    /// What `gapless train` writes into a new model folder, chosen on the
+    /// training takes (docs/accuracy.md): gaps of up to 32 native frames
+    /// (0.27 s at 120 Hz) go to interpolation for both networks, where it
+    /// was at least as good as either; the variant adds bone projection.
+    pub fn chosen(variant: rgn_tpr::Variant) -> FillSettings {
+        FillSettings { short_gap: 32, mirror_average: false, project_bones: variant == rgn_tpr::Variant::Plus }
+    }
+
+    /// Apply `short=N+mirror+bones` style overrides (`nomirror`, `nobones` turn off).
+    pub fn with_overrides(mut self, spec: &str) -> Result<FillSettings, String> {
+        for opt in spec.split('+').filter(|o| !o.is_empty()) {
+            match opt {
+                "mirror" => self.mirror_average = true,
+                "nomirror" => self.mirror_average = false,
+                "bones" => self.project_bones = true,
+                "nobones" => self.project_bones = false,
+                _ => match opt.strip_prefix("short=").map(str::parse::<usize>) {
+                    Some(Ok(n)) => self.short_gap = n,
+                    _ => {
+                        return Err(format!(
+                            "unknown fill option '{opt}': use short=N, mirror, nomirror, bones, nobones joined by '+'"
+                        ));
+                    }
+                },
+            }
+        }
+        Ok(self)
+    }
 }
 
 /// The files of a model folder.

@@ -20,12 +20,12 @@ pub enum Variant {
     Paper,
     /// `rgn-tpr-plus`: (1) no l2-normalisation of the joint features in the
     /// local encoder (eq 3.5), which throws away their magnitude and with it
-    /// the coordinates' scale; (2) missing entries enter as linear
-    /// interpolation (held at the window's ends) instead of zeros, and the
-    /// network predicts a correction to it; (3) the head's output is scaled
-    /// to 0.1 m per unit ([`Config::output_scale`], set by `gapless train
-    /// --plus`), so Adam's steps move a correction by millimetres, not
-    /// decimetres.
+    /// the coordinates' scale. Its fill adds (4) bone-length projection of
+    /// the filled samples ([`crate::fill::bones`]; see
+    /// [`crate::model::FillSettings::chosen`]). Two earlier changes were tried
+    /// and dropped (docs/ablation.md): (2) interpolated input with a
+    /// predicted correction ([`Config::interpolated_input`]) and (3) a scaled
+    /// head ([`Config::output_scale`]); their switches remain for the ablation.
     Plus,
 }
 
@@ -55,7 +55,7 @@ pub struct Config {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub l2_normalise: Option<bool>,
     /// Ablation switch for change (2): missing entries enter interpolated and
-    /// the network predicts a correction. None = as the variant says.
+    /// the network predicts a correction. None = off.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub interpolated_input: Option<bool>,
     /// The head's output is multiplied by this (metres per unit). Adam moves
@@ -111,9 +111,10 @@ impl Config {
         self.l2_normalise.unwrap_or(self.variant == Variant::Paper)
     }
 
-    /// Change (2) on: interpolated input, the network predicts a correction.
+    /// Change (2) on: interpolated input, the network predicts a correction
+    /// (an ablation only: neither shipped network has it).
     pub fn interpolated_input(&self) -> bool {
-        self.interpolated_input.unwrap_or(self.variant == Variant::Plus)
+        self.interpolated_input.unwrap_or(false)
     }
 
     /// A configuration that trains in seconds, for the tests.

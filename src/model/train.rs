@@ -247,6 +247,7 @@ pub fn train(opts: &TrainOptions) -> Result<Manifest, String> {
         layout: layout.clone(),
         track_names: names.clone(),
         canonical_rate: CANONICAL_RATE,
+        fill: super::FillSettings::chosen(cfg.variant),
     };
     std::fs::write(&files.meta, serde_json::to_string_pretty(&meta).map_err(|e| e.to_string())?)
         .map_err(|e| e.to_string())?;

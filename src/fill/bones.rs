@@ -1,0 +1,107 @@
+//! Bone-length projection of fills: a post-process that moves filled
+//! samples (never observed ones) until the skeleton's bones have the take's
+//! own lengths. Used by `rgn-tpr-plus` (change 5) and, for comparison, after
+//! any classical fill (`linear+bones`, `pca-seeded+bones`, …).
+
+use super::{FillError, FillMethod, FillResult, GapFill, Progress};
+use crate::domain::{Gap, Take};
+use glam::DVec3;
+
+/// A fill followed by [`project_bones`].
+pub struct BoneProjected {
+    pub inner: Box<dyn FillMethod>,
+    pub sweeps: usize,
+}
+
+impl FillMethod for BoneProjected {
+    fn name(&self) -> &'static str {
+        "bone-projected"
+    }
+
+    fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError> {
+        let mut r = self.inner.fill(take, gaps, progress)?;
+        project_bones(take, &mut r.fills, self.sweeps);
+        Ok(r)
+    }
+}
+
+/// Move filled samples so that every bone touching one has the take's own
+/// length (the median over frames where both ends are observed); observed
+/// samples never move. Bones come from the take's skeleton; a take without
+/// one is left as it is. A few Gauss–Seidel sweeps of the distance
+/// constraints, each filled end moved along its bone (half each when both
+/// ends are filled).
+pub fn project_bones(take: &Take, fills: &mut [GapFill], sweeps: usize) {
+    let Some(skel) = take.skeleton.as_ref() else { return };
+    let n = take.frames();
+    let tracks = take.tracks.len();
+    let bones: Vec<(usize, usize, f64)> = skel
+        .track_parents()
+        .iter()
+        .enumerate()
+        .filter_map(|(c, p)| {
+            let p = (*p)?;
+            let (tc, tp) = (&take.tracks[c], &take.tracks[p]);
+            let mut lens: Vec<f64> = (0..n)
+                .filter(|&f| tc.valid[f] && tp.valid[f])
+                .map(|f| tc.positions[f].distance(tp.positions[f]))
+                .collect();
+            if lens.is_empty() {
+                return None;
+            }
+            let mid = lens.len() / 2;
+            let (_, median, _) = lens.select_nth_unstable_by(mid, f64::total_cmp);
+            Some((c, p, *median))
+        })
+        .collect();
+    // (fill, offset) of each filled sample, by frame and track
+    let mut at = vec![None; n * tracks];
+    let mut frames = Vec::new();
+    for (fi, g) in fills.iter().enumerate() {
+        for k in 0..g.gap.len {
+            let f = g.gap.start + k;
+            at[f * tracks + g.gap.track] = Some((fi, k));
+            frames.push(f);
+        }
+    }
+    frames.sort_unstable();
+    frames.dedup();
+    let mut pos: Vec<Option<DVec3>> = vec![None; tracks];
+    for f in frames {
+        for (ti, p) in pos.iter_mut().enumerate() {
+            let tr = &take.tracks[ti];
+            *p = match at[f * tracks + ti] {
+                Some((fi, k)) => Some(fills[fi].positions[k]),
+                None => tr.valid[f].then(|| tr.positions[f]),
+            };
+        }
+        for _ in 0..sweeps {
+            for &(c, p, len) in &bones {
+                let (fc, fp) = (at[f * tracks + c].is_some(), at[f * tracks + p].is_some());
+                let (Some(pc), Some(pp)) = (pos[c], pos[p]) else { continue };
+                if !(fc || fp) {
+                    continue;
+                }
+                let d = pc - pp;
+                let l = d.length();
+                if l < 1e-9 {
+                    continue;
+                }
+                let step = d / l * (l - len);
+                match (fc, fp) {
+                    (true, true) => {
+                        pos[c] = Some(pc - step * 0.5);
+                        pos[p] = Some(pp + step * 0.5);
+                    }
+                    (true, false) => pos[c] = Some(pc - step),
+                    _ => pos[p] = Some(pp + step),
+                }
+            }
+        }
+        for (ti, p) in pos.iter().enumerate() {
+            if let (Some((fi, k)), Some(p)) = (at[f * tracks + ti], p) {
+                fills[fi].positions[k] = *p;
+            }
+        }
+    }
+}
