@@ -342,3 +342,49 @@ fn short_gaps_go_to_interpolation_inside_the_learned_fill_and_settings_parse() {
     let e = method_by_name("rgn-tpr:short=x").err().unwrap();
     assert!(e.contains("unknown fill option 'short=x'"), "{e}");
 }
+
+#[test]
+fn mirror_averaging_makes_the_fill_of_a_mirrored_take_the_mirror_of_the_fill() {
+    use gapless::fill::fill_quiet;
+    let truth = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
+    let mut take = truth.clone();
+    let gaps = gapless::domain::corrupt::corrupt(&mut take, "continuous:500".parse().unwrap(), 2);
+    let mut fill = RgnTprFill::load(&gapless::model::shipped_dir()).unwrap();
+    let names = fill.meta.track_names.clone();
+    let map = parts::mirror_map(&fill.meta.layout, names.len());
+    // the take reflected in the Y–Z plane with left and right swapped
+    let idx = |n: &str| take.track_index(n).unwrap();
+    let other: Vec<usize> = (0..take.tracks.len())
+        .map(|t| {
+            let j = names.iter().position(|n| *n == take.tracks[t].name).unwrap();
+            idx(&names[map[j]])
+        })
+        .collect();
+    let mut mirrored = take.clone();
+    for (t, &o) in other.iter().enumerate() {
+        mirrored.tracks[t].valid = take.tracks[o].valid.clone();
+        mirrored.tracks[t].positions =
+            take.tracks[o].positions.iter().map(|p| glam::DVec3::new(-p.x, p.y, p.z)).collect();
+    }
+    let mgaps: Vec<_> = gaps.iter().map(|g| gapless::domain::Gap { track: other[g.track], ..*g }).collect();
+    let worst = |fill: &RgnTprFill| {
+        let a = fill_quiet(fill, &take, &gaps).unwrap();
+        let b = fill_quiet(fill, &mirrored, &mgaps).unwrap();
+        let mut worst = 0f64;
+        for fa in &a.fills {
+            let fb =
+                b.fills.iter().find(|f| f.gap.track == other[fa.gap.track] && f.gap.start == fa.gap.start).unwrap();
+            for (p, q) in fa.positions.iter().zip(&fb.positions) {
+                worst = worst.max(p.distance(glam::DVec3::new(-q.x, q.y, q.z)));
+            }
+        }
+        worst
+    };
+    fill.meta.fill.short_gap = 1;
+    fill.meta.fill.mirror_average = false;
+    let plain = worst(&fill);
+    fill.meta.fill.mirror_average = true;
+    let averaged = worst(&fill);
+    assert!(averaged < 0.05, "mirror-averaged fills are mirror images to 0.05 mm: {averaged:.4} mm");
+    assert!(plain > 10.0 * averaged.max(1e-3), "the network alone is not mirror-symmetric: {plain:.3} mm");
+}
