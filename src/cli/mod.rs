@@ -554,7 +554,12 @@ fn eval_cmd(
             Split::All => "",
         }
     );
-    let mut header = format!("# Accuracy\n\n{header}");
+    // a notes file that starts with a `# ` heading gives the report its title
+    let (title, notes) = match notes.as_deref().map(|n| n.split_once('\n').unwrap_or((n, ""))) {
+        Some((first, rest)) if first.starts_with("# ") => (first.to_string(), Some(rest.trim_start().to_string())),
+        _ => ("# Accuracy".to_string(), notes),
+    };
+    let mut header = format!("{title}\n\n{header}");
     if let Some(n) = notes {
         header.push('\n');
         header.push_str(&n);

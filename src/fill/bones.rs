@@ -1,6 +1,6 @@
 //! Bone-length projection of fills: a post-process that moves filled
 //! samples (never observed ones) until the skeleton's bones have the take's
-//! own lengths. Used by `rgn-tpr-plus` (change 5) and, for comparison, after
+//! own lengths. Used by `rgn-tpr-plus` (change 4) and, for comparison, after
 //! any classical fill (`linear+bones`, `pca-seeded+bones`, …).
 
 use super::{FillError, FillMethod, FillResult, GapFill, Progress};

@@ -171,12 +171,13 @@ fn learned_by_name(name: &str) -> Result<Option<crate::model::fill::RgnTprFill>,
     Ok(Some(m))
 }
 
-pub const METHOD_NAMES: [&str; 10] = [
+pub const METHOD_NAMES: [&str; 11] = [
     "linear",
     "spline",
     "root-relative",
     "pca",
     "pca-seeded",
+    "pca-seeded+bones",
     "rigid",
     "pattern",
     "rgn-tpr",

@@ -56,11 +56,11 @@ impl Default for FillSettings {
 
 impl FillSettings {
     /// What `gapless train` writes into a new model folder, chosen on the
-    /// training takes (docs/accuracy.md): gaps of up to 32 native frames
-    /// (0.27 s at 120 Hz) go to interpolation for both networks, where it
+    /// training takes (docs/fill_settings.md): gaps of up to 16 native frames
+    /// (0.13 s at 120 Hz) go to interpolation for both networks, where it
     /// was at least as good as either; the variant adds bone projection.
     pub fn chosen(variant: rgn_tpr::Variant) -> FillSettings {
-        FillSettings { short_gap: 32, mirror_average: false, project_bones: variant == rgn_tpr::Variant::Plus }
+        FillSettings { short_gap: 16, mirror_average: false, project_bones: variant == rgn_tpr::Variant::Plus }
     }
 
     /// Apply `short=N+mirror+bones` style overrides (`nomirror`, `nobones` turn off).
