@@ -6,7 +6,7 @@
 //! window. Gaps of up to `short_gap` native frames (the model folder's
 //! [`super::FillSettings`]) go to linear interpolation, or hold the nearest
 //! sample at a track's ends, which is more accurate there (chosen on the
-//! training takes, see docs/accuracy.md). Each fill
+//! training takes, see docs/fill_settings.md). Each fill
 //! is then blended into the observed samples at its ends (§3.5): the
 //! difference between the network's estimate and the observed sample at each
 //! end is spread linearly across the gap, and a moving average of `smooth`

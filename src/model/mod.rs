@@ -23,7 +23,8 @@ pub struct ModelMeta {
     /// The track layout the weights fit (CMU/HDM05: 31 bone names).
     pub track_names: Vec<String>,
     pub canonical_rate: f64,
-    /// How the fill uses the network (absent in older metadata: the defaults).
+    /// How the fill uses the network (absent in older metadata: the defaults,
+    /// which keep the 3-frame threshold those folders were measured with).
     #[serde(default)]
     pub fill: FillSettings,
 }
