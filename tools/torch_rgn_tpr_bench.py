@@ -141,7 +141,9 @@ class RgnTpr(nn.Module):
         for layer in self.decoder:
             h = layer(h)
         out = self.head(self.dec_ln(h)).reshape(b, t, j, 3)
-        return out + x if self.plus else out
+        # rgn-tpr-plus's network differs only by (1), no l2-normalisation; its
+        # change (4), bone projection, runs after the network (not timed here)
+        return out
 
 
 def loss(rec, truth, m, bones, lam=1.0):  # eqs 3.19-3.21
