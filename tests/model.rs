@@ -388,3 +388,30 @@ fn mirror_averaging_makes_the_fill_of_a_mirrored_take_the_mirror_of_the_fill() {
     assert!(averaged < 0.05, "mirror-averaged fills are mirror images to 0.05 mm: {averaged:.4} mm");
     assert!(plain > 10.0 * averaged.max(1e-3), "the network alone is not mirror-symmetric: {plain:.3} mm");
 }
+
+#[test]
+fn the_pca_weight_averages_the_network_with_the_takes_seeded_pca_fill() {
+    use gapless::fill::{FillMethod, fill_quiet, method_by_name, pca::Pca};
+    let mut take = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
+    let gaps = gapless::domain::corrupt::corrupt(&mut take, "continuous:500".parse().unwrap(), 5);
+    let long: Vec<_> = gaps.iter().copied().filter(|g| g.len > 16 && g.is_interior(take.frames())).collect();
+    assert!(!long.is_empty());
+    let run = |m: &dyn FillMethod| fill_quiet(m, &take, &long).unwrap().fills;
+    let net = run(method_by_name("rgn-tpr:pca=0").unwrap().as_ref());
+    let pca = run(&Pca::seeded());
+    let all_pca = run(method_by_name("rgn-tpr:pca=1").unwrap().as_ref());
+    let half = run(method_by_name("rgn-tpr:pca=0.5").unwrap().as_ref());
+    let mut differs = false;
+    for (((n, p), a), h) in net.iter().zip(&pca).zip(&all_pca).zip(&half) {
+        assert_eq!((n.gap, p.gap, a.gap), (h.gap, h.gap, h.gap));
+        for k in 0..h.positions.len() {
+            assert!(a.positions[k].distance(p.positions[k]) < 1e-6, "weight 1: the PCA fill");
+            let mid = (n.positions[k] + p.positions[k]) * 0.5;
+            assert!(h.positions[k].distance(mid) < 1e-6, "weight 0.5: the midpoint");
+            differs |= n.positions[k].distance(p.positions[k]) > 1.0;
+        }
+    }
+    assert!(differs, "the network and PCA disagree somewhere (mm), so the test can tell them apart");
+    let e = method_by_name("rgn-tpr:pca=2").err().unwrap();
+    assert!(e.contains("from 0 to 1"), "{e}");
+}

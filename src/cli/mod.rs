@@ -713,6 +713,12 @@ fn model_description(dir: &Path, overrides: &str) -> String {
     if fill.project_bones {
         changes.push("(4) the filled samples moved to the take's own bone lengths after the fill".into());
     }
+    if fill.pca_weight > 0.0 {
+        changes.push(format!(
+            "(5) the network's estimate of each long gap averaged with the take's own seeded-PCA fill (weight {})",
+            fill.pca_weight
+        ));
+    }
     if fill.mirror_average {
         changes.push("the estimate averaged with that of the left/right-mirrored take".into());
     }

@@ -245,6 +245,15 @@ impl FillMethod for RgnTprFill {
             }
         }
         let est = if long.is_empty() { vec![] } else { self.estimates(take, &map, &need, progress)? };
+        // the take's own PCA model on the same gaps, to average with the network's estimate
+        let w_pca = self.meta.fill.pca_weight;
+        let mut pca = std::collections::HashMap::new();
+        if w_pca > 0.0 && !long.is_empty() {
+            let owned: Vec<Gap> = long.iter().map(|g| **g).collect();
+            for f in crate::fill::pca::Pca::seeded().fill(take, &owned, progress)?.fills {
+                pca.insert((f.gap.track, f.gap.start), f.positions);
+            }
+        }
         let j = map.len();
         let mut fills = Vec::with_capacity(gaps.len());
         for g in gaps {
@@ -259,7 +268,13 @@ impl FillMethod for RgnTprFill {
                 }
             } else if let Some(jj) = map.iter().position(|&t| t == g.track) {
                 let e = |f: usize| est[f * j + jj];
-                blend_boundaries(take, g, &e, self.smooth)
+                let mut p = blend_boundaries(take, g, &e, self.smooth);
+                if let Some(q) = pca.get(&(g.track, g.start)) {
+                    for (a, b) in p.iter_mut().zip(q) {
+                        *a = a.lerp(*b, w_pca);
+                    }
+                }
+                p
             } else {
                 // a track the model does not know: leave it to the classical fills
                 continue;

@@ -43,6 +43,10 @@ pub struct FillSettings {
     /// Move the filled samples so that bone lengths match the take's own.
     #[serde(default)]
     pub project_bones: bool,
+    /// Weight of the take's own seeded-PCA fill averaged into the network's
+    /// estimate of each long gap (0 = the network alone).
+    #[serde(default)]
+    pub pca_weight: f64,
 }
 
 fn default_short_gap() -> usize {
@@ -51,7 +55,7 @@ fn default_short_gap() -> usize {
 
 impl Default for FillSettings {
     fn default() -> Self {
-        FillSettings { short_gap: default_short_gap(), mirror_average: false, project_bones: false }
+        FillSettings { short_gap: default_short_gap(), mirror_average: false, project_bones: false, pca_weight: 0.0 }
     }
 }
 
@@ -59,9 +63,15 @@ impl FillSettings {
     /// What `gapless train` writes into a new model folder, chosen on the
     /// training takes (docs/fill_settings.md): gaps of up to 16 native frames
     /// (0.13 s at 120 Hz) go to interpolation for both networks, where it
-    /// was at least as good as either; the variant adds bone projection.
+    /// was at least as good as either; the variant adds bone projection and
+    /// averages its estimate half and half with the take's seeded-PCA fill.
     pub fn chosen(variant: rgn_tpr::Variant) -> FillSettings {
-        FillSettings { short_gap: 16, mirror_average: false, project_bones: variant == rgn_tpr::Variant::Plus }
+        FillSettings {
+            short_gap: 16,
+            mirror_average: false,
+            project_bones: variant == rgn_tpr::Variant::Plus,
+            pca_weight: if variant == rgn_tpr::Variant::Plus { 0.5 } else { 0.0 },
+        }
     }
 
     /// Apply `short=N+mirror+bones` style overrides (`nomirror`, `nobones` turn off).
@@ -72,11 +82,15 @@ impl FillSettings {
                 "nomirror" => self.mirror_average = false,
                 "bones" => self.project_bones = true,
                 "nobones" => self.project_bones = false,
+                _ if opt.starts_with("pca=") => match opt["pca=".len()..].parse::<f64>() {
+                    Ok(w) if (0.0..=1.0).contains(&w) => self.pca_weight = w,
+                    _ => return Err(format!("fill option '{opt}': the PCA weight is a number from 0 to 1")),
+                },
                 _ => match opt.strip_prefix("short=").map(str::parse::<usize>) {
                     Some(Ok(n)) => self.short_gap = n,
                     _ => {
                         return Err(format!(
-                            "unknown fill option '{opt}': use short=N, mirror, nomirror, bones, nobones joined by '+'"
+                            "unknown fill option '{opt}': use short=N, pca=W, mirror, nomirror, bones, nobones joined by '+'"
                         ));
                     }
                 },
