@@ -246,6 +246,7 @@ impl FillMethod for RgnTprFill {
         }
         let est = if long.is_empty() { vec![] } else { self.estimates(take, &map, &need, progress)? };
         // the take's own PCA model on the same gaps, to average with the network's estimate
+        // (its progress runs 0..1 after the network's)
         let w_pca = self.meta.fill.pca_weight;
         let mut pca = std::collections::HashMap::new();
         if w_pca > 0.0 && !long.is_empty() {

@@ -20,8 +20,9 @@ pub enum Variant {
     Paper,
     /// `rgn-tpr-plus`: (1) no l2-normalisation of the joint features in the
     /// local encoder (eq 3.5), which throws away their magnitude and with it
-    /// the coordinates' scale. Its fill adds (4) bone-length projection of
-    /// the filled samples ([`crate::fill::bones`]; see
+    /// the coordinates' scale. Its fill adds (5) the estimate of each long
+    /// gap averaged with the take's own seeded-PCA fill and (4) bone-length
+    /// projection of the filled samples ([`crate::fill::bones`]; see
     /// [`crate::model::FillSettings::chosen`]). Two earlier changes were tried
     /// and dropped (docs/ablation.md): (2) interpolated input with a
     /// predicted correction ([`Config::interpolated_input`]) and (3) a scaled
