@@ -190,7 +190,7 @@ fn bone_projection_restores_the_skeletons_lengths_and_moves_only_filled_samples(
     }
     let lin = fill_quiet(&interp::Linear, &take, &[gap]).unwrap();
     let mut proj = lin.clone();
-    bones::project_bones(&take, &mut proj.fills, 10);
+    bones::project_bones(&take, &mut proj.fills, bones::SWEEPS);
     let parents = take.skeleton.as_ref().unwrap().track_parents();
     let len = |t: &gapless::domain::Take, a: usize, b: usize, f: usize| {
         t.tracks[a].positions[f].distance(t.tracks[b].positions[f])
@@ -216,6 +216,6 @@ fn bone_projection_restores_the_skeletons_lengths_and_moves_only_filled_samples(
     let mut bare = take.clone();
     bare.skeleton = None;
     let mut same = lin.clone();
-    bones::project_bones(&bare, &mut same.fills, 10);
+    bones::project_bones(&bare, &mut same.fills, bones::SWEEPS);
     assert_eq!(same.fills, lin.fills);
 }

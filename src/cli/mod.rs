@@ -753,13 +753,8 @@ fn method_notes(names: &[String]) -> String {
             "pca-seeded" => "every other marker first filled linearly, then R2".to_string(),
             "rigid" => "rigid-body fill from the 3 nearest donors observed through the gap (Horn/Kabsch)".to_string(),
             "pattern" => "pattern fill from the nearest donor".to_string(),
-            _ if n.starts_with("rgn-tpr") => {
-                let (base, opts) = n.split_once(':').unwrap_or((n.as_str(), ""));
-                let dir = match base.strip_prefix("rgn-tpr@") {
-                    Some(d) => PathBuf::from(d),
-                    None if base == "rgn-tpr" => crate::model::shipped_dir(),
-                    None => crate::model::shipped_plus_dir(),
-                };
+            _ if fill::learned_model(n).is_some() => {
+                let Some((dir, opts)) = fill::learned_model(n) else { continue };
                 let what = model_description(&dir, opts);
                 let m = std::fs::read_to_string(crate::model::ModelFiles::in_dir(&dir).manifest)
                     .ok()

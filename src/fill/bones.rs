@@ -7,6 +7,10 @@ use super::{FillError, FillMethod, FillResult, GapFill, Progress};
 use crate::domain::{Gap, Take};
 use glam::DVec3;
 
+/// Constraint sweeps per frame: enough for the lengths to settle within a
+/// fraction of a millimetre on the CMU skeleton (the projection test).
+pub const SWEEPS: usize = 10;
+
 /// A fill followed by [`project_bones`].
 pub struct BoneProjected {
     pub inner: Box<dyn FillMethod>,

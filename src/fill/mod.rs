@@ -115,7 +115,7 @@ pub fn method_by_name(name: &str) -> Result<Box<dyn FillMethod>, String> {
         return Ok(Box::new(m));
     }
     if let Some(base) = name.strip_suffix("+bones").filter(|b| !b.starts_with("rgn-tpr")) {
-        return Ok(Box::new(bones::BoneProjected { inner: method_by_name(base)?, sweeps: 10 }));
+        return Ok(Box::new(bones::BoneProjected { inner: method_by_name(base)?, sweeps: bones::SWEEPS }));
     }
     match name {
         "linear" => Ok(Box::new(interp::Linear)),
@@ -152,23 +152,27 @@ pub fn method_with_smoothing(name: &str, smooth: usize) -> Result<Box<dyn FillMe
 /// ablations, your own training), each optionally `:OPTIONS`; None for
 /// every other name.
 fn learned_by_name(name: &str) -> Result<Option<crate::model::fill::RgnTprFill>, String> {
+    let Some((dir, opts)) = learned_model(name) else { return Ok(None) };
+    let mut m = crate::model::fill::RgnTprFill::load(&dir)?;
+    if !opts.is_empty() {
+        m.meta.fill = m.meta.fill.clone().with_overrides(opts)?;
+    }
+    Ok(Some(m))
+}
+
+/// The model folder and the fill-setting overrides (`""` for none) a learned
+/// fill's name stands for; None for every other name.
+pub fn learned_model(name: &str) -> Option<(std::path::PathBuf, &str)> {
     let (base, opts) = match name.split_once(':') {
-        Some((b, o)) if b.starts_with("rgn-tpr") => (b, Some(o)),
-        _ => (name, None),
+        Some((b, o)) if b.starts_with("rgn-tpr") => (b, o),
+        _ => (name, ""),
     };
     let dir = match base {
         "rgn-tpr" => crate::model::shipped_dir(),
         "rgn-tpr-plus" => crate::model::shipped_plus_dir(),
-        _ => match base.strip_prefix("rgn-tpr@").filter(|d| !d.is_empty()) {
-            Some(d) => std::path::PathBuf::from(d),
-            None => return Ok(None),
-        },
+        _ => std::path::PathBuf::from(base.strip_prefix("rgn-tpr@").filter(|d| !d.is_empty())?),
     };
-    let mut m = crate::model::fill::RgnTprFill::load(&dir)?;
-    if let Some(o) = opts {
-        m.meta.fill = m.meta.fill.clone().with_overrides(o)?;
-    }
-    Ok(Some(m))
+    Some((dir, opts))
 }
 
 pub const METHOD_NAMES: [&str; 11] = [

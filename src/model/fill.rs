@@ -283,7 +283,7 @@ impl FillMethod for RgnTprFill {
             fills.push(GapFill { gap: *g, positions });
         }
         if self.meta.fill.project_bones {
-            crate::fill::bones::project_bones(take, &mut fills, 10);
+            crate::fill::bones::project_bones(take, &mut fills, crate::fill::bones::SWEEPS);
         }
         progress.check(1.0)?;
         Ok(FillResult { fills })
