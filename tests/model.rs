@@ -289,32 +289,57 @@ fn dense_computes_what_candles_linear_computes_on_3d_input() {
 }
 
 #[test]
-fn the_layer_norm_and_softmax_ops_match_their_composite_forms_and_gradients() {
+fn the_layer_norm_softmax_and_l2_ops_match_their_composite_forms_and_gradients() {
     use candle_core::{D, Var};
-    let x = Var::from_tensor(&(Tensor::randn(0f32, 2.0, (6, 5, 96), &Device::Cpu).unwrap() + 0.5).unwrap()).unwrap();
-    let w = Tensor::randn(0f32, 1.0, (6, 5, 96), &Device::Cpu).unwrap();
-    let close = |a: &Tensor, b: &Tensor, tol: f32, what: &str| {
-        let d: f32 = (a - b).unwrap().abs().unwrap().max_all().unwrap().to_scalar().unwrap();
-        assert!(d < tol, "{what}: {d}");
-    };
-    // normalisation: composite (x - mean) / sqrt(var + eps)
-    let xt = x.as_tensor();
-    let mean = xt.mean_keepdim(D::Minus1).unwrap();
-    let xc = xt.broadcast_sub(&mean).unwrap();
-    let var = xc.sqr().unwrap().mean_keepdim(D::Minus1).unwrap();
-    let composite = xc.broadcast_div(&(var + 1e-5).unwrap().sqrt().unwrap()).unwrap();
-    let ours = gapless::model::ops::normalise_last_dim(xt, 1e-5).unwrap();
-    close(&ours, &composite, 1e-5, "normalise");
-    let ga = ours.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
-    let gb = composite.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
-    close(ga.get(&x).unwrap(), gb.get(&x).unwrap(), 1e-4, "normalise gradient");
-    // softmax
-    let ours = gapless::model::ops::softmax_last_dim(xt).unwrap();
-    let composite = candle_nn::ops::softmax(xt, D::Minus1).unwrap();
-    close(&ours, &composite, 1e-6, "softmax");
-    let ga = ours.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
-    let gb = composite.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
-    close(ga.get(&x).unwrap(), gb.get(&x).unwrap(), 1e-5, "softmax gradient");
+    // rows of 96 (the model width) and of 13 (not a multiple of the kernels' 8 lanes)
+    for shape in [(6, 5, 96), (4, 3, 13)] {
+        let x = Var::from_tensor(&(Tensor::randn(0f32, 2.0, shape, &Device::Cpu).unwrap() + 0.5).unwrap()).unwrap();
+        let w = Tensor::randn(0f32, 1.0, shape, &Device::Cpu).unwrap();
+        let close = |a: &Tensor, b: &Tensor, tol: f32, what: &str| {
+            let d: f32 = (a - b).unwrap().abs().unwrap().max_all().unwrap().to_scalar().unwrap();
+            assert!(d < tol, "{what}: {d}");
+        };
+        // normalisation: composite (x - mean) / sqrt(var + eps)
+        let xt = x.as_tensor();
+        let mean = xt.mean_keepdim(D::Minus1).unwrap();
+        let xc = xt.broadcast_sub(&mean).unwrap();
+        let var = xc.sqr().unwrap().mean_keepdim(D::Minus1).unwrap();
+        let composite = xc.broadcast_div(&(var + 1e-5).unwrap().sqrt().unwrap()).unwrap();
+        let ours = gapless::model::ops::normalise_last_dim(xt, 1e-5).unwrap();
+        close(&ours, &composite, 1e-5, "normalise");
+        let ga = ours.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
+        let gb = composite.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
+        close(ga.get(&x).unwrap(), gb.get(&x).unwrap(), 1e-4, "normalise gradient");
+        // softmax
+        let ours = gapless::model::ops::softmax_last_dim(xt).unwrap();
+        let composite = candle_nn::ops::softmax(xt, D::Minus1).unwrap();
+        close(&ours, &composite, 1e-6, "softmax");
+        let ga = ours.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
+        let gb = composite.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
+        close(ga.get(&x).unwrap(), gb.get(&x).unwrap(), 1e-5, "softmax gradient");
+        // layer norm with its affine step, gradients for x, weight and bias
+        let d = shape.2;
+        let lw = Var::from_tensor(&Tensor::randn(1f32, 0.5, d, &Device::Cpu).unwrap()).unwrap();
+        let lb = Var::from_tensor(&Tensor::randn(0f32, 0.5, d, &Device::Cpu).unwrap()).unwrap();
+        let normalised = gapless::model::ops::normalise_last_dim(xt, 1e-5).unwrap();
+        let composite = normalised.broadcast_mul(lw.as_tensor()).unwrap().broadcast_add(lb.as_tensor()).unwrap();
+        let ours = gapless::model::ops::layer_norm(xt, lw.as_tensor(), lb.as_tensor(), 1e-5).unwrap();
+        close(&ours, &composite, 1e-5, "layer norm");
+        let ga = ours.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
+        let gb = composite.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
+        for (v, what) in [(&x, "layer norm gradient (x)"), (&lw, "(weight)"), (&lb, "(bias)")] {
+            close(ga.get(v).unwrap(), gb.get(v).unwrap(), 1e-4, what);
+        }
+        // l2-normalisation (eq 3.5): composite x / sqrt(|x|^2 + eps)
+        let composite = xt
+            .broadcast_div(&(xt.sqr().unwrap().sum_keepdim(D::Minus1).unwrap() + 1e-6).unwrap().sqrt().unwrap())
+            .unwrap();
+        let ours = gapless::model::ops::l2_normalise_last_dim(xt, 1e-6).unwrap();
+        close(&ours, &composite, 1e-6, "l2-normalise");
+        let ga = ours.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
+        let gb = composite.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
+        close(ga.get(&x).unwrap(), gb.get(&x).unwrap(), 1e-5, "l2-normalise gradient");
+    }
 }
 
 #[test]

@@ -1,5 +1,6 @@
 //! Custom candle ops with their own backward passes: GELU (erf form), the
-//! normalisation step of layer norm, and softmax over the last dimension.
+//! normalisation step of layer norm, softmax and l2-normalisation over the
+//! last dimension.
 //! candle's fused layer norm and `softmax_last_dim` return no gradient, and
 //! the composite forms make one pass and one allocation per element-wise op
 //! (7 forward and about twice that backward for a layer norm); these make one.
@@ -11,14 +12,16 @@
 //! 1.5e-7, under f32 rounding at these magnitudes) and exp with the Cephes
 //! polynomial, in plain arithmetic the compiler vectorises.
 
-use candle_core::{CpuStorage, CustomOp1, CustomOp2, D, Layout, Result, Shape, Tensor};
+use candle_core::{CpuStorage, CustomOp1, CustomOp2, CustomOp3, Layout, Result, Shape, Tensor};
 
 /// e^x for x <= 0 (clamped at -87, below which the callers need 0 anyway).
 #[inline(always)]
 fn exp_nonpositive(x: f32) -> f32 {
     let x = x.max(-87.0);
-    // round to nearest with the 1.5·2^23 trick (no libm call, vectorises)
-    let n = (x * std::f32::consts::LOG2_E + 12_582_912.0) - 12_582_912.0;
+    // round to nearest with the 1.5·2^23 trick (no libm call, vectorises):
+    // t's low mantissa bits hold the integer n in two's complement
+    let t = x * std::f32::consts::LOG2_E + 12_582_912.0;
+    let n = t - 12_582_912.0;
     let r = x - n * 0.693_359_4 + n * 2.121_944_4e-4;
     let mut p = 1.987_569_1e-4f32;
     p = p * r + 1.398_199_9e-3;
@@ -27,7 +30,9 @@ fn exp_nonpositive(x: f32) -> f32 {
     p = p * r + 0.166_666_65;
     p = p * r + 0.5;
     let er = p * r * r + r + 1.0;
-    er * f32::from_bits(((n as i32 + 127) as u32) << 23)
+    // 2^n from those bits (n >= -126 after the clamp), without a float-to-int
+    // conversion, which would not vectorise
+    er * f32::from_bits(t.to_bits().wrapping_add(127) << 23)
 }
 
 /// (1 + erf(x/√2)) and e^{-x²/2}, for GELU and its derivative.
@@ -41,51 +46,189 @@ fn cdf2_and_gauss(x: f32) -> (f32, f32) {
     (if x >= 0.0 { 2.0 - tail } else { tail }, g)
 }
 
-fn map(storage: &CpuStorage, layout: &Layout, f: fn(f32) -> f32, name: &str) -> Result<(CpuStorage, Shape)> {
-    let (xs, _) = rows(storage, layout, name)?;
-    let out: Vec<f32> = xs.iter().map(|&x| f(x)).collect();
-    Ok((CpuStorage::F32(out), layout.shape().clone()))
+/// Define `fn $name(args)` that runs its body compiled for the widest vector
+/// unit this CPU has. The build targets baseline x86-64, which every user's
+/// machine runs, so without this the loops below vectorise for 4-wide SSE2
+/// only; the body is repeated in AVX-512 and AVX2 functions chosen at run
+/// time (a shared closure would not be inlined into them, and so would not
+/// get their instructions).
+macro_rules! simd_fn {
+    ($(#[$m:meta])* fn $name:ident($($a:ident: $t:ty),* $(,)?) $body:block) => {
+        $(#[$m])*
+        fn $name($($a: $t),*) {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx512f,avx2,fma")]
+                unsafe fn avx512($($a: $t),*) $body
+                #[target_feature(enable = "avx2,fma")]
+                unsafe fn avx2($($a: $t),*) $body
+                if std::arch::is_x86_feature_detected!("avx512f") {
+                    // SAFETY: the CPU supports AVX-512F (checked on the line above).
+                    return unsafe { avx512($($a),*) };
+                }
+                if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+                    // SAFETY: the CPU supports AVX2 and FMA (checked on the line above).
+                    return unsafe { avx2($($a),*) };
+                }
+            }
+            $body
+        }
+    };
 }
 
-struct Gelu;
-struct GeluGrad;
-
-impl CustomOp1 for Gelu {
-    fn name(&self) -> &'static str {
-        "gelu-fast-erf"
+/// Sum in 8 independent lanes: a strict left-to-right f32 sum cannot be
+/// vectorised (that would change the order of the additions).
+#[inline(always)]
+fn lanes_sum(xs: &[f32]) -> f32 {
+    let mut acc = [0f32; 8];
+    let chunks = xs.chunks_exact(8);
+    let tail: f32 = chunks.remainder().iter().sum();
+    for c in chunks {
+        for i in 0..8 {
+            acc[i] += c[i];
+        }
     }
+    acc.iter().sum::<f32>() + tail
+}
 
-    fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> Result<(CpuStorage, Shape)> {
-        map(storage, layout, |x| 0.5 * x * cdf2_and_gauss(x).0, self.name())
+/// Σ a_i b_i in 8 lanes.
+#[inline(always)]
+fn lanes_dot(a: &[f32], b: &[f32]) -> f32 {
+    let mut acc = [0f32; 8];
+    let n = a.len().min(b.len());
+    let whole = n - n % 8;
+    for (ca, cb) in a[..whole].chunks_exact(8).zip(b[..whole].chunks_exact(8)) {
+        for i in 0..8 {
+            acc[i] += ca[i] * cb[i];
+        }
     }
+    let tail: f32 = a[whole..n].iter().zip(&b[whole..n]).map(|(x, y)| x * y).sum();
+    acc.iter().sum::<f32>() + tail
+}
 
-    fn bwd(&self, arg: &Tensor, _res: &Tensor, grad_res: &Tensor) -> Result<Option<Tensor>> {
-        Ok(Some(arg.apply_op1_no_bwd(&GeluGrad)?.mul(grad_res)?))
+#[inline(always)]
+fn lanes_max(xs: &[f32]) -> f32 {
+    let mut acc = [f32::NEG_INFINITY; 8];
+    let chunks = xs.chunks_exact(8);
+    let tail = chunks.remainder().iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    for c in chunks {
+        for i in 0..8 {
+            acc[i] = if c[i] > acc[i] { c[i] } else { acc[i] };
+        }
+    }
+    acc.iter().copied().fold(tail, f32::max)
+}
+
+simd_fn! {
+    /// out = GELU(x)
+    fn gelu_kernel(xs: &[f32], out: &mut [f32]) {
+        for (y, &x) in out.iter_mut().zip(xs) {
+            *y = 0.5 * x * cdf2_and_gauss(x).0;
+        }
     }
 }
 
-impl CustomOp1 for GeluGrad {
-    fn name(&self) -> &'static str {
-        "gelu-fast-erf-grad"
-    }
-
-    fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> Result<(CpuStorage, Shape)> {
-        // d/dx x·Φ(x) = Φ(x) + x·φ(x)
-        map(
-            storage,
-            layout,
-            |x| {
-                let (c2, g) = cdf2_and_gauss(x);
-                0.5 * c2 + x * g * 0.398_942_3
-            },
-            self.name(),
-        )
+simd_fn! {
+    /// out = g · GELU'(x), where d/dx x·Φ(x) = Φ(x) + x·φ(x)
+    fn gelu_grad_kernel(xs: &[f32], gs: &[f32], out: &mut [f32]) {
+        for ((y, &x), &g) in out.iter_mut().zip(xs).zip(gs) {
+            let (c2, gauss) = cdf2_and_gauss(x);
+            *y = g * (0.5 * c2 + x * gauss * 0.398_942_3);
+        }
     }
 }
 
-/// GELU, erf form, with a gradient (same values as `Tensor::gelu_erf` to f32 rounding).
-pub fn gelu(x: &Tensor) -> Result<Tensor> {
-    x.contiguous()?.apply_op1(Gelu)
+simd_fn! {
+    /// Each row of d: (x − mean) / √(var + ε)
+    fn normalise_kernel(xs: &[f32], d: usize, eps: f32, out: &mut [f32]) {
+        for (row, o) in xs.chunks_exact(d).zip(out.chunks_exact_mut(d)) {
+            let (mean, inv) = mean_inv_std(row, eps);
+            for (v, y) in row.iter().zip(o.iter_mut()) {
+                *y = (v - mean) * inv;
+            }
+        }
+    }
+}
+
+simd_fn! {
+    /// Each row of d: (x − mean) / √(var + ε) · w + b
+    fn layer_norm_kernel(xs: &[f32], w: &[f32], b: &[f32], eps: f32, out: &mut [f32]) {
+        let d = w.len();
+        for (row, o) in xs.chunks_exact(d).zip(out.chunks_exact_mut(d)) {
+            let (mean, inv) = mean_inv_std(row, eps);
+            for (((v, y), wv), bv) in row.iter().zip(o.iter_mut()).zip(w).zip(b) {
+                *y = (v - mean) * inv * wv + bv;
+            }
+        }
+    }
+}
+
+simd_fn! {
+    /// dx = (g − mean(g) − x̂·mean(g·x̂)) / σ per row
+    fn normalise_grad_kernel(xs: &[f32], gs: &[f32], d: usize, eps: f32, out: &mut [f32]) {
+        let n = d as f32;
+        for ((row, g), o) in xs.chunks_exact(d).zip(gs.chunks_exact(d)).zip(out.chunks_exact_mut(d)) {
+            let (mean, inv) = mean_inv_std(row, eps);
+            let gm = lanes_sum(g) / n;
+            let gx = (lanes_dot(g, row) - mean * gm * n) * inv / n;
+            for ((v, gv), y) in row.iter().zip(g).zip(o.iter_mut()) {
+                *y = (gv - gm - (v - mean) * inv * gx) * inv;
+            }
+        }
+    }
+}
+
+simd_fn! {
+    /// Softmax of each row of d
+    fn softmax_kernel(xs: &[f32], d: usize, out: &mut [f32]) {
+        for (row, o) in xs.chunks_exact(d).zip(out.chunks_exact_mut(d)) {
+            let max = lanes_max(row);
+            for (v, y) in row.iter().zip(o.iter_mut()) {
+                *y = exp_nonpositive(v - max);
+            }
+            let inv = 1.0 / lanes_sum(o);
+            for y in o.iter_mut() {
+                *y *= inv;
+            }
+        }
+    }
+}
+
+simd_fn! {
+    /// dx = y ⊙ (g − Σ g ⊙ y) per row of d
+    fn softmax_grad_kernel(ys: &[f32], gs: &[f32], d: usize, out: &mut [f32]) {
+        for ((y, g), o) in ys.chunks_exact(d).zip(gs.chunks_exact(d)).zip(out.chunks_exact_mut(d)) {
+            let s = lanes_dot(g, y);
+            for ((yv, gv), ov) in y.iter().zip(g).zip(o.iter_mut()) {
+                *ov = yv * (gv - s);
+            }
+        }
+    }
+}
+
+simd_fn! {
+    /// Each row of d divided by √(|row|² + ε)
+    fn l2_kernel(xs: &[f32], d: usize, eps: f32, out: &mut [f32]) {
+        for (row, o) in xs.chunks_exact(d).zip(out.chunks_exact_mut(d)) {
+            let inv = 1.0 / (lanes_dot(row, row) + eps).sqrt();
+            for (v, y) in row.iter().zip(o.iter_mut()) {
+                *y = v * inv;
+            }
+        }
+    }
+}
+
+simd_fn! {
+    /// dx = (g − y·(g·y)) / √(|x|² + ε) per row, y = x / √(|x|² + ε)
+    fn l2_grad_kernel(xs: &[f32], gs: &[f32], d: usize, eps: f32, out: &mut [f32]) {
+        for ((row, g), o) in xs.chunks_exact(d).zip(gs.chunks_exact(d)).zip(out.chunks_exact_mut(d)) {
+            let inv = 1.0 / (lanes_dot(row, row) + eps).sqrt();
+            let gy = lanes_dot(g, row) * inv;
+            for ((v, gv), y) in row.iter().zip(g).zip(o.iter_mut()) {
+                *y = (gv - v * inv * gy) * inv;
+            }
+        }
+    }
 }
 
 /// The rows (last dimension) of a contiguous f32 tensor.
@@ -100,6 +243,61 @@ fn rows<'a>(storage: &'a CpuStorage, layout: &Layout, name: &str) -> Result<(&'a
     Ok((&vs[a..b], d))
 }
 
+/// Two same-shaped contiguous f32 tensors, as rows.
+fn two_rows<'a>(
+    s1: &'a CpuStorage,
+    l1: &Layout,
+    s2: &'a CpuStorage,
+    l2: &Layout,
+    name: &str,
+) -> Result<(&'a [f32], &'a [f32], usize)> {
+    let (a, d) = rows(s1, l1, name)?;
+    let (b, _) = rows(s2, l2, name)?;
+    if a.len() != b.len() {
+        candle_core::bail!("{name}: operands differ in size ({} and {})", a.len(), b.len());
+    }
+    Ok((a, b, d))
+}
+
+struct Gelu;
+/// g · GELU'(x), from (x, g).
+struct GeluGrad;
+
+impl CustomOp1 for Gelu {
+    fn name(&self) -> &'static str {
+        "gelu-fast-erf"
+    }
+
+    fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> Result<(CpuStorage, Shape)> {
+        let (xs, _) = rows(storage, layout, self.name())?;
+        let mut out = vec![0f32; xs.len()];
+        gelu_kernel(xs, &mut out);
+        Ok((CpuStorage::F32(out), layout.shape().clone()))
+    }
+
+    fn bwd(&self, arg: &Tensor, _res: &Tensor, grad_res: &Tensor) -> Result<Option<Tensor>> {
+        Ok(Some(arg.apply_op2_no_bwd(&grad_res.contiguous()?, &GeluGrad)?))
+    }
+}
+
+impl CustomOp2 for GeluGrad {
+    fn name(&self) -> &'static str {
+        "gelu-fast-erf-grad"
+    }
+
+    fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> Result<(CpuStorage, Shape)> {
+        let (xs, gs, _) = two_rows(s1, l1, s2, l2, self.name())?;
+        let mut out = vec![0f32; xs.len()];
+        gelu_grad_kernel(xs, gs, &mut out);
+        Ok((CpuStorage::F32(out), l1.shape().clone()))
+    }
+}
+
+/// GELU, erf form, with a gradient (same values as `Tensor::gelu_erf` to f32 rounding).
+pub fn gelu(x: &Tensor) -> Result<Tensor> {
+    x.contiguous()?.apply_op1(Gelu)
+}
+
 /// (x − mean) / √(var + ε) over the last dimension.
 struct Normalise {
     eps: f32,
@@ -109,10 +307,20 @@ struct NormaliseGrad {
     eps: f32,
 }
 
+#[inline(always)]
 fn mean_inv_std(row: &[f32], eps: f32) -> (f32, f32) {
     let n = row.len() as f32;
-    let mean = row.iter().sum::<f32>() / n;
-    let var = row.iter().map(|v| (v - mean) * (v - mean)).sum::<f32>() / n;
+    let mean = lanes_sum(row) / n;
+    // E[x²] − mean² loses digits when |mean| ≫ σ; the two-pass form does not
+    let mut acc = [0f32; 8];
+    let chunks = row.chunks_exact(8);
+    let tail: f32 = chunks.remainder().iter().map(|v| (v - mean) * (v - mean)).sum();
+    for c in chunks {
+        for i in 0..8 {
+            acc[i] += (c[i] - mean) * (c[i] - mean);
+        }
+    }
+    let var = (acc.iter().sum::<f32>() + tail) / n;
     (mean, 1.0 / (var + eps).sqrt())
 }
 
@@ -124,12 +332,7 @@ impl CustomOp1 for Normalise {
     fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> Result<(CpuStorage, Shape)> {
         let (xs, d) = rows(storage, layout, self.name())?;
         let mut out = vec![0f32; xs.len()];
-        for (row, o) in xs.chunks_exact(d).zip(out.chunks_exact_mut(d)) {
-            let (mean, inv) = mean_inv_std(row, self.eps);
-            for (v, y) in row.iter().zip(o.iter_mut()) {
-                *y = (v - mean) * inv;
-            }
-        }
+        normalise_kernel(xs, d, self.eps, &mut out);
         Ok((CpuStorage::F32(out), layout.shape().clone()))
     }
 
@@ -144,24 +347,66 @@ impl CustomOp2 for NormaliseGrad {
     }
 
     fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> Result<(CpuStorage, Shape)> {
-        let (xs, d) = rows(s1, l1, self.name())?;
-        let (gs, _) = rows(s2, l2, self.name())?;
+        let (xs, gs, d) = two_rows(s1, l1, s2, l2, self.name())?;
         let mut out = vec![0f32; xs.len()];
-        let n = d as f32;
-        for ((row, g), o) in xs.chunks_exact(d).zip(gs.chunks_exact(d)).zip(out.chunks_exact_mut(d)) {
-            let (mean, inv) = mean_inv_std(row, self.eps);
-            let (mut gm, mut gx) = (0f32, 0f32);
-            for (v, gv) in row.iter().zip(g) {
-                gm += gv;
-                gx += gv * (v - mean) * inv;
-            }
-            let (gm, gx) = (gm / n, gx / n);
-            for ((v, gv), y) in row.iter().zip(g).zip(o.iter_mut()) {
-                *y = (gv - gm - (v - mean) * inv * gx) * inv;
-            }
-        }
+        normalise_grad_kernel(xs, gs, d, self.eps, &mut out);
         Ok((CpuStorage::F32(out), l1.shape().clone()))
     }
+}
+
+/// Layer norm with its affine step, one pass forward; the backward pass is
+/// the normalisation's gradient of g·w, and the sums of g·x̂ and g for w and b.
+struct LayerNorm {
+    eps: f32,
+}
+
+impl CustomOp3 for LayerNorm {
+    fn name(&self) -> &'static str {
+        "layer-norm"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+        s3: &CpuStorage,
+        l3: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (xs, d) = rows(s1, l1, self.name())?;
+        let (w, _) = rows(s2, l2, self.name())?;
+        let (b, _) = rows(s3, l3, self.name())?;
+        if w.len() != d || b.len() != d {
+            candle_core::bail!("{}: weight and bias must have the last dimension's {d} entries", self.name());
+        }
+        let mut out = vec![0f32; xs.len()];
+        layer_norm_kernel(xs, w, b, self.eps, &mut out);
+        Ok((CpuStorage::F32(out), l1.shape().clone()))
+    }
+
+    fn bwd(
+        &self,
+        x: &Tensor,
+        w: &Tensor,
+        _b: &Tensor,
+        _res: &Tensor,
+        g: &Tensor,
+    ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
+        let d = w.elem_count();
+        let gx = x.apply_op2_no_bwd(&g.broadcast_mul(w)?.contiguous()?, &NormaliseGrad { eps: self.eps })?;
+        let xn = x.apply_op1_no_bwd(&Normalise { eps: self.eps })?;
+        let g2 = g.reshape(((), d))?;
+        let gw = (xn.reshape(((), d))? * &g2)?.sum(0)?;
+        let gb = g2.sum(0)?;
+        Ok((Some(gx), Some(gw), Some(gb)))
+    }
+}
+
+/// Layer norm over the last dimension with weight and bias (each of that
+/// dimension's size), with gradients for all three.
+pub fn layer_norm(x: &Tensor, weight: &Tensor, bias: &Tensor, eps: f64) -> Result<Tensor> {
+    x.contiguous()?.apply_op3(&weight.contiguous()?, &bias.contiguous()?, LayerNorm { eps: eps as f32 })
 }
 
 /// Layer norm's normalisation (no affine), with a gradient.
@@ -170,6 +415,8 @@ pub fn normalise_last_dim(x: &Tensor, eps: f64) -> Result<Tensor> {
 }
 
 struct Softmax;
+/// Its gradient, from (y, g).
+struct SoftmaxGrad;
 
 impl CustomOp1 for Softmax {
     fn name(&self) -> &'static str {
@@ -179,29 +426,72 @@ impl CustomOp1 for Softmax {
     fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> Result<(CpuStorage, Shape)> {
         let (xs, d) = rows(storage, layout, self.name())?;
         let mut out = vec![0f32; xs.len()];
-        for (row, o) in xs.chunks_exact(d).zip(out.chunks_exact_mut(d)) {
-            let max = row.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-            let mut sum = 0f32;
-            for (v, y) in row.iter().zip(o.iter_mut()) {
-                *y = exp_nonpositive(v - max);
-                sum += *y;
-            }
-            let inv = 1.0 / sum;
-            for y in o.iter_mut() {
-                *y *= inv;
-            }
-        }
+        softmax_kernel(xs, d, &mut out);
         Ok((CpuStorage::F32(out), layout.shape().clone()))
     }
 
     fn bwd(&self, _arg: &Tensor, res: &Tensor, grad_res: &Tensor) -> Result<Option<Tensor>> {
-        // dx = y ⊙ (g − Σ g ⊙ y)
-        let gy = grad_res.mul(res)?;
-        Ok(Some(gy.broadcast_sub(&gy.sum_keepdim(D::Minus1)?.broadcast_mul(res)?)?))
+        Ok(Some(res.contiguous()?.apply_op2_no_bwd(&grad_res.contiguous()?, &SoftmaxGrad)?))
+    }
+}
+
+impl CustomOp2 for SoftmaxGrad {
+    fn name(&self) -> &'static str {
+        "softmax-last-dim-grad"
+    }
+
+    fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> Result<(CpuStorage, Shape)> {
+        let (ys, gs, d) = two_rows(s1, l1, s2, l2, self.name())?;
+        let mut out = vec![0f32; ys.len()];
+        softmax_grad_kernel(ys, gs, d, &mut out);
+        Ok((CpuStorage::F32(out), l1.shape().clone()))
     }
 }
 
 /// Softmax over the last dimension, with a gradient.
 pub fn softmax_last_dim(x: &Tensor) -> Result<Tensor> {
     x.contiguous()?.apply_op1(Softmax)
+}
+
+/// x / √(|x|² + ε) over the last dimension (eq 3.5's l2-normalisation).
+struct L2Normalise {
+    eps: f32,
+}
+struct L2NormaliseGrad {
+    eps: f32,
+}
+
+impl CustomOp1 for L2Normalise {
+    fn name(&self) -> &'static str {
+        "l2-normalise-last-dim"
+    }
+
+    fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> Result<(CpuStorage, Shape)> {
+        let (xs, d) = rows(storage, layout, self.name())?;
+        let mut out = vec![0f32; xs.len()];
+        l2_kernel(xs, d, self.eps, &mut out);
+        Ok((CpuStorage::F32(out), layout.shape().clone()))
+    }
+
+    fn bwd(&self, arg: &Tensor, _res: &Tensor, grad_res: &Tensor) -> Result<Option<Tensor>> {
+        Ok(Some(arg.apply_op2_no_bwd(&grad_res.contiguous()?, &L2NormaliseGrad { eps: self.eps })?))
+    }
+}
+
+impl CustomOp2 for L2NormaliseGrad {
+    fn name(&self) -> &'static str {
+        "l2-normalise-last-dim-grad"
+    }
+
+    fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> Result<(CpuStorage, Shape)> {
+        let (xs, gs, d) = two_rows(s1, l1, s2, l2, self.name())?;
+        let mut out = vec![0f32; xs.len()];
+        l2_grad_kernel(xs, gs, d, self.eps, &mut out);
+        Ok((CpuStorage::F32(out), l1.shape().clone()))
+    }
+}
+
+/// x / √(|x|² + ε) over the last dimension, with a gradient.
+pub fn l2_normalise_last_dim(x: &Tensor, eps: f64) -> Result<Tensor> {
+    x.contiguous()?.apply_op1(L2Normalise { eps: eps as f32 })
 }

@@ -157,8 +157,7 @@ impl LayerNorm {
     }
 
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        let xn = super::ops::normalise_last_dim(x, 1e-5)?;
-        xn.broadcast_mul(&self.weight)?.broadcast_add(&self.bias)
+        super::ops::layer_norm(x, &self.weight, &self.bias, 1e-5)
     }
 }
 
@@ -272,12 +271,7 @@ impl LocalGraphEncoder {
         let m = self.w3.forward(&vf)?.reshape((k * n, p, c))?;
         let v2 = (e.matmul(&m)? + v.reshape((k * n, p, c))?)?.relu()?.reshape((k, n, p, c))?;
         // eq 3.5: l2-normalise each joint (the paper), drop padding, flatten the part
-        let v2 = if self.normalise {
-            let norm = (v2.sqr()?.sum_keepdim(D::Minus1)? + 1e-6)?.sqrt()?;
-            v2.broadcast_div(&norm)?
-        } else {
-            v2
-        };
+        let v2 = if self.normalise { super::ops::l2_normalise_last_dim(&v2, 1e-6)? } else { v2 };
         let v3 = v2.broadcast_mul(&self.presence)?;
         v3.reshape((k, n, p * c))?.transpose(0, 1)?.contiguous()
     }
