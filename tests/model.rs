@@ -289,7 +289,7 @@ fn dense_computes_what_candles_linear_computes_on_3d_input() {
 }
 
 #[test]
-fn the_layer_norm_softmax_and_l2_ops_match_their_composite_forms_and_gradients() {
+fn the_layer_norm_softmax_l2_and_bias_ops_match_their_composite_forms_and_gradients() {
     use candle_core::{D, Var};
     // rows of 96 (the model width) and of 13 (not a multiple of the kernels' 8 lanes)
     for shape in [(6, 5, 96), (4, 3, 13)] {
@@ -329,6 +329,17 @@ fn the_layer_norm_softmax_and_l2_ops_match_their_composite_forms_and_gradients()
         let gb = composite.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
         for (v, what) in [(&x, "layer norm gradient (x)"), (&lw, "(weight)"), (&lb, "(bias)")] {
             close(ga.get(v).unwrap(), gb.get(v).unwrap(), 1e-4, what);
+        }
+        // bias add: one bias row, and one per leading block (the per-part layers)
+        for bias_shape in [vec![d], vec![shape.0, 1, d]] {
+            let b = Var::from_tensor(&Tensor::randn(0f32, 1.0, bias_shape, &Device::Cpu).unwrap()).unwrap();
+            let ours = gapless::model::ops::bias_add(xt, b.as_tensor()).unwrap();
+            let composite = xt.broadcast_add(b.as_tensor()).unwrap();
+            close(&ours, &composite, 1e-6, "bias add");
+            let ga = ours.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
+            let gb = composite.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
+            close(ga.get(&x).unwrap(), gb.get(&x).unwrap(), 1e-5, "bias add gradient (x)");
+            close(ga.get(&b).unwrap(), gb.get(&b).unwrap(), 1e-4, "bias add gradient (bias)");
         }
         // l2-normalisation (eq 3.5): composite x / sqrt(|x|^2 + eps)
         let composite = xt

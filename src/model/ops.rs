@@ -1,6 +1,6 @@
 //! Custom candle ops with their own backward passes: GELU (erf form), the
 //! normalisation step of layer norm, softmax and l2-normalisation over the
-//! last dimension.
+//! last dimension, and a bias add.
 //! candle's fused layer norm and `softmax_last_dim` return no gradient, and
 //! the composite forms make one pass and one allocation per element-wise op
 //! (7 forward and about twice that backward for a layer norm); these make one.
@@ -231,6 +231,34 @@ simd_fn! {
     }
 }
 
+simd_fn! {
+    /// out = x + b, x as `groups` blocks of rows of d, b one row of d per block
+    fn bias_add_kernel(xs: &[f32], bs: &[f32], d: usize, out: &mut [f32]) {
+        let block = xs.len() / (bs.len() / d).max(1);
+        for ((xb, ob), b) in xs.chunks_exact(block).zip(out.chunks_exact_mut(block)).zip(bs.chunks_exact(d)) {
+            for (row, o) in xb.chunks_exact(d).zip(ob.chunks_exact_mut(d)) {
+                for ((y, v), bv) in o.iter_mut().zip(row).zip(b) {
+                    *y = v + bv;
+                }
+            }
+        }
+    }
+}
+
+simd_fn! {
+    /// The bias's gradient: the sum of each block's rows of g
+    fn column_sums_kernel(gs: &[f32], d: usize, groups: usize, out: &mut [f32]) {
+        let block = gs.len() / groups.max(1);
+        for (gb, o) in gs.chunks_exact(block).zip(out.chunks_exact_mut(d)) {
+            for row in gb.chunks_exact(d) {
+                for (y, v) in o.iter_mut().zip(row) {
+                    *y += v;
+                }
+            }
+        }
+    }
+}
+
 /// The rows (last dimension) of a contiguous f32 tensor.
 fn rows<'a>(storage: &'a CpuStorage, layout: &Layout, name: &str) -> Result<(&'a [f32], usize)> {
     let CpuStorage::F32(vs) = storage else {
@@ -396,9 +424,9 @@ impl CustomOp3 for LayerNorm {
         let d = w.elem_count();
         let gx = x.apply_op2_no_bwd(&g.broadcast_mul(w)?.contiguous()?, &NormaliseGrad { eps: self.eps })?;
         let xn = x.apply_op1_no_bwd(&Normalise { eps: self.eps })?;
-        let g2 = g.reshape(((), d))?;
-        let gw = (xn.reshape(((), d))? * &g2)?.sum(0)?;
-        let gb = g2.sum(0)?;
+        let sums = ColumnSums { groups: 1 };
+        let gw = (xn * g)?.apply_op1_no_bwd(&sums)?.reshape(d)?;
+        let gb = g.contiguous()?.apply_op1_no_bwd(&sums)?.reshape(d)?;
         Ok((Some(gx), Some(gw), Some(gb)))
     }
 }
@@ -494,4 +522,56 @@ impl CustomOp2 for L2NormaliseGrad {
 /// x / √(|x|² + ε) over the last dimension, with a gradient.
 pub fn l2_normalise_last_dim(x: &Tensor, eps: f64) -> Result<Tensor> {
     x.contiguous()?.apply_op1(L2Normalise { eps: eps as f32 })
+}
+
+/// x + b with x of shape (..., d) and b of shape (d) (a linear layer's bias),
+/// or x (G, N, d) and b (G, 1, d) (one bias per part). candle's
+/// `broadcast_add` computes the same; its backward pass sums the bias's
+/// gradient with a general reduction over the leading dimension, a tenth of
+/// a training step here, where this one adds rows.
+struct BiasAdd;
+struct ColumnSums {
+    groups: usize,
+}
+
+impl CustomOp2 for BiasAdd {
+    fn name(&self) -> &'static str {
+        "bias-add"
+    }
+
+    fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> Result<(CpuStorage, Shape)> {
+        let (xs, d) = rows(s1, l1, self.name())?;
+        let (bs, bd) = rows(s2, l2, self.name())?;
+        let groups = bs.len() / d.max(1);
+        if bd != d || groups == 0 || bs.len() % d != 0 || xs.len() % (groups * d) != 0 {
+            candle_core::bail!("{}: bias {:?} does not fit {:?}", self.name(), l2.dims(), l1.dims());
+        }
+        let mut out = vec![0f32; xs.len()];
+        bias_add_kernel(xs, bs, d, &mut out);
+        Ok((CpuStorage::F32(out), l1.shape().clone()))
+    }
+
+    fn bwd(&self, _x: &Tensor, b: &Tensor, _res: &Tensor, g: &Tensor) -> Result<(Option<Tensor>, Option<Tensor>)> {
+        let d = b.dims().last().copied().unwrap_or(1).max(1);
+        let gb = g.contiguous()?.apply_op1_no_bwd(&ColumnSums { groups: b.elem_count() / d })?.reshape(b.shape())?;
+        Ok((Some(g.clone()), Some(gb)))
+    }
+}
+
+impl CustomOp1 for ColumnSums {
+    fn name(&self) -> &'static str {
+        "column-sums"
+    }
+
+    fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> Result<(CpuStorage, Shape)> {
+        let (gs, d) = rows(storage, layout, self.name())?;
+        let mut out = vec![0f32; self.groups * d];
+        column_sums_kernel(gs, d, self.groups, &mut out);
+        Ok((CpuStorage::F32(out), Shape::from((self.groups, d))))
+    }
+}
+
+/// x + b for a bias b of shape (d) or, for x (G, N, d), (G, 1, d); with gradients.
+pub fn bias_add(x: &Tensor, b: &Tensor) -> Result<Tensor> {
+    x.contiguous()?.apply_op2(&b.contiguous()?, BiasAdd)
 }

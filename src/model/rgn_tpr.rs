@@ -179,7 +179,13 @@ impl Dense {
             Some((d, rest)) => (*d, rest.iter().product::<usize>()),
             None => return self.0.forward(x),
         };
-        let y = self.0.forward(&x.reshape((lead, din))?)?;
+        let x2 = x.reshape((lead, din))?;
+        // the product, then the bias through the op whose gradient is a row sum
+        let y = x2.matmul(&self.0.weight().t()?)?;
+        let y = match self.0.bias() {
+            Some(b) => super::ops::bias_add(&y, b)?,
+            None => y,
+        };
         let mut out = dims;
         if let Some(last) = out.last_mut() {
             *last = y.dim(1)?;
@@ -204,7 +210,7 @@ impl PartLinear {
 
     /// x: (K, N, din) -> (K, N, dout)
     fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        x.matmul(&self.w)?.broadcast_add(&self.b)
+        super::ops::bias_add(&x.matmul(&self.w)?, &self.b)
     }
 }
 
