@@ -354,6 +354,40 @@ fn the_layer_norm_softmax_l2_and_bias_ops_match_their_composite_forms_and_gradie
 }
 
 #[test]
+fn part_messages_match_the_composite_graph_products_and_their_gradients() {
+    use candle_core::Var;
+    // 2 parts of 5 slots, 3 rows each, c = 13 (not a multiple of the kernels' 8 lanes)
+    let (k, n, p, c) = (2, 3, 5, 13);
+    let edges = vec![vec![(0, 1), (1, 2), (2, 3), (3, 4)], vec![(0, 1), (1, 2), (1, 3)]];
+    let dev = Device::Cpu;
+    let var = |s: f32| Var::from_tensor(&Tensor::randn(0f32, s, (k * n, p, c), &dev).unwrap()).unwrap();
+    let (a, b, m) = (var(1.0), var(1.0), var(1.0));
+    let w = Tensor::randn(0f32, 1.0, (k * n, p, c), &dev).unwrap();
+    let mut adj = vec![0f32; k * p * p];
+    for (ki, es) in edges.iter().enumerate() {
+        for &(i, j) in es {
+            adj[ki * p * p + i * p + j] = 1.0;
+            adj[ki * p * p + j * p + i] = 1.0;
+        }
+    }
+    let adj = Tensor::from_vec(adj, (k, 1, p, p), &dev).unwrap();
+    let scale = 1.0 / (c as f64).sqrt();
+    let e = (a.as_tensor().matmul(&b.as_tensor().t().unwrap()).unwrap() * scale).unwrap().relu().unwrap();
+    let e = e.reshape((k, n, p, p)).unwrap().broadcast_mul(&adj).unwrap().reshape((k * n, p, p)).unwrap();
+    let composite = e.matmul(m.as_tensor()).unwrap();
+    let ours = gapless::model::ops::part_messages(a.as_tensor(), b.as_tensor(), m.as_tensor(), &edges, scale).unwrap();
+    let diff =
+        |x: &Tensor, y: &Tensor| -> f32 { (x - y).unwrap().abs().unwrap().max_all().unwrap().to_scalar().unwrap() };
+    assert!(diff(&ours, &composite) < 1e-5, "values differ by {}", diff(&ours, &composite));
+    let ga = ours.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
+    let gb = composite.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
+    for (v, what) in [(&a, "a"), (&b, "b"), (&m, "m")] {
+        let d = diff(ga.get(v).unwrap(), gb.get(v).unwrap());
+        assert!(d < 1e-4, "gradient of {what} differs by {d}");
+    }
+}
+
+#[test]
 fn short_gaps_go_to_interpolation_inside_the_learned_fill_and_settings_parse() {
     use gapless::fill::{fill_quiet, interp, method_by_name};
     let mut take = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();

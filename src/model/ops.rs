@@ -575,3 +575,168 @@ impl CustomOp1 for ColumnSums {
 pub fn bias_add(x: &Tensor, b: &Tensor) -> Result<Tensor> {
     x.contiguous()?.apply_op2(&b.contiguous()?, BiasAdd)
 }
+
+/// Eqs 3.3–3.4's message passing inside each body part, in one pass:
+/// out_i = Σ_j A_ij · ReLU(a_i · b_j · scale) · m_j over the skeleton edges
+/// (i, j) of the part (A is 0 elsewhere, so only edges are visited). a, b
+/// and m are (K·N, P, c), rows k·N + n belonging to part k. The composite
+/// form builds every P × P product with 10,240 tiny matrix products per
+/// batch and masks most of them away.
+struct PartMessages {
+    /// Directed edges (i, j) of each part, both directions of each bone.
+    edges: Vec<Vec<(usize, usize)>>,
+    scale: f32,
+}
+
+simd_fn! {
+    fn part_messages_kernel(
+        a: &[f32],
+        b: &[f32],
+        m: &[f32],
+        op: &PartMessages,
+        p: usize,
+        c: usize,
+        out: &mut [f32],
+    ) {
+        let (edges, scale) = (&op.edges, op.scale);
+        let per_part = a.len() / (p * c) / edges.len().max(1);
+        for (g, o) in out.chunks_exact_mut(p * c).enumerate() {
+            let base = g * p * c;
+            for &(i, j) in &edges[(g / per_part.max(1)).min(edges.len() - 1)] {
+                let ai = &a[base + i * c..base + (i + 1) * c];
+                let bj = &b[base + j * c..base + (j + 1) * c];
+                let e = lanes_dot(ai, bj) * scale;
+                if e > 0.0 {
+                    let mj = &m[base + j * c..base + (j + 1) * c];
+                    for (y, v) in o[i * c..(i + 1) * c].iter_mut().zip(mj) {
+                        *y += e * v;
+                    }
+                }
+            }
+        }
+    }
+}
+
+simd_fn! {
+    /// The gradients of a, b and m from the output's gradient g; a and b
+    /// arrive side by side as (K·N, P, 2c), the result is (K·N, P, 3c):
+    /// [ga | gb | gm] per slot.
+    fn part_messages_grad_kernel(
+        ab: &[f32],
+        m: &[f32],
+        g: &[f32],
+        op: &PartMessages,
+        p: usize,
+        c: usize,
+        out: &mut [f32],
+    ) {
+        let (edges, scale) = (&op.edges, op.scale);
+        let per_part = m.len() / (p * c) / edges.len().max(1);
+        for (row, o) in out.chunks_exact_mut(p * 3 * c).enumerate() {
+            let (base, base2) = (row * p * c, row * p * 2 * c);
+            for &(i, j) in &edges[(row / per_part.max(1)).min(edges.len() - 1)] {
+                let ai = &ab[base2 + i * 2 * c..base2 + i * 2 * c + c];
+                let bj = &ab[base2 + j * 2 * c + c..base2 + (j + 1) * 2 * c];
+                let e = lanes_dot(ai, bj) * scale;
+                if e > 0.0 {
+                    let mj = &m[base + j * c..base + (j + 1) * c];
+                    let gi = &g[base + i * c..base + (i + 1) * c];
+                    let ge = lanes_dot(gi, mj) * scale;
+                    let (oi, oj) = (i * 3 * c, j * 3 * c);
+                    for k in 0..c {
+                        o[oi + k] += ge * bj[k];
+                        o[oj + c + k] += ge * ai[k];
+                        o[oj + 2 * c + k] += e * gi[k];
+                    }
+                }
+            }
+        }
+    }
+}
+
+impl PartMessages {
+    fn dims(&self, l: &Layout) -> Result<(usize, usize, usize)> {
+        let (g, p, c) = l.shape().dims3()?;
+        if self.edges.is_empty() || g % self.edges.len() != 0 {
+            candle_core::bail!("part-messages: {g} rows do not split into {} parts", self.edges.len());
+        }
+        if self.edges.iter().flatten().any(|&(i, j)| i >= p || j >= p) {
+            candle_core::bail!("part-messages: an edge lies outside the part's {p} slots");
+        }
+        Ok((g, p, c))
+    }
+}
+
+impl CustomOp3 for PartMessages {
+    fn name(&self) -> &'static str {
+        "part-messages"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+        s3: &CpuStorage,
+        l3: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (_, p, c) = self.dims(l1)?;
+        let (a, b, _) = two_rows(s1, l1, s2, l2, self.name())?;
+        let (_, m, _) = two_rows(s1, l1, s3, l3, self.name())?;
+        let mut out = vec![0f32; a.len()];
+        part_messages_kernel(a, b, m, self, p, c, &mut out);
+        Ok((CpuStorage::F32(out), l1.shape().clone()))
+    }
+
+    fn bwd(
+        &self,
+        a: &Tensor,
+        b: &Tensor,
+        m: &Tensor,
+        _res: &Tensor,
+        g: &Tensor,
+    ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
+        let c = a.dim(2)?;
+        // CustomOp3 takes three inputs: a and b travel side by side
+        let ab = Tensor::cat(&[a, b], 2)?;
+        let grads = ab.apply_op3_no_bwd(&m.contiguous()?, &g.contiguous()?, &PartMessagesGrad(self))?;
+        Ok((Some(grads.narrow(2, 0, c)?), Some(grads.narrow(2, c, c)?), Some(grads.narrow(2, 2 * c, c)?)))
+    }
+}
+
+struct PartMessagesGrad<'a>(&'a PartMessages);
+
+impl CustomOp3 for PartMessagesGrad<'_> {
+    fn name(&self) -> &'static str {
+        "part-messages-grad"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+        s3: &CpuStorage,
+        l3: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (gr, p, c) = self.0.dims(l2)?;
+        let (ab, _) = rows(s1, l1, self.name())?;
+        let (m, g, _) = two_rows(s2, l2, s3, l3, self.name())?;
+        if ab.len() != 2 * m.len() {
+            candle_core::bail!("{}: a and b side by side must be twice m's size", self.name());
+        }
+        let mut out = vec![0f32; 3 * m.len()];
+        part_messages_grad_kernel(ab, m, g, self.0, p, c, &mut out);
+        Ok((CpuStorage::F32(out), Shape::from((gr, p, 3 * c))))
+    }
+}
+
+/// Σ_j A_ij · ReLU(a_i · b_j · scale) · m_j over each part's skeleton edges
+/// (eqs 3.3–3.4), with gradients for a, b and m. `edges[k]` are part k's
+/// undirected bones as slot pairs; a, b, m are (K·N, P, c).
+pub fn part_messages(a: &Tensor, b: &Tensor, m: &Tensor, edges: &[Vec<(usize, usize)>], scale: f64) -> Result<Tensor> {
+    let directed = edges.iter().map(|es| es.iter().flat_map(|&(i, j)| [(i, j), (j, i)]).collect()).collect();
+    a.contiguous()?.apply_op3(&b.contiguous()?, &m.contiguous()?, PartMessages { edges: directed, scale: scale as f32 })
+}

@@ -220,8 +220,8 @@ pub struct LocalGraphEncoder {
     w1: PartLinear,
     w2: PartLinear,
     w3: PartLinear,
-    /// (K, 1, P, P) skeleton adjacency inside each part.
-    adjacency: Tensor,
+    /// Skeleton edges (slot pairs) inside each part: A_ij = 1 on them.
+    edges: Vec<Vec<(usize, usize)>>,
     /// (K, 1, P, 1) 1 for real joints, 0 for padding.
     presence: Tensor,
     parts: usize,
@@ -233,13 +233,8 @@ pub struct LocalGraphEncoder {
 impl LocalGraphEncoder {
     pub fn load(vb: VarBuilder, cfg: &Config, layout: &PartLayout, dev: &Device) -> Result<Self> {
         let (k, p, c) = (cfg.parts, cfg.part_size, cfg.joint_dim);
-        let mut adj = vec![0f32; k * p * p];
         let mut pres = vec![0f32; k * p];
-        for (ki, edges) in layout.edges.iter().enumerate() {
-            for &(a, b) in edges {
-                adj[ki * p * p + a * p + b] = 1.0;
-                adj[ki * p * p + b * p + a] = 1.0;
-            }
+        for ki in 0..k.min(layout.parts.len()) {
             for (pi, j) in layout.parts[ki].iter().enumerate() {
                 if j.is_some() {
                     pres[ki * p + pi] = 1.0;
@@ -251,7 +246,7 @@ impl LocalGraphEncoder {
             w1: PartLinear::load(vb.pp("w1"), k, c, c)?,
             w2: PartLinear::load(vb.pp("w2"), k, c, c)?,
             w3: PartLinear::load(vb.pp("w3"), k, c, c)?,
-            adjacency: Tensor::from_vec(adj, (k, 1, p, p), dev)?,
+            edges: (0..k).map(|ki| layout.edges.get(ki).cloned().unwrap_or_default()).collect(),
             presence: Tensor::from_vec(pres, (k, 1, p, 1), dev)?,
             parts: k,
             part_size: p,
@@ -271,11 +266,12 @@ impl LocalGraphEncoder {
         // eq 3.3: e_ij = ReLU((v_i W1 + b1)(v_j W2 + b2)^T) on skeleton edges only
         let a = self.w1.forward(&vf)?.reshape((k * n, p, c))?;
         let b = self.w2.forward(&vf)?.reshape((k * n, p, c))?;
-        let e = (a.matmul(&b.t()?)? / (c as f64).sqrt())?.relu()?.reshape((k, n, p, p))?;
-        let e = e.broadcast_mul(&self.adjacency)?.reshape((k * n, p, p))?;
-        // eq 3.4: v_i = ReLU(Σ_j A_ij (v_j W3 + b3) + v_i)
+        // eq 3.4: v_i = ReLU(Σ_j A_ij (v_j W3 + b3) + v_i); with 3.3's weights in
+        // one op that visits only the edges (`ops::part_messages`; the same
+        // numbers as the masked P × P products, tests/model.rs)
         let m = self.w3.forward(&vf)?.reshape((k * n, p, c))?;
-        let v2 = (e.matmul(&m)? + v.reshape((k * n, p, c))?)?.relu()?.reshape((k, n, p, c))?;
+        let messages = super::ops::part_messages(&a, &b, &m, &self.edges, 1.0 / (c as f64).sqrt())?;
+        let v2 = (messages + v.reshape((k * n, p, c))?)?.relu()?.reshape((k, n, p, c))?;
         // eq 3.5: l2-normalise each joint (the paper), drop padding, flatten the part
         let v2 = if self.normalise { super::ops::l2_normalise_last_dim(&v2, 1e-6)? } else { v2 };
         let v3 = v2.broadcast_mul(&self.presence)?;
