@@ -1,9 +1,13 @@
-//! Custom candle ops with their own backward passes: GELU (erf form), the
-//! normalisation step of layer norm, softmax and l2-normalisation over the
-//! last dimension, and a bias add.
+//! Custom candle ops with their own backward passes: GELU (erf form), layer
+//! norm (and its normalisation step alone), softmax and l2-normalisation over
+//! the last dimension, a bias add, and the local graph encoder's message
+//! passing over skeleton edges (eqs 3.3–3.4).
 //! candle's fused layer norm and `softmax_last_dim` return no gradient, and
 //! the composite forms make one pass and one allocation per element-wise op
 //! (7 forward and about twice that backward for a layer norm); these make one.
+//! The loops are compiled for AVX-512, AVX2 and baseline x86-64 and chosen
+//! at run time (`simd_fn!`). `tests/model.rs` checks each op's values and
+//! gradients against candle's composite form.
 //!
 //! GELU:
 //! candle's `gelu_erf` calls libm's scalar `erff` per element in the forward
@@ -62,8 +66,11 @@ macro_rules! simd_fn {
                 unsafe fn avx512($($a: $t),*) $body
                 #[target_feature(enable = "avx2,fma")]
                 unsafe fn avx2($($a: $t),*) $body
-                if std::arch::is_x86_feature_detected!("avx512f") {
-                    // SAFETY: the CPU supports AVX-512F (checked on the line above).
+                if std::arch::is_x86_feature_detected!("avx512f")
+                    && std::arch::is_x86_feature_detected!("avx2")
+                    && std::arch::is_x86_feature_detected!("fma")
+                {
+                    // SAFETY: the CPU supports AVX-512F, AVX2 and FMA (checked just above).
                     return unsafe { avx512($($a),*) };
                 }
                 if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
