@@ -3,8 +3,8 @@
 the `train_log.csv` files `gapless train` writes (every run in a table uses
 the same data, seed, batches, masks and learning-rate schedule, so a step is
 the same budget for each). Prints markdown tables for docs/ablation.md: the
-8,000-step pair, the plus network's continuation to 13,500 steps (what
-ships), then the earlier 4,500-step schedule.
+8,000-step pair, the shipped 20,000-step plus network, then the earlier
+4,500-step schedule.
 
     python3 tools/ablation_table.py
 """
@@ -15,7 +15,7 @@ import os
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TABLES = [
     (
-        "8,000-step schedule (the paper's network as shipped; the plus network before it trained on)",
+        "8,000-step schedule (the paper's network as shipped, and the plus network at the same budget)",
         [
             ("assets/rgn_tpr", "`rgn-tpr`: the paper's network"),
             ("assets/ablation/plus_8000", "+ (1) no l2-normalisation (eq 3.5)"),
@@ -23,11 +23,11 @@ TABLES = [
         [250, 500, 1000, 2000, 3000, 4000, 6000, 8000],
     ),
     (
-        "(6) the plus network trained on from step 8,000 to 13,500 (a second cosine cycle; what ships)",
+        "(6) the shipped plus network: the same run with 20,000 steps (its own cosine schedule, so matched steps differ in learning rate)",
         [
             ("assets/rgn_tpr_plus", "`rgn-tpr-plus`'s network"),
         ],
-        [8000, 8250, 9000, 10000, 11000, 12000, 13000, 13500],
+        [250, 500, 1000, 2000, 4000, 8000, 12000, 16000, 20000],
     ),
     (
         "4,500-step schedule (earlier runs, kept for changes 2 and 3)",

@@ -63,14 +63,17 @@ impl FillSettings {
     /// What `gapless train` writes into a new model folder, chosen on the
     /// training takes (docs/fill_settings.md): gaps of up to 16 native frames
     /// (0.13 s at 120 Hz) go to interpolation for both networks, where it
-    /// was at least as good as either; the variant adds bone projection and
-    /// averages its estimate half and half with the take's seeded-PCA fill.
+    /// was at least as good as either; the variant adds bone projection,
+    /// averages its estimate with that of the mirrored take (kept once its
+    /// 20,000-step network made it 2.7 % better over the ten protocol levels,
+    /// past the rule's 2 %) and with the take's seeded-PCA fill at weight 0.25
+    /// (docs/fill_settings_pca.md).
     pub fn chosen(variant: rgn_tpr::Variant) -> FillSettings {
         FillSettings {
             short_gap: 16,
-            mirror_average: false,
+            mirror_average: variant == rgn_tpr::Variant::Plus,
             project_bones: variant == rgn_tpr::Variant::Plus,
-            pca_weight: if variant == rgn_tpr::Variant::Plus { 0.5 } else { 0.0 },
+            pca_weight: if variant == rgn_tpr::Variant::Plus { 0.25 } else { 0.0 },
         }
     }
 
