@@ -278,6 +278,34 @@ fn rows<'a>(storage: &'a CpuStorage, layout: &Layout, name: &str) -> Result<(&'a
     Ok((&vs[a..b], d))
 }
 
+/// A new tensor of x's shape, filled by `kernel(rows of x, row length, out)`.
+fn map_rows(
+    storage: &CpuStorage,
+    layout: &Layout,
+    name: &str,
+    kernel: impl FnOnce(&[f32], usize, &mut [f32]),
+) -> Result<(CpuStorage, Shape)> {
+    let (xs, d) = rows(storage, layout, name)?;
+    let mut out = vec![0f32; xs.len()];
+    kernel(xs, d, &mut out);
+    Ok((CpuStorage::F32(out), layout.shape().clone()))
+}
+
+/// The same for two same-shaped inputs (a value and a gradient).
+fn map_rows2(
+    s1: &CpuStorage,
+    l1: &Layout,
+    s2: &CpuStorage,
+    l2: &Layout,
+    name: &str,
+    kernel: impl FnOnce(&[f32], &[f32], usize, &mut [f32]),
+) -> Result<(CpuStorage, Shape)> {
+    let (xs, gs, d) = two_rows(s1, l1, s2, l2, name)?;
+    let mut out = vec![0f32; xs.len()];
+    kernel(xs, gs, d, &mut out);
+    Ok((CpuStorage::F32(out), l1.shape().clone()))
+}
+
 /// Two same-shaped contiguous f32 tensors, as rows.
 fn two_rows<'a>(
     s1: &'a CpuStorage,
@@ -304,10 +332,7 @@ impl CustomOp1 for Gelu {
     }
 
     fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> Result<(CpuStorage, Shape)> {
-        let (xs, _) = rows(storage, layout, self.name())?;
-        let mut out = vec![0f32; xs.len()];
-        gelu_kernel(xs, &mut out);
-        Ok((CpuStorage::F32(out), layout.shape().clone()))
+        map_rows(storage, layout, self.name(), |xs, _, out| gelu_kernel(xs, out))
     }
 
     fn bwd(&self, arg: &Tensor, _res: &Tensor, grad_res: &Tensor) -> Result<Option<Tensor>> {
@@ -321,10 +346,7 @@ impl CustomOp2 for GeluGrad {
     }
 
     fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> Result<(CpuStorage, Shape)> {
-        let (xs, gs, _) = two_rows(s1, l1, s2, l2, self.name())?;
-        let mut out = vec![0f32; xs.len()];
-        gelu_grad_kernel(xs, gs, &mut out);
-        Ok((CpuStorage::F32(out), l1.shape().clone()))
+        map_rows2(s1, l1, s2, l2, self.name(), |xs, gs, _, out| gelu_grad_kernel(xs, gs, out))
     }
 }
 
@@ -365,10 +387,7 @@ impl CustomOp1 for Normalise {
     }
 
     fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> Result<(CpuStorage, Shape)> {
-        let (xs, d) = rows(storage, layout, self.name())?;
-        let mut out = vec![0f32; xs.len()];
-        normalise_kernel(xs, d, self.eps, &mut out);
-        Ok((CpuStorage::F32(out), layout.shape().clone()))
+        map_rows(storage, layout, self.name(), |xs, d, out| normalise_kernel(xs, d, self.eps, out))
     }
 
     fn bwd(&self, arg: &Tensor, _res: &Tensor, grad_res: &Tensor) -> Result<Option<Tensor>> {
@@ -382,10 +401,7 @@ impl CustomOp2 for NormaliseGrad {
     }
 
     fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> Result<(CpuStorage, Shape)> {
-        let (xs, gs, d) = two_rows(s1, l1, s2, l2, self.name())?;
-        let mut out = vec![0f32; xs.len()];
-        normalise_grad_kernel(xs, gs, d, self.eps, &mut out);
-        Ok((CpuStorage::F32(out), l1.shape().clone()))
+        map_rows2(s1, l1, s2, l2, self.name(), |xs, gs, d, out| normalise_grad_kernel(xs, gs, d, self.eps, out))
     }
 }
 
@@ -459,10 +475,7 @@ impl CustomOp1 for Softmax {
     }
 
     fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> Result<(CpuStorage, Shape)> {
-        let (xs, d) = rows(storage, layout, self.name())?;
-        let mut out = vec![0f32; xs.len()];
-        softmax_kernel(xs, d, &mut out);
-        Ok((CpuStorage::F32(out), layout.shape().clone()))
+        map_rows(storage, layout, self.name(), softmax_kernel)
     }
 
     fn bwd(&self, _arg: &Tensor, res: &Tensor, grad_res: &Tensor) -> Result<Option<Tensor>> {
@@ -476,10 +489,7 @@ impl CustomOp2 for SoftmaxGrad {
     }
 
     fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> Result<(CpuStorage, Shape)> {
-        let (ys, gs, d) = two_rows(s1, l1, s2, l2, self.name())?;
-        let mut out = vec![0f32; ys.len()];
-        softmax_grad_kernel(ys, gs, d, &mut out);
-        Ok((CpuStorage::F32(out), l1.shape().clone()))
+        map_rows2(s1, l1, s2, l2, self.name(), softmax_grad_kernel)
     }
 }
 
@@ -502,10 +512,7 @@ impl CustomOp1 for L2Normalise {
     }
 
     fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> Result<(CpuStorage, Shape)> {
-        let (xs, d) = rows(storage, layout, self.name())?;
-        let mut out = vec![0f32; xs.len()];
-        l2_kernel(xs, d, self.eps, &mut out);
-        Ok((CpuStorage::F32(out), layout.shape().clone()))
+        map_rows(storage, layout, self.name(), |xs, d, out| l2_kernel(xs, d, self.eps, out))
     }
 
     fn bwd(&self, arg: &Tensor, _res: &Tensor, grad_res: &Tensor) -> Result<Option<Tensor>> {
@@ -519,10 +526,7 @@ impl CustomOp2 for L2NormaliseGrad {
     }
 
     fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> Result<(CpuStorage, Shape)> {
-        let (xs, gs, d) = two_rows(s1, l1, s2, l2, self.name())?;
-        let mut out = vec![0f32; xs.len()];
-        l2_grad_kernel(xs, gs, d, self.eps, &mut out);
-        Ok((CpuStorage::F32(out), l1.shape().clone()))
+        map_rows2(s1, l1, s2, l2, self.name(), |xs, gs, d, out| l2_grad_kernel(xs, gs, d, self.eps, out))
     }
 }
 
