@@ -355,12 +355,22 @@ pub fn gelu(x: &Tensor) -> Result<Tensor> {
     x.contiguous()?.apply_op1(Gelu)
 }
 
-/// (x − mean) / √(var + ε) over the last dimension.
-struct Normalise {
+/// Which normalisation of each row (last dimension).
+#[derive(Clone, Copy)]
+enum RowNorm {
+    /// (x − mean) / √(var + ε): layer norm's normalisation.
+    Standardise,
+    /// x / √(|x|² + ε): eq 3.5's l2-normalisation.
+    L2,
+}
+
+struct RowNormalise {
+    kind: RowNorm,
     eps: f32,
 }
-/// Its gradient: dx = (g − mean(g) − x̂·mean(g·x̂)) / σ, from (x, g).
-struct NormaliseGrad {
+/// Its gradient, from (x, g).
+struct RowNormaliseGrad {
+    kind: RowNorm,
     eps: f32,
 }
 
@@ -381,27 +391,42 @@ fn mean_inv_std(row: &[f32], eps: f32) -> (f32, f32) {
     (mean, 1.0 / (var + eps).sqrt())
 }
 
-impl CustomOp1 for Normalise {
+impl CustomOp1 for RowNormalise {
     fn name(&self) -> &'static str {
-        "normalise-last-dim"
+        match self.kind {
+            RowNorm::Standardise => "normalise-last-dim",
+            RowNorm::L2 => "l2-normalise-last-dim",
+        }
     }
 
     fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> Result<(CpuStorage, Shape)> {
-        map_rows(storage, layout, self.name(), |xs, d, out| normalise_kernel(xs, d, self.eps, out))
+        let kernel = match self.kind {
+            RowNorm::Standardise => normalise_kernel,
+            RowNorm::L2 => l2_kernel,
+        };
+        map_rows(storage, layout, self.name(), |xs, d, out| kernel(xs, d, self.eps, out))
     }
 
     fn bwd(&self, arg: &Tensor, _res: &Tensor, grad_res: &Tensor) -> Result<Option<Tensor>> {
-        Ok(Some(arg.apply_op2_no_bwd(&grad_res.contiguous()?, &NormaliseGrad { eps: self.eps })?))
+        let grad = RowNormaliseGrad { kind: self.kind, eps: self.eps };
+        Ok(Some(arg.apply_op2_no_bwd(&grad_res.contiguous()?, &grad)?))
     }
 }
 
-impl CustomOp2 for NormaliseGrad {
+impl CustomOp2 for RowNormaliseGrad {
     fn name(&self) -> &'static str {
-        "normalise-last-dim-grad"
+        match self.kind {
+            RowNorm::Standardise => "normalise-last-dim-grad",
+            RowNorm::L2 => "l2-normalise-last-dim-grad",
+        }
     }
 
     fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> Result<(CpuStorage, Shape)> {
-        map_rows2(s1, l1, s2, l2, self.name(), |xs, gs, d, out| normalise_grad_kernel(xs, gs, d, self.eps, out))
+        let kernel = match self.kind {
+            RowNorm::Standardise => normalise_grad_kernel,
+            RowNorm::L2 => l2_grad_kernel,
+        };
+        map_rows2(s1, l1, s2, l2, self.name(), |xs, gs, d, out| kernel(xs, gs, d, self.eps, out))
     }
 }
 
@@ -445,8 +470,11 @@ impl CustomOp3 for LayerNorm {
         g: &Tensor,
     ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
         let d = w.elem_count();
-        let gx = x.apply_op2_no_bwd(&g.broadcast_mul(w)?.contiguous()?, &NormaliseGrad { eps: self.eps })?;
-        let xn = x.apply_op1_no_bwd(&Normalise { eps: self.eps })?;
+        let gx = x.apply_op2_no_bwd(
+            &g.broadcast_mul(w)?.contiguous()?,
+            &RowNormaliseGrad { kind: RowNorm::Standardise, eps: self.eps },
+        )?;
+        let xn = x.apply_op1_no_bwd(&RowNormalise { kind: RowNorm::Standardise, eps: self.eps })?;
         let sums = ColumnSums { groups: 1 };
         let gw = (xn * g)?.apply_op1_no_bwd(&sums)?.reshape(d)?;
         let gb = g.contiguous()?.apply_op1_no_bwd(&sums)?.reshape(d)?;
@@ -462,7 +490,7 @@ pub fn layer_norm(x: &Tensor, weight: &Tensor, bias: &Tensor, eps: f64) -> Resul
 
 /// Layer norm's normalisation (no affine), with a gradient.
 pub fn normalise_last_dim(x: &Tensor, eps: f64) -> Result<Tensor> {
-    x.contiguous()?.apply_op1(Normalise { eps: eps as f32 })
+    x.contiguous()?.apply_op1(RowNormalise { kind: RowNorm::Standardise, eps: eps as f32 })
 }
 
 struct Softmax;
@@ -498,41 +526,9 @@ pub fn softmax_last_dim(x: &Tensor) -> Result<Tensor> {
     x.contiguous()?.apply_op1(Softmax)
 }
 
-/// x / √(|x|² + ε) over the last dimension (eq 3.5's l2-normalisation).
-struct L2Normalise {
-    eps: f32,
-}
-struct L2NormaliseGrad {
-    eps: f32,
-}
-
-impl CustomOp1 for L2Normalise {
-    fn name(&self) -> &'static str {
-        "l2-normalise-last-dim"
-    }
-
-    fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> Result<(CpuStorage, Shape)> {
-        map_rows(storage, layout, self.name(), |xs, d, out| l2_kernel(xs, d, self.eps, out))
-    }
-
-    fn bwd(&self, arg: &Tensor, _res: &Tensor, grad_res: &Tensor) -> Result<Option<Tensor>> {
-        Ok(Some(arg.apply_op2_no_bwd(&grad_res.contiguous()?, &L2NormaliseGrad { eps: self.eps })?))
-    }
-}
-
-impl CustomOp2 for L2NormaliseGrad {
-    fn name(&self) -> &'static str {
-        "l2-normalise-last-dim-grad"
-    }
-
-    fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> Result<(CpuStorage, Shape)> {
-        map_rows2(s1, l1, s2, l2, self.name(), |xs, gs, d, out| l2_grad_kernel(xs, gs, d, self.eps, out))
-    }
-}
-
 /// x / √(|x|² + ε) over the last dimension, with a gradient.
 pub fn l2_normalise_last_dim(x: &Tensor, eps: f64) -> Result<Tensor> {
-    x.contiguous()?.apply_op1(L2Normalise { eps: eps as f32 })
+    x.contiguous()?.apply_op1(RowNormalise { kind: RowNorm::L2, eps: eps as f32 })
 }
 
 /// x + b with x of shape (..., d) and b of shape (d) (a linear layer's bias),
