@@ -289,7 +289,7 @@ fn dense_computes_what_candles_linear_computes_on_3d_input() {
 }
 
 #[test]
-fn the_layer_norm_softmax_l2_and_bias_ops_match_their_composite_forms_and_gradients() {
+fn the_layer_norm_softmax_and_l2_ops_match_their_composite_forms_and_gradients() {
     use candle_core::{D, Var};
     // rows of 96 (the model width) and of 13 (not a multiple of the kernels' 8 lanes)
     for shape in [(6, 5, 96), (4, 3, 13)] {
@@ -329,17 +329,6 @@ fn the_layer_norm_softmax_l2_and_bias_ops_match_their_composite_forms_and_gradie
         let gb = composite.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
         for (v, what) in [(&x, "layer norm gradient (x)"), (&lw, "(weight)"), (&lb, "(bias)")] {
             close(ga.get(v).unwrap(), gb.get(v).unwrap(), 1e-4, what);
-        }
-        // bias add: one bias row, and one per leading block (the per-part layers)
-        for bias_shape in [vec![d], vec![shape.0, 1, d]] {
-            let b = Var::from_tensor(&Tensor::randn(0f32, 1.0, bias_shape, &Device::Cpu).unwrap()).unwrap();
-            let ours = gapless::model::ops::bias_add(xt, b.as_tensor()).unwrap();
-            let composite = xt.broadcast_add(b.as_tensor()).unwrap();
-            close(&ours, &composite, 1e-6, "bias add");
-            let ga = ours.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
-            let gb = composite.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
-            close(ga.get(&x).unwrap(), gb.get(&x).unwrap(), 1e-5, "bias add gradient (x)");
-            close(ga.get(&b).unwrap(), gb.get(&b).unwrap(), 1e-4, "bias add gradient (bias)");
         }
         // l2-normalisation (eq 3.5): composite x / sqrt(|x|^2 + eps)
         let composite = xt
@@ -484,4 +473,49 @@ fn the_pca_weight_averages_the_network_with_the_takes_seeded_pca_fill() {
     assert!(differs, "the network and PCA disagree somewhere (mm), so the test can tell them apart");
     let e = method_by_name("rgn-tpr:pca=2").err().unwrap();
     assert!(e.contains("from 0 to 1"), "{e}");
+}
+
+#[test]
+fn the_affine_and_attention_ops_match_candles_products_and_their_gradients() {
+    use candle_core::{D, Var};
+    use gapless::model::products::{WeightLayout, affine, attention};
+    let dev = Device::Cpu;
+    let var = |shape: &[usize]| Var::from_tensor(&Tensor::randn(0f32, 1.0, shape, &dev).unwrap()).unwrap();
+    let diff =
+        |x: &Tensor, y: &Tensor| -> f32 { (x - y).unwrap().abs().unwrap().max_all().unwrap().to_scalar().unwrap() };
+    let check = |ours: &Tensor, composite: &Tensor, vars: &[(&Var, &str)], what: &str| {
+        assert!(diff(ours, composite) < 1e-4, "{what}: values differ by {}", diff(ours, composite));
+        let w = Tensor::randn(0f32, 1.0, ours.shape(), &dev).unwrap();
+        let ga = ours.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
+        let gb = composite.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
+        for (v, name) in vars {
+            let d = diff(ga.get(v).unwrap(), gb.get(v).unwrap());
+            assert!(d < 1e-3, "{what}: gradient of {name} differs by {d}");
+        }
+    };
+    // per-part weights (G, din, dout), one bias row per part; sizes off the kernels' lanes
+    let (x, w, b) = (var(&[3, 11, 7]), var(&[3, 7, 13]), var(&[3, 1, 13]));
+    let ours = affine(x.as_tensor(), w.as_tensor(), b.as_tensor(), WeightLayout::InOut).unwrap();
+    let composite = x.as_tensor().matmul(w.as_tensor()).unwrap().broadcast_add(b.as_tensor()).unwrap();
+    check(&ours, &composite, &[(&x, "x"), (&w, "weight"), (&b, "bias")], "affine (G, din, dout)");
+    // candle's Linear layout (dout, din) on a 3-D input
+    let (x, w, b) = (var(&[4, 6, 9]), var(&[17, 9]), var(&[17]));
+    let ours = affine(&x.as_tensor().reshape((24, 9)).unwrap(), w.as_tensor(), b.as_tensor(), WeightLayout::OutIn)
+        .unwrap()
+        .reshape((4, 6, 17))
+        .unwrap();
+    let composite = x.as_tensor().broadcast_matmul(&w.as_tensor().t().unwrap()).unwrap().broadcast_add(b.as_tensor());
+    check(&ours, &composite.unwrap(), &[(&x, "x"), (&w, "weight"), (&b, "bias")], "affine (dout, din)");
+    // attention: 3 heads of 5 over 10 frames, against the per-head composite
+    let (bsz, t, h, dh) = (2, 10, 3, 5);
+    let d = h * dh;
+    let qkv = Var::from_tensor(&(Tensor::randn(0f32, 1.0, (bsz, t, 3 * d), &dev).unwrap() * 2.0).unwrap()).unwrap();
+    let ours = attention(qkv.as_tensor(), h).unwrap();
+    let split = qkv.as_tensor().reshape((bsz, t, 3, h, dh)).unwrap();
+    let part = |i: usize| split.narrow(2, i, 1).unwrap().squeeze(2).unwrap().transpose(1, 2).unwrap().contiguous();
+    let (q, k, v) = (part(0).unwrap(), part(1).unwrap(), part(2).unwrap());
+    let scores = (q.matmul(&k.t().unwrap()).unwrap() / (dh as f64).sqrt()).unwrap();
+    let weights = candle_nn::ops::softmax(&scores, D::Minus1).unwrap();
+    let composite = weights.matmul(&v).unwrap().transpose(1, 2).unwrap().reshape((bsz, t, d)).unwrap();
+    check(&ours, &composite, &[(&qkv, "qkv")], "attention");
 }

@@ -8,6 +8,7 @@ pub mod fill;
 pub mod ops;
 pub mod parts;
 pub mod plot;
+pub mod products;
 pub mod rgn_tpr;
 pub mod train;
 

@@ -1,6 +1,6 @@
 //! Custom candle ops with their own backward passes: GELU (erf form), layer
 //! norm (and its normalisation step alone), softmax and l2-normalisation over
-//! the last dimension, a bias add, and the local graph encoder's message
+//! the last dimension, a bias's row sums, and the local graph encoder's message
 //! passing over skeleton edges (eqs 3.3–3.4).
 //! candle's fused layer norm and `softmax_last_dim` return no gradient, and
 //! the composite forms make one pass and one allocation per element-wise op
@@ -239,20 +239,6 @@ simd_fn! {
 }
 
 simd_fn! {
-    /// out = x + b, x as `groups` blocks of rows of d, b one row of d per block
-    fn bias_add_kernel(xs: &[f32], bs: &[f32], d: usize, out: &mut [f32]) {
-        let block = xs.len() / (bs.len() / d).max(1);
-        for ((xb, ob), b) in xs.chunks_exact(block).zip(out.chunks_exact_mut(block)).zip(bs.chunks_exact(d)) {
-            for (row, o) in xb.chunks_exact(d).zip(ob.chunks_exact_mut(d)) {
-                for ((y, v), bv) in o.iter_mut().zip(row).zip(b) {
-                    *y = v + bv;
-                }
-            }
-        }
-    }
-}
-
-simd_fn! {
     /// The bias's gradient: the sum of each block's rows of g
     fn column_sums_kernel(gs: &[f32], d: usize, groups: usize, out: &mut [f32]) {
         let block = gs.len() / groups.max(1);
@@ -264,6 +250,36 @@ simd_fn! {
             }
         }
     }
+}
+
+simd_fn! {
+    /// out += b row by row (b: groups of d, one per block of out's rows).
+    fn add_rows_kernel(bs: &[f32], d: usize, out: &mut [f32]) {
+        let block = out.len() / (bs.len() / d).max(1);
+        for (ob, b) in out.chunks_exact_mut(block).zip(bs.chunks_exact(d)) {
+            for o in ob.chunks_exact_mut(d) {
+                for (y, bv) in o.iter_mut().zip(b) {
+                    *y += bv;
+                }
+            }
+        }
+    }
+}
+
+/// out += b for each row of out (…, d): b holds one or more groups of d,
+/// one per equal block of out's rows.
+pub(super) fn add_rows(bs: &[f32], d: usize, out: &mut [f32]) {
+    add_rows_kernel(bs, d, out)
+}
+
+/// Softmax of each row of d, from xs into out.
+pub(super) fn softmax_rows(xs: &[f32], d: usize, out: &mut [f32]) {
+    softmax_kernel(xs, d, out)
+}
+
+/// The softmax's input gradient from its output ys and output gradient gs.
+pub(super) fn softmax_grad_rows(ys: &[f32], gs: &[f32], d: usize, out: &mut [f32]) {
+    softmax_grad_kernel(ys, gs, d, out)
 }
 
 /// The rows (last dimension) of a contiguous f32 tensor.
@@ -531,38 +547,11 @@ pub fn l2_normalise_last_dim(x: &Tensor, eps: f64) -> Result<Tensor> {
     x.contiguous()?.apply_op1(RowNormalise { kind: RowNorm::L2, eps: eps as f32 })
 }
 
-/// x + b with x of shape (..., d) and b of shape (d) (a linear layer's bias),
-/// or x (G, N, d) and b (G, 1, d) (one bias per part). candle's
-/// `broadcast_add` computes the same; its backward pass sums the bias's
-/// gradient with a general reduction over the leading dimension, a tenth of
-/// a training step here, where this one adds rows.
-struct BiasAdd;
+/// A bias's gradient: the rows of g summed in `groups` blocks (candle's
+/// gradient of a broadcast add is a general reduction over the leading
+/// dimension, a tenth of a training step here).
 struct ColumnSums {
     groups: usize,
-}
-
-impl CustomOp2 for BiasAdd {
-    fn name(&self) -> &'static str {
-        "bias-add"
-    }
-
-    fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> Result<(CpuStorage, Shape)> {
-        let (xs, d) = rows(s1, l1, self.name())?;
-        let (bs, bd) = rows(s2, l2, self.name())?;
-        let groups = bs.len() / d.max(1);
-        if bd != d || groups == 0 || bs.len() % d != 0 || xs.len() % (groups * d) != 0 {
-            candle_core::bail!("{}: bias {:?} does not fit {:?}", self.name(), l2.dims(), l1.dims());
-        }
-        let mut out = vec![0f32; xs.len()];
-        bias_add_kernel(xs, bs, d, &mut out);
-        Ok((CpuStorage::F32(out), l1.shape().clone()))
-    }
-
-    fn bwd(&self, _x: &Tensor, b: &Tensor, _res: &Tensor, g: &Tensor) -> Result<(Option<Tensor>, Option<Tensor>)> {
-        let d = b.dims().last().copied().unwrap_or(1).max(1);
-        let gb = g.contiguous()?.apply_op1_no_bwd(&ColumnSums { groups: b.elem_count() / d })?.reshape(b.shape())?;
-        Ok((Some(g.clone()), Some(gb)))
-    }
 }
 
 impl CustomOp1 for ColumnSums {
@@ -578,9 +567,10 @@ impl CustomOp1 for ColumnSums {
     }
 }
 
-/// x + b for a bias b of shape (d) or, for x (G, N, d), (G, 1, d); with gradients.
-pub fn bias_add(x: &Tensor, b: &Tensor) -> Result<Tensor> {
-    x.contiguous()?.apply_op2(&b.contiguous()?, BiasAdd)
+/// The rows of g (…, d) summed in `groups` consecutive groups: (groups, d).
+/// A bias's gradient; no gradient of its own.
+pub(super) fn column_sums(g: &Tensor, groups: usize) -> Result<Tensor> {
+    g.contiguous()?.apply_op1_no_bwd(&ColumnSums { groups })
 }
 
 /// Eqs 3.3–3.4's message passing inside each body part, in one pass:

@@ -8,6 +8,7 @@
 //! not the paper's, and not ablated); layer norm and softmax in composite
 //! form, because candle's fused versions return no gradient.
 
+use super::products::WeightLayout;
 use candle_core::{D, DType, Device, Module, Result, Tensor};
 use candle_nn::{Linear, VarBuilder, linear};
 use serde::{Deserialize, Serialize};
@@ -180,11 +181,10 @@ impl Dense {
             None => return self.0.forward(x),
         };
         let x2 = x.reshape((lead, din))?;
-        // the product, then the bias through the op whose gradient is a row sum
-        let y = x2.matmul(&self.0.weight().t()?)?;
+        // the product added into the bias, in one op (`products::affine`)
         let y = match self.0.bias() {
-            Some(b) => super::ops::bias_add(&y, b)?,
-            None => y,
+            Some(b) => super::products::affine(&x2, self.0.weight(), b, WeightLayout::OutIn)?,
+            None => x2.matmul(&self.0.weight().t()?)?,
         };
         let mut out = dims;
         if let Some(last) = out.last_mut() {
@@ -210,7 +210,7 @@ impl PartLinear {
 
     /// x: (K, N, din) -> (K, N, dout)
     fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        super::ops::bias_add(&x.matmul(&self.w)?, &self.b)
+        super::products::affine(x, &self.w, &self.b, WeightLayout::InOut)
     }
 }
 
@@ -358,16 +358,10 @@ impl TransformerLayer {
     }
 
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        let (b, t, d) = x.dims3()?;
-        let (h, dh) = (self.heads, d / self.heads);
-        // eq 3.12: MSA(LN(x)) + x
-        let qkv = self.qkv.forward(&self.ln1.forward(x)?)?.reshape((b, t, 3, h, dh))?;
-        let q = qkv.narrow(2, 0, 1)?.squeeze(2)?.transpose(1, 2)?.contiguous()?;
-        let k = qkv.narrow(2, 1, 1)?.squeeze(2)?.transpose(1, 2)?.contiguous()?;
-        let v = qkv.narrow(2, 2, 1)?.squeeze(2)?.transpose(1, 2)?.contiguous()?;
-        let att = (q.matmul(&k.t()?)? / (dh as f64).sqrt())?;
-        let att = super::ops::softmax_last_dim(&att)?;
-        let y = att.matmul(&v)?.transpose(1, 2)?.reshape((b, t, d))?;
+        // eq 3.12: MSA(LN(x)) + x, the heads' softmax(q kᵀ / √dh) v in one op
+        // over the packed [q | k | v] projections (`products::attention`)
+        let qkv = self.qkv.forward(&self.ln1.forward(x)?)?;
+        let y = super::products::attention(&qkv, self.heads)?;
         let x = (x + self.out.forward(&y)?)?;
         // eq 3.13: MLP(LN(x)) + x
         let m = self.fc2.forward(&super::ops::gelu(&self.fc1.forward(&self.ln2.forward(&x)?)?)?)?;

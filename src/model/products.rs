@@ -1,0 +1,373 @@
+//! Matrix products as custom candle ops that call `gemm` directly.
+//!
+//! candle's `matmul` zeroes a fresh output before `gemm` writes it, copies
+//! transposed operands to contiguous ones, and a linear layer's bias is then
+//! one more allocation and pass over the output. Here `gemm` writes into an
+//! output that is never zeroed, the bias is added to it in place, and
+//! operands are read through their strides. perf had the
+//! zeroing and the bias pass at about a third of the forward pass.
+//! `tests/model.rs` checks values and gradients against candle's `matmul`.
+
+use super::ops::column_sums;
+use candle_core::{CpuStorage, CustomOp1, CustomOp2, CustomOp3, Layout, Result, Shape, Tensor};
+
+/// A strided view of an f32 matrix: element (i, j) is `data[i·rs + j·cs]`.
+#[derive(Clone, Copy)]
+struct Mat<'a> {
+    data: &'a [f32],
+    rows: usize,
+    cols: usize,
+    rs: usize,
+    cs: usize,
+}
+
+impl<'a> Mat<'a> {
+    /// A row-major (rows × cols) matrix, or the transpose of a row-major
+    /// (cols × rows) one.
+    fn new(data: &'a [f32], rows: usize, cols: usize, transposed: bool) -> Mat<'a> {
+        let (rs, cs) = if transposed { (1, rows) } else { (cols, 1) };
+        Mat { data, rows, cols, rs, cs }
+    }
+
+    /// The view fits inside its slice (what `gemm` will read).
+    fn fits(&self) -> bool {
+        self.rows == 0 || self.cols == 0 || (self.rows - 1) * self.rs + (self.cols - 1) * self.cs < self.data.len()
+    }
+}
+
+/// The threads candle's own matrix products use, read once: candle works it
+/// out again for every product, reading /proc/cpuinfo each time unless
+/// RAYON_NUM_THREADS is set (perf: a third of the attention op's time).
+fn parallelism() -> gemm::Parallelism {
+    static THREADS: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    match *THREADS.get_or_init(candle_core::utils::get_num_threads) {
+        n if n > 1 => gemm::Parallelism::Rayon(n),
+        _ => gemm::Parallelism::None,
+    }
+}
+
+/// dst (a.rows × b.cols, row-major) = a · b, or dst + a · b when `accumulate`.
+/// `dst` must have room for the result; without `accumulate` it is only
+/// written (so it may be uninitialised).
+fn gemm_into(dst: *mut f32, accumulate: bool, a: Mat, b: Mat) -> Result<()> {
+    gemm_strided(dst, b.cols, accumulate, 1.0, a, b)
+}
+
+/// dst = scale · a · b (or dst + scale · a · b) where dst's rows lie `dst_rs`
+/// values apart; the same contract as [`gemm_into`].
+fn gemm_strided(dst: *mut f32, dst_rs: usize, accumulate: bool, scale: f32, a: Mat, b: Mat) -> Result<()> {
+    if a.cols != b.rows || !a.fits() || !b.fits() || dst_rs < b.cols {
+        candle_core::bail!("matrix product: operands ({}×{}, {}×{}) do not fit", a.rows, a.cols, b.rows, b.cols);
+    }
+    let (m, n, k) = (a.rows, b.cols, a.cols);
+    // SAFETY: both operand views lie inside their slices (checked above) and
+    // the caller gives dst room for m × n values; gemm reads dst only when
+    // `accumulate` (read_dst), so a dst it only writes may be uninitialised.
+    unsafe {
+        gemm::gemm(
+            m,
+            n,
+            k,
+            dst,
+            1,
+            dst_rs as isize,
+            accumulate,
+            a.data.as_ptr(),
+            a.cs as isize,
+            a.rs as isize,
+            b.data.as_ptr(),
+            b.cs as isize,
+            b.rs as isize,
+            1.0,
+            scale,
+            false,
+            false,
+            false,
+            parallelism(),
+        );
+    }
+    Ok(())
+}
+
+/// The whole contiguous f32 data of a tensor's storage.
+fn data<'a>(storage: &'a CpuStorage, layout: &Layout, name: &str) -> Result<&'a [f32]> {
+    let CpuStorage::F32(vs) = storage else {
+        candle_core::bail!("{name}: f32 only");
+    };
+    let Some((a, b)) = layout.contiguous_offsets() else {
+        candle_core::bail!("{name}: input must be contiguous");
+    };
+    Ok(&vs[a..b])
+}
+
+/// Per group g of `groups`: op(A_g) · op(B_g), where A_g is stored row-major
+/// as (m × k), or (k × m) when `a_t`, and B_g as (k × n), or (n × k) when
+/// `b_t`. No gradient: the affine op's backward pass uses it.
+struct GroupProduct {
+    groups: usize,
+    m: usize,
+    n: usize,
+    k: usize,
+    a_t: bool,
+    b_t: bool,
+    shape: Shape,
+}
+
+impl CustomOp2 for GroupProduct {
+    fn name(&self) -> &'static str {
+        "group-product"
+    }
+
+    fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> Result<(CpuStorage, Shape)> {
+        let (a, b) = (data(s1, l1, self.name())?, data(s2, l2, self.name())?);
+        let (g, m, n, k) = (self.groups, self.m, self.n, self.k);
+        if a.len() != g * m * k || b.len() != g * k * n || self.shape.elem_count() != g * m * n {
+            candle_core::bail!("{}: operands {:?} and {:?} do not fit", self.name(), l1.dims(), l2.dims());
+        }
+        let mut out: Vec<f32> = Vec::with_capacity(g * m * n);
+        let dst = out.spare_capacity_mut().as_mut_ptr() as *mut f32;
+        for gi in 0..g {
+            let ag = Mat::new(&a[gi * m * k..(gi + 1) * m * k], m, k, self.a_t);
+            let bg = Mat::new(&b[gi * k * n..(gi + 1) * k * n], k, n, self.b_t);
+            // group gi's rows of the output, inside the capacity reserved above
+            gemm_into(dst.wrapping_add(gi * m * n), false, ag, bg)?;
+        }
+        // SAFETY: gemm wrote every one of the g · m · n values above.
+        unsafe { out.set_len(g * m * n) };
+        Ok((CpuStorage::F32(out), self.shape.clone()))
+    }
+}
+
+/// How an affine op's weight is stored.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub enum WeightLayout {
+    /// (G, din, dout): y = x · W (the per-part weights).
+    InOut,
+    /// (G, dout, din): y = x · Wᵀ (candle's `Linear`).
+    OutIn,
+}
+
+/// y_g = x_g · W_g + b_g for G groups: x (G, N, din) or, with G = 1, any
+/// (…, din); b holds G · dout values.
+struct Affine {
+    layout: WeightLayout,
+}
+
+impl Affine {
+    /// (G, N, din, dout) from the weight's shape and x's size.
+    fn dims(&self, x: &Layout, w: &Layout) -> Result<(usize, usize, usize, usize)> {
+        let (g, r, c) = w.shape().dims3()?;
+        let (din, dout) = match self.layout {
+            WeightLayout::InOut => (r, c),
+            WeightLayout::OutIn => (c, r),
+        };
+        let xn = x.shape().elem_count();
+        if x.dims().last() != Some(&din) || g == 0 || din == 0 || xn % (g * din) != 0 {
+            candle_core::bail!("affine: input {:?} does not fit weight {:?}", x.dims(), w.dims());
+        }
+        Ok((g, xn / (g * din), din, dout))
+    }
+}
+
+impl CustomOp3 for Affine {
+    fn name(&self) -> &'static str {
+        "affine"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+        s3: &CpuStorage,
+        l3: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (g, n, din, dout) = self.dims(l1, l2)?;
+        let (x, w, b) = (data(s1, l1, self.name())?, data(s2, l2, self.name())?, data(s3, l3, self.name())?);
+        if b.len() != g * dout {
+            candle_core::bail!("{}: bias {:?} does not fit weight {:?}", self.name(), l3.dims(), l2.dims());
+        }
+        // the product into a fresh buffer gemm only writes, then the bias
+        // added in place (measured faster than writing the bias first and
+        // having gemm add into it)
+        let mut out: Vec<f32> = Vec::with_capacity(g * n * dout);
+        let dst = out.spare_capacity_mut().as_mut_ptr() as *mut f32;
+        for gi in 0..g {
+            let xg = Mat::new(&x[gi * n * din..(gi + 1) * n * din], n, din, false);
+            let wg = &w[gi * din * dout..(gi + 1) * din * dout];
+            let wg = Mat::new(wg, din, dout, self.layout == WeightLayout::OutIn);
+            // group gi's rows of the output, inside the capacity reserved above
+            gemm_into(dst.wrapping_add(gi * n * dout), false, xg, wg)?;
+        }
+        // SAFETY: gemm wrote every one of the g · n · dout values above.
+        unsafe { out.set_len(g * n * dout) };
+        super::ops::add_rows(b, dout, &mut out);
+        let mut shape = l1.dims().to_vec();
+        if let Some(last) = shape.last_mut() {
+            *last = dout;
+        }
+        Ok((CpuStorage::F32(out), Shape::from(shape)))
+    }
+
+    fn bwd(
+        &self,
+        x: &Tensor,
+        w: &Tensor,
+        b: &Tensor,
+        _res: &Tensor,
+        grad: &Tensor,
+    ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
+        let (g, n, din, dout) = self.dims(x.layout(), w.layout())?;
+        let (x, grad) = (x.contiguous()?, grad.contiguous()?);
+        let out_in = self.layout == WeightLayout::OutIn;
+        // dL/dx = dL/dy · Wᵀ
+        let gx = GroupProduct { groups: g, m: n, n: din, k: dout, a_t: false, b_t: !out_in, shape: x.shape().clone() };
+        let gx = grad.apply_op2_no_bwd(w, &gx)?;
+        // dL/dW = xᵀ · dL/dy, or its transpose (dL/dy)ᵀ · x for (dout, din)
+        let gw = match self.layout {
+            WeightLayout::InOut => {
+                let op = GroupProduct { groups: g, m: din, n: dout, k: n, a_t: true, b_t: false, shape: w.shape().clone() };
+                x.apply_op2_no_bwd(&grad, &op)?
+            }
+            WeightLayout::OutIn => {
+                let op = GroupProduct { groups: g, m: dout, n: din, k: n, a_t: true, b_t: false, shape: w.shape().clone() };
+                grad.apply_op2_no_bwd(&x, &op)?
+            }
+        };
+        // dL/db = the rows of dL/dy summed per group
+        let gb = column_sums(&grad, g)?.reshape(b.shape())?;
+        Ok((Some(gx), Some(gw), Some(gb)))
+    }
+}
+
+/// x · W + b (or x · Wᵀ + b), with gradients, in one product that adds into
+/// the bias: for `InOut` W is (G, din, dout) and x (G, N, din); for `OutIn`
+/// W is (dout, din) or (G, dout, din). b has G · dout values.
+pub fn affine(x: &Tensor, w: &Tensor, b: &Tensor, layout: WeightLayout) -> Result<Tensor> {
+    let w = if w.rank() == 2 { w.unsqueeze(0)? } else { w.clone() };
+    x.contiguous()?.apply_op3(&w.contiguous()?, &b.contiguous()?, Affine { layout })
+}
+
+/// Multi-head self-attention (eq 3.11) from the packed projections: qkv
+/// (B, T, 3d) holds [q | k | v] per frame, each d = heads · dh wide; the
+/// result (B, T, d) is softmax(q_h k_hᵀ / √dh) v_h per head, heads side by
+/// side. The heads are read and written through strides (no transposed
+/// copies), the T × T scores live in a scratch buffer per (window, head),
+/// and the backward pass recomputes them instead of keeping B · heads of
+/// them for every layer.
+struct Attention {
+    heads: usize,
+}
+
+impl Attention {
+    /// (B, T, d, dh)
+    fn dims(&self, l: &Layout) -> Result<(usize, usize, usize, usize)> {
+        let (b, t, d3) = l.shape().dims3()?;
+        let d = d3 / 3;
+        if d3 % 3 != 0 || self.heads == 0 || d % self.heads != 0 {
+            candle_core::bail!("attention: {d3} values per frame are not 3 × {} heads", self.heads);
+        }
+        Ok((b, t, d, d / self.heads))
+    }
+}
+
+/// One head's q, k or v inside one window of the packed (T, 3d) rows.
+fn head<'a>(window: &'a [f32], t: usize, d: usize, which: usize, offset: usize, dh: usize) -> Mat<'a> {
+    Mat { data: &window[which * d + offset..], rows: t, cols: dh, rs: 3 * d, cs: 1 }
+}
+
+/// Its transpose (dh × T).
+fn head_t<'a>(window: &'a [f32], t: usize, d: usize, which: usize, offset: usize, dh: usize) -> Mat<'a> {
+    Mat { data: &window[which * d + offset..], rows: dh, cols: t, rs: 1, cs: 3 * d }
+}
+
+/// softmax(q kᵀ · scale) for one window and head, into `scores` (T × T).
+fn attention_weights(w: &[f32], t: usize, d: usize, off: usize, dh: usize, scratch: &mut [f32], scores: &mut [f32]) -> Result<()> {
+    let scale = 1.0 / (dh as f32).sqrt();
+    gemm_strided(scratch.as_mut_ptr(), t, false, scale, head(w, t, d, 0, off, dh), head_t(w, t, d, 1, off, dh))?;
+    super::ops::softmax_rows(scratch, t, scores);
+    Ok(())
+}
+
+impl CustomOp1 for Attention {
+    fn name(&self) -> &'static str {
+        "attention"
+    }
+
+    fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> Result<(CpuStorage, Shape)> {
+        let (b, t, d, dh) = self.dims(layout)?;
+        let qkv = data(storage, layout, self.name())?;
+        let mut out: Vec<f32> = Vec::with_capacity(b * t * d);
+        let dst = out.spare_capacity_mut().as_mut_ptr() as *mut f32;
+        let (mut scratch, mut p) = (vec![0f32; t * t], vec![0f32; t * t]);
+        for (bi, w) in qkv.chunks_exact(t * 3 * d).enumerate() {
+            for hi in 0..self.heads {
+                let off = hi * dh;
+                attention_weights(w, t, d, off, dh, &mut scratch, &mut p)?;
+                // y_h = P v_h, written into the head's columns of the output
+                let pm = Mat::new(&p, t, t, false);
+                gemm_strided(dst.wrapping_add(bi * t * d + off), d, false, 1.0, pm, head(w, t, d, 2, off, dh))?;
+            }
+        }
+        // SAFETY: the heads' columns of every window cover all b · t · d values.
+        unsafe { out.set_len(b * t * d) };
+        Ok((CpuStorage::F32(out), Shape::from((b, t, d))))
+    }
+
+    fn bwd(&self, arg: &Tensor, _res: &Tensor, grad_res: &Tensor) -> Result<Option<Tensor>> {
+        let g = grad_res.contiguous()?;
+        Ok(Some(arg.contiguous()?.apply_op2_no_bwd(&g, &AttentionGrad { heads: self.heads })?))
+    }
+}
+
+/// The gradient of the packed qkv from the output's gradient g (B, T, d).
+struct AttentionGrad {
+    heads: usize,
+}
+
+impl CustomOp2 for AttentionGrad {
+    fn name(&self) -> &'static str {
+        "attention-grad"
+    }
+
+    fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> Result<(CpuStorage, Shape)> {
+        let (b, t, d, dh) = Attention { heads: self.heads }.dims(l1)?;
+        let (qkv, grad) = (data(s1, l1, self.name())?, data(s2, l2, self.name())?);
+        if grad.len() != b * t * d {
+            candle_core::bail!("{}: gradient {:?} does not fit {:?}", self.name(), l2.dims(), l1.dims());
+        }
+        let scale = 1.0 / (dh as f32).sqrt();
+        let mut out: Vec<f32> = Vec::with_capacity(b * t * 3 * d);
+        let dst = out.spare_capacity_mut().as_mut_ptr() as *mut f32;
+        let (mut scratch, mut p) = (vec![0f32; t * t], vec![0f32; t * t]);
+        let (mut dp, mut ds) = (vec![0f32; t * t], vec![0f32; t * t]);
+        for (bi, (w, gw)) in qkv.chunks_exact(t * 3 * d).zip(grad.chunks_exact(t * d)).enumerate() {
+            let base = dst.wrapping_add(bi * t * 3 * d);
+            for hi in 0..self.heads {
+                let off = hi * dh;
+                attention_weights(w, t, d, off, dh, &mut scratch, &mut p)?;
+                let gy = Mat { data: &gw[off..], rows: t, cols: dh, rs: d, cs: 1 };
+                let pt = Mat::new(&p, t, t, true);
+                // dv = Pᵀ dy
+                gemm_strided(base.wrapping_add(2 * d + off), 3 * d, false, 1.0, pt, gy)?;
+                // dP = dy vᵀ, then through the softmax
+                gemm_strided(dp.as_mut_ptr(), t, false, 1.0, gy, head_t(w, t, d, 2, off, dh))?;
+                super::ops::softmax_grad_rows(&p, &dp, t, &mut ds);
+                let (dsm, dst_t) = (Mat::new(&ds, t, t, false), Mat::new(&ds, t, t, true));
+                // dq = dS k · scale, dk = dSᵀ q · scale
+                gemm_strided(base.wrapping_add(off), 3 * d, false, scale, dsm, head(w, t, d, 1, off, dh))?;
+                gemm_strided(base.wrapping_add(d + off), 3 * d, false, scale, dst_t, head(w, t, d, 0, off, dh))?;
+            }
+        }
+        // SAFETY: dq, dk and dv of every head and window cover all b · t · 3d values.
+        unsafe { out.set_len(b * t * 3 * d) };
+        Ok((CpuStorage::F32(out), l1.shape().clone()))
+    }
+}
+
+/// softmax(q kᵀ / √dh) v per head, from qkv (B, T, 3d) packed as [q | k | v],
+/// with gradients; (B, T, d).
+pub fn attention(qkv: &Tensor, heads: usize) -> Result<Tensor> {
+    qkv.contiguous()?.apply_op1(Attention { heads })
+}
