@@ -476,7 +476,7 @@ fn the_pca_weight_averages_the_network_with_the_takes_seeded_pca_fill() {
 }
 
 #[test]
-fn the_affine_and_attention_ops_match_candles_products_and_their_gradients() {
+fn the_affine_attention_and_masked_relu_ops_match_candles_forms_and_their_gradients() {
     use candle_core::{D, Var};
     use gapless::model::products::{WeightLayout, affine, attention};
     let dev = Device::Cpu;
@@ -518,4 +518,12 @@ fn the_affine_and_attention_ops_match_candles_products_and_their_gradients() {
     let weights = candle_nn::ops::softmax(&scores, D::Minus1).unwrap();
     let composite = weights.matmul(&v).unwrap().transpose(1, 2).unwrap().reshape((bsz, t, d)).unwrap();
     check(&ours, &composite, &[(&qkv, "qkv")], "attention");
+    // eq 3.4's residual + ReLU with the padding slots zeroed: 2 parts of 3 slots, 4 rows each
+    let (a, b) = (var(&[8, 3, 13]), var(&[8, 3, 13]));
+    let present = [1f32, 1.0, 0.0, 1.0, 0.0, 1.0];
+    let ours = gapless::model::ops::masked_residual_relu(a.as_tensor(), b.as_tensor(), &present).unwrap();
+    let mask = Tensor::from_vec(present.to_vec(), (2, 1, 3, 1), &dev).unwrap();
+    let composite = (a.as_tensor() + b.as_tensor()).unwrap().relu().unwrap().reshape((2, 4, 3, 13)).unwrap();
+    let composite = composite.broadcast_mul(&mask).unwrap().reshape((8, 3, 13)).unwrap();
+    check(&ours, &composite, &[(&a, "a"), (&b, "b")], "masked residual ReLU");
 }

@@ -737,3 +737,81 @@ pub fn part_messages(a: &Tensor, b: &Tensor, m: &Tensor, edges: &[Vec<(usize, us
     let directed = edges.iter().map(|es| es.iter().flat_map(|&(i, j)| [(i, j), (j, i)]).collect()).collect();
     a.contiguous()?.apply_op3(&b.contiguous()?, &m.contiguous()?, PartMessages { edges: directed, scale: scale as f32 })
 }
+
+/// Eq 3.4's residual and ReLU, and the padding slots of each part zeroed:
+/// out = ReLU(a + b) · present(slot), for a and b (K·N, P, c), where row
+/// k·N + n belongs to part k. One pass instead of candle's add, ReLU and a
+/// broadcast multiply (the last a slow strided broadcast).
+struct MaskedResidualRelu {
+    /// (K · P): 1 for a real joint, 0 for padding.
+    present: Vec<f32>,
+    parts: usize,
+}
+
+simd_fn! {
+    fn masked_residual_relu_kernel(a: &[f32], b: &[f32], present: &[f32], rows_per_part: usize, c: usize, out: &mut [f32]) {
+        let p = present.len() / (a.len() / c / rows_per_part).max(1);
+        for (r, ((ar, br), o)) in a.chunks_exact(c).zip(b.chunks_exact(c)).zip(out.chunks_exact_mut(c)).enumerate() {
+            let slot = (r / rows_per_part) * p + r % p;
+            if present[slot] == 0.0 {
+                o.fill(0.0);
+                continue;
+            }
+            for ((y, u), v) in o.iter_mut().zip(ar).zip(br) {
+                *y = (u + v).max(0.0);
+            }
+        }
+    }
+}
+
+simd_fn! {
+    /// g where the ReLU's output y is positive, else 0.
+    fn relu_grad_kernel(ys: &[f32], gs: &[f32], out: &mut [f32]) {
+        for ((o, y), g) in out.iter_mut().zip(ys).zip(gs) {
+            *o = if *y > 0.0 { *g } else { 0.0 };
+        }
+    }
+}
+
+impl CustomOp2 for MaskedResidualRelu {
+    fn name(&self) -> &'static str {
+        "masked-residual-relu"
+    }
+
+    fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> Result<(CpuStorage, Shape)> {
+        let (g, p, c) = l1.shape().dims3()?;
+        if self.parts == 0 || g % self.parts != 0 || self.present.len() != self.parts * p {
+            candle_core::bail!("{}: {g} rows of {p} slots do not fit {} parts", self.name(), self.parts);
+        }
+        let rows_per_part = g / self.parts * p;
+        map_rows2(s1, l1, s2, l2, self.name(), |a, b, _, out| {
+            masked_residual_relu_kernel(a, b, &self.present, rows_per_part, c, out)
+        })
+    }
+
+    fn bwd(&self, _a: &Tensor, _b: &Tensor, res: &Tensor, g: &Tensor) -> Result<(Option<Tensor>, Option<Tensor>)> {
+        // the output is positive exactly where the slot is real and a + b > 0
+        let grad = res.apply_op2_no_bwd(&g.contiguous()?, &ReluGrad)?;
+        Ok((Some(grad.clone()), Some(grad)))
+    }
+}
+
+struct ReluGrad;
+
+impl CustomOp2 for ReluGrad {
+    fn name(&self) -> &'static str {
+        "relu-grad"
+    }
+
+    fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> Result<(CpuStorage, Shape)> {
+        map_rows2(s1, l1, s2, l2, self.name(), |ys, gs, _, out| relu_grad_kernel(ys, gs, out))
+    }
+}
+
+/// ReLU(a + b) with the padding slots zeroed, a and b (K·N, P, c) and
+/// `present` (K · P) 1 for real joints; with gradients.
+pub fn masked_residual_relu(a: &Tensor, b: &Tensor, present: &[f32]) -> Result<Tensor> {
+    let p = a.dim(1)?;
+    let parts = present.len() / p.max(1);
+    a.contiguous()?.apply_op2(&b.contiguous()?, MaskedResidualRelu { present: present.to_vec(), parts })
+}

@@ -222,8 +222,8 @@ pub struct LocalGraphEncoder {
     w3: PartLinear,
     /// Skeleton edges (slot pairs) inside each part: A_ij = 1 on them.
     edges: Vec<Vec<(usize, usize)>>,
-    /// (K, 1, P, 1) 1 for real joints, 0 for padding.
-    presence: Tensor,
+    /// (K · P) 1 for real joints, 0 for padding.
+    present: Vec<f32>,
     parts: usize,
     part_size: usize,
     dim: usize,
@@ -231,7 +231,7 @@ pub struct LocalGraphEncoder {
 }
 
 impl LocalGraphEncoder {
-    pub fn load(vb: VarBuilder, cfg: &Config, layout: &PartLayout, dev: &Device) -> Result<Self> {
+    pub fn load(vb: VarBuilder, cfg: &Config, layout: &PartLayout) -> Result<Self> {
         let (k, p, c) = (cfg.parts, cfg.part_size, cfg.joint_dim);
         let mut pres = vec![0f32; k * p];
         for ki in 0..k.min(layout.parts.len()) {
@@ -247,7 +247,7 @@ impl LocalGraphEncoder {
             w2: PartLinear::load(vb.pp("w2"), k, c, c)?,
             w3: PartLinear::load(vb.pp("w3"), k, c, c)?,
             edges: (0..k).map(|ki| layout.edges.get(ki).cloned().unwrap_or_default()).collect(),
-            presence: Tensor::from_vec(pres, (k, 1, p, 1), dev)?,
+            present: pres,
             parts: k,
             part_size: p,
             dim: c,
@@ -255,7 +255,7 @@ impl LocalGraphEncoder {
         })
     }
 
-    /// x: (K, N, P, 4) joint coordinates and mask bit -> (N, K, P·c)
+    /// x: (K, N, P, 4) joint coordinates and mask bit -> (K, N, P·c)
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
         let (k, n, p, _) = x.dims4()?;
         let c = self.dim;
@@ -271,11 +271,12 @@ impl LocalGraphEncoder {
         // numbers as the masked P × P products, tests/model.rs)
         let m = self.w3.forward(&vf)?.reshape((k * n, p, c))?;
         let messages = super::ops::part_messages(&a, &b, &m, &self.edges, 1.0 / (c as f64).sqrt())?;
-        let v2 = (messages + v.reshape((k * n, p, c))?)?.relu()?.reshape((k, n, p, c))?;
-        // eq 3.5: l2-normalise each joint (the paper), drop padding, flatten the part
+        // (the residual, the ReLU and zeroing the padding slots in one op)
+        let v2 = super::ops::masked_residual_relu(&messages, &v.reshape((k * n, p, c))?, &self.present)?;
+        // eq 3.5: l2-normalise each joint (the paper; a zeroed padding slot
+        // stays zero), flatten the part
         let v2 = if self.normalise { super::ops::l2_normalise_last_dim(&v2, 1e-6)? } else { v2 };
-        let v3 = v2.broadcast_mul(&self.presence)?;
-        v3.reshape((k, n, p * c))?.transpose(0, 1)?.contiguous()
+        v2.reshape((k, n, p * c))
     }
 
     pub fn out_dim(&self) -> usize {
@@ -317,11 +318,11 @@ impl GlobalGraphEncoder {
         })
     }
 
-    /// u: (N, K, P·c) -> (N, d)
+    /// u: (K, N, P·c) -> (N, d)
     pub fn forward(&self, u: &Tensor) -> Result<Tensor> {
-        let (n, k, _) = u.dims3()?;
-        // eq 3.6: part embedding
-        let g = self.project.forward(&u.transpose(0, 1)?.contiguous()?)?.transpose(0, 1)?.contiguous()?;
+        let (k, n, _) = u.dims3()?;
+        // eq 3.6: part embedding, then frames first: (N, K, h)
+        let g = self.project.forward(u)?.transpose(0, 1)?.contiguous()?;
         // eq 3.7: e_kl = ReLU((g_k W4 + b4)(g_l W5 + b5)^T), k ≠ l
         let a = self.w4.forward(&g)?;
         let b = self.w5.forward(&g)?;
@@ -401,7 +402,7 @@ impl RgnTpr {
         let dev = vb.device().clone();
         let idx: Vec<u32> =
             layout.parts.iter().flat_map(|p| p.iter().map(|j| j.map_or(cfg.joints as u32, |j| j as u32))).collect();
-        let local = LocalGraphEncoder::load(vb.pp("local"), cfg, layout, &dev)?;
+        let local = LocalGraphEncoder::load(vb.pp("local"), cfg, layout)?;
         let global = GlobalGraphEncoder::load(vb.pp("global"), cfg, local.out_dim(), &dev)?;
         let d = cfg.d_model;
         let encoder = (0..cfg.encoder_layers)
@@ -443,7 +444,7 @@ impl RgnTpr {
         // an extra all-zero joint that padding slots point at
         let inp = Tensor::cat(&[&inp, &Tensor::zeros((n, 1, 4), DType::F32, x.device())?], 1)?;
         let parts = inp.index_select(&self.gather, 1)?.reshape((n, k, p, 4))?.transpose(0, 1)?.contiguous()?;
-        let u = self.local.forward(&parts)?; // (N, K, P·c)
+        let u = self.local.forward(&parts)?; // (K, N, P·c)
         let f = self.global.forward(&u)?.reshape((b, t, self.cfg.d_model))?;
         // eq 3.10: temporal position encoding
         let mut h = f.broadcast_add(&self.pe.narrow(0, 0, t)?)?;
