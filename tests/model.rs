@@ -364,7 +364,8 @@ fn part_messages_match_the_composite_graph_products_and_their_gradients() {
     let e = (a.as_tensor().matmul(&b.as_tensor().t().unwrap()).unwrap() * scale).unwrap().relu().unwrap();
     let e = e.reshape((k, n, p, p)).unwrap().broadcast_mul(&adj).unwrap().reshape((k * n, p, p)).unwrap();
     let composite = e.matmul(m.as_tensor()).unwrap();
-    let ours = gapless::model::ops::part_messages(a.as_tensor(), b.as_tensor(), m.as_tensor(), &edges, scale).unwrap();
+    let abm = Tensor::cat(&[a.as_tensor(), b.as_tensor(), m.as_tensor()], 2).unwrap();
+    let ours = gapless::model::ops::part_messages(&abm, &edges, scale).unwrap();
     let diff =
         |x: &Tensor, y: &Tensor| -> f32 { (x - y).unwrap().abs().unwrap().max_all().unwrap().to_scalar().unwrap() };
     assert!(diff(&ours, &composite) < 1e-5, "values differ by {}", diff(&ours, &composite));

@@ -266,6 +266,26 @@ simd_fn! {
     }
 }
 
+simd_fn! {
+    /// out = GELU(out + b) row by row (b as in `add_rows_kernel`).
+    fn add_rows_gelu_kernel(bs: &[f32], d: usize, out: &mut [f32]) {
+        let block = out.len() / (bs.len() / d).max(1);
+        for (ob, b) in out.chunks_exact_mut(block).zip(bs.chunks_exact(d)) {
+            for o in ob.chunks_exact_mut(d) {
+                for (y, bv) in o.iter_mut().zip(b) {
+                    let x = *y + bv;
+                    *y = 0.5 * x * cdf2_and_gauss(x).0;
+                }
+            }
+        }
+    }
+}
+
+/// out = GELU(out + b) for each row of out, b as in [`add_rows`].
+pub(super) fn add_rows_gelu(bs: &[f32], d: usize, out: &mut [f32]) {
+    add_rows_gelu_kernel(bs, d, out)
+}
+
 /// out += b for each row of out (…, d): b holds one or more groups of d,
 /// one per equal block of out's rows.
 pub(super) fn add_rows(bs: &[f32], d: usize, out: &mut [f32]) {
@@ -576,9 +596,11 @@ pub(super) fn column_sums(g: &Tensor, groups: usize) -> Result<Tensor> {
 /// Eqs 3.3–3.4's message passing inside each body part, in one pass:
 /// out_i = Σ_j A_ij · ReLU(a_i · b_j · scale) · m_j over the skeleton edges
 /// (i, j) of the part (A is 0 elsewhere, so only edges are visited). a, b
-/// and m are (K·N, P, c), rows k·N + n belonging to part k. The composite
-/// form builds every P × P product with 10,240 tiny matrix products per
-/// batch and masks most of them away.
+/// and m arrive packed side by side, abm (K·N, P, 3c) = [a | b | m] per
+/// slot (one product with the three weight matrices side by side makes
+/// them), rows k·N + n belonging to part k. The composite form builds every
+/// P × P product with 10,240 tiny matrix products per batch and masks most
+/// of them away.
 struct PartMessages {
     /// Directed edges (i, j) of each part, both directions of each bone.
     edges: Vec<Vec<(usize, usize)>>,
@@ -586,25 +608,17 @@ struct PartMessages {
 }
 
 simd_fn! {
-    fn part_messages_kernel(
-        a: &[f32],
-        b: &[f32],
-        m: &[f32],
-        op: &PartMessages,
-        p: usize,
-        c: usize,
-        out: &mut [f32],
-    ) {
+    fn part_messages_kernel(abm: &[f32], op: &PartMessages, p: usize, c: usize, out: &mut [f32]) {
         let (edges, scale) = (&op.edges, op.scale);
-        let per_part = a.len() / (p * c) / edges.len().max(1);
-        for (g, o) in out.chunks_exact_mut(p * c).enumerate() {
-            let base = g * p * c;
-            for &(i, j) in &edges[(g / per_part.max(1)).min(edges.len() - 1)] {
-                let ai = &a[base + i * c..base + (i + 1) * c];
-                let bj = &b[base + j * c..base + (j + 1) * c];
+        let per_part = out.len() / (p * c) / edges.len().max(1);
+        for (row, o) in out.chunks_exact_mut(p * c).enumerate() {
+            let slots = &abm[row * p * 3 * c..(row + 1) * p * 3 * c];
+            for &(i, j) in &edges[(row / per_part.max(1)).min(edges.len() - 1)] {
+                let ai = &slots[i * 3 * c..i * 3 * c + c];
+                let bj = &slots[j * 3 * c + c..j * 3 * c + 2 * c];
                 let e = lanes_dot(ai, bj) * scale;
                 if e > 0.0 {
-                    let mj = &m[base + j * c..base + (j + 1) * c];
+                    let mj = &slots[j * 3 * c + 2 * c..(j + 1) * 3 * c];
                     for (y, v) in o[i * c..(i + 1) * c].iter_mut().zip(mj) {
                         *y += e * v;
                     }
@@ -615,28 +629,20 @@ simd_fn! {
 }
 
 simd_fn! {
-    /// The gradients of a, b and m from the output's gradient g; a and b
-    /// arrive side by side as (K·N, P, 2c), the result is (K·N, P, 3c):
-    /// [ga | gb | gm] per slot.
-    fn part_messages_grad_kernel(
-        ab: &[f32],
-        m: &[f32],
-        g: &[f32],
-        op: &PartMessages,
-        p: usize,
-        c: usize,
-        out: &mut [f32],
-    ) {
+    /// The gradient of the packed [a | b | m] (K·N, P, 3c) from the output's
+    /// gradient g (K·N, P, c).
+    fn part_messages_grad_kernel(abm: &[f32], g: &[f32], op: &PartMessages, p: usize, c: usize, out: &mut [f32]) {
         let (edges, scale) = (&op.edges, op.scale);
-        let per_part = m.len() / (p * c) / edges.len().max(1);
+        let per_part = g.len() / (p * c) / edges.len().max(1);
         for (row, o) in out.chunks_exact_mut(p * 3 * c).enumerate() {
-            let (base, base2) = (row * p * c, row * p * 2 * c);
+            let slots = &abm[row * p * 3 * c..(row + 1) * p * 3 * c];
+            let base = row * p * c;
             for &(i, j) in &edges[(row / per_part.max(1)).min(edges.len() - 1)] {
-                let ai = &ab[base2 + i * 2 * c..base2 + i * 2 * c + c];
-                let bj = &ab[base2 + j * 2 * c + c..base2 + (j + 1) * 2 * c];
+                let ai = &slots[i * 3 * c..i * 3 * c + c];
+                let bj = &slots[j * 3 * c + c..j * 3 * c + 2 * c];
                 let e = lanes_dot(ai, bj) * scale;
                 if e > 0.0 {
-                    let mj = &m[base + j * c..base + (j + 1) * c];
+                    let mj = &slots[j * 3 * c + 2 * c..(j + 1) * 3 * c];
                     let gi = &g[base + i * c..base + (i + 1) * c];
                     let ge = lanes_dot(gi, mj) * scale;
                     let (oi, oj) = (i * 3 * c, j * 3 * c);
@@ -652,90 +658,67 @@ simd_fn! {
 }
 
 impl PartMessages {
+    /// (rows, P, c) of the packed input.
     fn dims(&self, l: &Layout) -> Result<(usize, usize, usize)> {
-        let (g, p, c) = l.shape().dims3()?;
+        let (g, p, c3) = l.shape().dims3()?;
+        if c3 % 3 != 0 {
+            candle_core::bail!("part-messages: {c3} values per slot are not [a | b | m]");
+        }
         if self.edges.is_empty() || g % self.edges.len() != 0 {
             candle_core::bail!("part-messages: {g} rows do not split into {} parts", self.edges.len());
         }
         if self.edges.iter().flatten().any(|&(i, j)| i >= p || j >= p) {
             candle_core::bail!("part-messages: an edge lies outside the part's {p} slots");
         }
-        Ok((g, p, c))
+        Ok((g, p, c3 / 3))
     }
 }
 
-impl CustomOp3 for PartMessages {
+impl CustomOp1 for PartMessages {
     fn name(&self) -> &'static str {
         "part-messages"
     }
 
-    fn cpu_fwd(
-        &self,
-        s1: &CpuStorage,
-        l1: &Layout,
-        s2: &CpuStorage,
-        l2: &Layout,
-        s3: &CpuStorage,
-        l3: &Layout,
-    ) -> Result<(CpuStorage, Shape)> {
-        let (_, p, c) = self.dims(l1)?;
-        let (a, b, _) = two_rows(s1, l1, s2, l2, self.name())?;
-        let (_, m, _) = two_rows(s1, l1, s3, l3, self.name())?;
-        let mut out = vec![0f32; a.len()];
-        part_messages_kernel(a, b, m, self, p, c, &mut out);
-        Ok((CpuStorage::F32(out), l1.shape().clone()))
+    fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> Result<(CpuStorage, Shape)> {
+        let (g, p, c) = self.dims(layout)?;
+        let (abm, _) = rows(storage, layout, self.name())?;
+        let mut out = vec![0f32; g * p * c];
+        part_messages_kernel(abm, self, p, c, &mut out);
+        Ok((CpuStorage::F32(out), Shape::from((g, p, c))))
     }
 
-    fn bwd(
-        &self,
-        a: &Tensor,
-        b: &Tensor,
-        m: &Tensor,
-        _res: &Tensor,
-        g: &Tensor,
-    ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
-        let c = a.dim(2)?;
-        // CustomOp3 takes three inputs: a and b travel side by side
-        let ab = Tensor::cat(&[a, b], 2)?;
-        let grads = ab.apply_op3_no_bwd(&m.contiguous()?, &g.contiguous()?, &PartMessagesGrad(self))?;
-        Ok((Some(grads.narrow(2, 0, c)?), Some(grads.narrow(2, c, c)?), Some(grads.narrow(2, 2 * c, c)?)))
+    fn bwd(&self, abm: &Tensor, _res: &Tensor, grad: &Tensor) -> Result<Option<Tensor>> {
+        Ok(Some(abm.contiguous()?.apply_op2_no_bwd(&grad.contiguous()?, &PartMessagesGrad(self))?))
     }
 }
 
 struct PartMessagesGrad<'a>(&'a PartMessages);
 
-impl CustomOp3 for PartMessagesGrad<'_> {
+impl CustomOp2 for PartMessagesGrad<'_> {
     fn name(&self) -> &'static str {
         "part-messages-grad"
     }
 
-    fn cpu_fwd(
-        &self,
-        s1: &CpuStorage,
-        l1: &Layout,
-        s2: &CpuStorage,
-        l2: &Layout,
-        s3: &CpuStorage,
-        l3: &Layout,
-    ) -> Result<(CpuStorage, Shape)> {
-        let (gr, p, c) = self.0.dims(l2)?;
-        let (ab, _) = rows(s1, l1, self.name())?;
-        let (m, g, _) = two_rows(s2, l2, s3, l3, self.name())?;
-        if ab.len() != 2 * m.len() {
-            candle_core::bail!("{}: a and b side by side must be twice m's size", self.name());
+    fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> Result<(CpuStorage, Shape)> {
+        let (_, p, c) = self.0.dims(l1)?;
+        let (abm, _) = rows(s1, l1, self.name())?;
+        let (g, _) = rows(s2, l2, self.name())?;
+        if abm.len() != 3 * g.len() {
+            candle_core::bail!("{}: the packed [a | b | m] must be three times the gradient's size", self.name());
         }
-        let mut out = vec![0f32; 3 * m.len()];
-        part_messages_grad_kernel(ab, m, g, self.0, p, c, &mut out);
-        Ok((CpuStorage::F32(out), Shape::from((gr, p, 3 * c))))
+        let mut out = vec![0f32; abm.len()];
+        part_messages_grad_kernel(abm, g, self.0, p, c, &mut out);
+        Ok((CpuStorage::F32(out), l1.shape().clone()))
     }
 }
 
 /// Σ_j A_ij · ReLU(a_i · b_j · scale) · m_j over each part's skeleton edges
-/// (eqs 3.3–3.4), with gradients for a, b and m. `edges[k]` are part k's
-/// undirected bones as slot pairs; a, b, m are (K·N, P, c).
-pub fn part_messages(a: &Tensor, b: &Tensor, m: &Tensor, edges: &[Vec<(usize, usize)>], scale: f64) -> Result<Tensor> {
+/// (eqs 3.3–3.4), with gradients; abm (K·N, P, 3c) packs [a | b | m] per
+/// slot, the result is (K·N, P, c). `edges[k]` are part k's undirected bones
+/// as slot pairs.
+pub fn part_messages(abm: &Tensor, edges: &[Vec<(usize, usize)>], scale: f64) -> Result<Tensor> {
     let directed = edges.iter().map(|es| es.iter().flat_map(|&(i, j)| [(i, j), (j, i)]).collect()).collect();
-    a.contiguous()?.apply_op3(&b.contiguous()?, &m.contiguous()?, PartMessages { edges: directed, scale: scale as f32 })
+    abm.contiguous()?.apply_op1(PartMessages { edges: directed, scale: scale as f32 })
 }
 
 /// Eq 3.4's residual and ReLU, and the padding slots of each part zeroed:

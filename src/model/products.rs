@@ -151,6 +151,8 @@ pub enum WeightLayout {
 /// (…, din); b holds G · dout values.
 struct Affine {
     layout: WeightLayout,
+    /// GELU applied to the result (inference only: no backward pass).
+    gelu: bool,
 }
 
 impl Affine {
@@ -202,7 +204,10 @@ impl CustomOp3 for Affine {
         }
         // SAFETY: gemm wrote every one of the g · n · dout values above.
         unsafe { out.set_len(g * n * dout) };
-        super::ops::add_rows(b, dout, &mut out);
+        match self.gelu {
+            true => super::ops::add_rows_gelu(b, dout, &mut out),
+            false => super::ops::add_rows(b, dout, &mut out),
+        }
         let mut shape = l1.dims().to_vec();
         if let Some(last) = shape.last_mut() {
             *last = dout;
@@ -218,6 +223,9 @@ impl CustomOp3 for Affine {
         _res: &Tensor,
         grad: &Tensor,
     ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
+        if self.gelu {
+            candle_core::bail!("affine + GELU has no backward pass: use it only where no gradient is needed");
+        }
         let (g, n, din, dout) = self.dims(x.layout(), w.layout())?;
         let (x, grad) = (x.contiguous()?, grad.contiguous()?);
         let out_in = self.layout == WeightLayout::OutIn;
@@ -246,7 +254,22 @@ impl CustomOp3 for Affine {
 /// W is (dout, din) or (G, dout, din). b has G · dout values.
 pub fn affine(x: &Tensor, w: &Tensor, b: &Tensor, layout: WeightLayout) -> Result<Tensor> {
     let w = if w.rank() == 2 { w.unsqueeze(0)? } else { w.clone() };
-    x.contiguous()?.apply_op3(&w.contiguous()?, &b.contiguous()?, Affine { layout })
+    x.contiguous()?.apply_op3(&w.contiguous()?, &b.contiguous()?, Affine { layout, gelu: false })
+}
+
+/// GELU(x · W + b) in one pass for inference: the GELU is applied while the
+/// product's rows are still in cache, with no output of its own. It has no
+/// gradient (the GELU's needs the pre-activation, which is not kept), so
+/// callers use it only where no operand tracks one; see [`needs_gradient`].
+pub fn affine_gelu(x: &Tensor, w: &Tensor, b: &Tensor, layout: WeightLayout) -> Result<Tensor> {
+    let w = if w.rank() == 2 { w.unsqueeze(0)? } else { w.clone() };
+    x.contiguous()?.apply_op3_no_bwd(&w.contiguous()?, &b.contiguous()?, &Affine { layout, gelu: true })
+}
+
+/// Whether a result computed from these tensors will need a gradient
+/// (any of them is a variable or was computed from one).
+pub fn needs_gradient(ts: &[&Tensor]) -> bool {
+    ts.iter().any(|t| t.track_op())
 }
 
 /// Multi-head self-attention (eq 3.11) from the packed projections: qkv

@@ -192,6 +192,24 @@ impl Dense {
         }
         y.reshape(out)
     }
+
+    /// GELU(forward(x)); at inference the GELU runs inside the product's
+    /// pass (`products::affine_gelu`), in training as its own op with a gradient.
+    pub fn forward_gelu(&self, x: &Tensor) -> Result<Tensor> {
+        let (w, dims) = (self.0.weight(), x.dims());
+        match (self.0.bias(), dims.split_last()) {
+            (Some(b), Some((&din, lead))) if !super::products::needs_gradient(&[x, w, b]) => {
+                let x2 = x.reshape((lead.iter().product::<usize>(), din))?;
+                let y = super::products::affine_gelu(&x2, w, b, WeightLayout::OutIn)?;
+                let mut out = dims.to_vec();
+                if let Some(last) = out.last_mut() {
+                    *last = y.dim(1)?;
+                }
+                y.reshape(out)
+            }
+            _ => super::ops::gelu(&self.forward(x)?),
+        }
+    }
 }
 
 /// Per-part weights: K matrices applied batch-wise.
@@ -263,14 +281,15 @@ impl LocalGraphEncoder {
         // eq 3.2: joint embedding
         let v = self.embed.forward(&flat)?.reshape((k, n, p, c))?;
         let vf = v.reshape((k, n * p, c))?;
-        // eq 3.3: e_ij = ReLU((v_i W1 + b1)(v_j W2 + b2)^T) on skeleton edges only
-        let a = self.w1.forward(&vf)?.reshape((k * n, p, c))?;
-        let b = self.w2.forward(&vf)?.reshape((k * n, p, c))?;
-        // eq 3.4: v_i = ReLU(Σ_j A_ij (v_j W3 + b3) + v_i); with 3.3's weights in
-        // one op that visits only the edges (`ops::part_messages`; the same
-        // numbers as the masked P × P products, tests/model.rs)
-        let m = self.w3.forward(&vf)?.reshape((k * n, p, c))?;
-        let messages = super::ops::part_messages(&a, &b, &m, &self.edges, 1.0 / (c as f64).sqrt())?;
+        // eq 3.3: e_ij = ReLU((v_i W1 + b1)(v_j W2 + b2)^T) on skeleton edges only;
+        // eq 3.4: v_i = ReLU(Σ_j A_ij (v_j W3 + b3) + v_i). The three products
+        // as one, their weights side by side: [a | b | m] per slot; then one op
+        // that visits only the edges (`ops::part_messages`; the same numbers as
+        // the masked P × P products, tests/model.rs)
+        let w = Tensor::cat(&[&self.w1.w, &self.w2.w, &self.w3.w], 2)?;
+        let bias = Tensor::cat(&[&self.w1.b, &self.w2.b, &self.w3.b], 2)?;
+        let abm = super::products::affine(&vf, &w, &bias, WeightLayout::InOut)?.reshape((k * n, p, 3 * c))?;
+        let messages = super::ops::part_messages(&abm, &self.edges, 1.0 / (c as f64).sqrt())?;
         // (the residual, the ReLU and zeroing the padding slots in one op)
         let v2 = super::ops::masked_residual_relu(&messages, &v.reshape((k * n, p, c))?, &self.present)?;
         // eq 3.5: l2-normalise each joint (the paper; a zeroed padding slot
@@ -365,7 +384,7 @@ impl TransformerLayer {
         let y = super::products::attention(&qkv, self.heads)?;
         let x = (x + self.out.forward(&y)?)?;
         // eq 3.13: MLP(LN(x)) + x
-        let m = self.fc2.forward(&super::ops::gelu(&self.fc1.forward(&self.ln2.forward(&x)?)?)?)?;
+        let m = self.fc2.forward(&self.fc1.forward_gelu(&self.ln2.forward(&x)?)?)?;
         x + m
     }
 }
