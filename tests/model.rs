@@ -284,8 +284,22 @@ fn dense_computes_what_candles_linear_computes_on_3d_input() {
     let x = Tensor::randn(0f32, 1.0, (3, 7, 8), &Device::Cpu).unwrap();
     let (a, b) = (lin.forward(&x).unwrap(), dense.forward(&x).unwrap());
     assert_eq!(b.dims(), &[3, 7, 5]);
-    let d: f32 = (a - b).unwrap().abs().unwrap().max_all().unwrap().to_scalar().unwrap();
+    let d: f32 = (&a - b).unwrap().abs().unwrap().max_all().unwrap().to_scalar().unwrap();
     assert!(d < 1e-5, "{d}");
+    // GELU inside the product's pass where nothing needs a gradient (plain
+    // weights, as a fill loads them), and its own op where the weights are variables
+    let plain = rgn_tpr::Dense::new(candle_nn::Linear::new(
+        lin.weight().detach(),
+        lin.bias().map(|b| b.detach()),
+    ));
+    let fused = plain.forward_gelu(&x).unwrap();
+    let tracked = dense.forward_gelu(&x).unwrap();
+    let reference = a.gelu_erf().unwrap();
+    for (y, what) in [(&fused, "fused"), (&tracked, "tracked")] {
+        let d: f32 = (y - &reference).unwrap().abs().unwrap().max_all().unwrap().to_scalar().unwrap();
+        assert!(d < 1e-5, "{what} GELU differs by {d}");
+    }
+    assert!(tracked.sum_all().unwrap().backward().is_ok(), "the tracked path has a gradient");
 }
 
 #[test]
