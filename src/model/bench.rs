@@ -49,6 +49,13 @@ pub fn time_network(meta: &ModelMeta, variant: Variant, repeats: usize) -> candl
     let varmap = VarMap::new();
     let model = RgnTpr::load(VarBuilder::from_varmap(&varmap, DType::F32, &dev), &cfg, &meta.layout)?;
     let parameters = varmap.all_vars().iter().map(|v| v.elem_count()).sum();
+    // the forward pass as a fill runs it: the same weights as plain tensors
+    // (a fill loads them from safetensors), so nothing tracks a gradient
+    let plain = {
+        let vars = varmap.data().lock().map_err(|_| candle_core::Error::Msg("weights lock poisoned".into()))?;
+        vars.iter().map(|(k, v)| (k.clone(), v.as_tensor().detach())).collect()
+    };
+    let inference = RgnTpr::load(VarBuilder::from_tensors(plain, DType::F32, &dev), &cfg, &meta.layout)?;
     let (t, j) = (cfg.window, cfg.joints);
     let mut rng = StdRng::seed_from_u64(7);
     let mut chunks = Vec::new();
@@ -63,7 +70,7 @@ pub fn time_network(meta: &ModelMeta, variant: Variant, repeats: usize) -> candl
     for _ in 0..repeats.max(1) {
         let t0 = Instant::now();
         for (x, m) in &chunks {
-            let rec = model.reconstruct(x, m)?;
+            let rec = inference.reconstruct(x, m)?;
             // read the result out, as the fill does
             let _: Vec<f32> = rec.flatten_all()?.to_vec1()?;
         }
