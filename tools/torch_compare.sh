@@ -6,7 +6,7 @@ set -e
 cd "$(dirname "$0")/.."
 threads=${1:-1}
 repeats=${2:-5}
-export CANDLE_NUM_THREADS=$threads
+export CANDLE_NUM_THREADS=$threads RAYON_NUM_THREADS=$threads
 export GLIBC_TUNABLES=glibc.malloc.mmap_threshold=33554432:glibc.malloc.trim_threshold=4294967295
 target/release/gapless bench --network-only --repeats "$repeats" | tee /tmp/gapless_candle.txt
 python3 tools/torch_rgn_tpr_bench.py --threads "$threads" --repeats "$repeats" | tee /tmp/gapless_torch.txt

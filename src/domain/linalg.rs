@@ -4,9 +4,201 @@
 // index loops mirror the matrix algebra they implement
 #![allow(clippy::needless_range_loop)]
 
+/// Eigen-decomposition of a symmetric matrix: (eigenvalues, eigenvectors
+/// as columns), sorted descending. Householder reduction to tridiagonal
+/// form, then the implicit QL algorithm (tred2 / tql2, as in EISPACK and
+/// the public-domain JAMA): about 20 times fewer operations than Jacobi
+/// sweeps on the 93 × 93 covariances of a 31-marker PCA fill, where the
+/// eigen-decomposition was most of seeded PCA's time. Falls back to
+/// [`symmetric_eigen_jacobi`] should QL not converge (non-finite input).
+pub fn symmetric_eigen(a: Vec<Vec<f64>>) -> (Vec<f64>, Vec<Vec<f64>>) {
+    let n = a.len();
+    if n == 0 {
+        return (Vec::new(), Vec::new());
+    }
+    // v: row-major n × n, d: diagonal, e: off-diagonal
+    let mut v: Vec<f64> = a.iter().flat_map(|r| r.iter().copied()).collect();
+    if v.len() != n * n || v.iter().any(|x| !x.is_finite()) {
+        return symmetric_eigen_jacobi(a);
+    }
+    let (mut d, mut e) = (vec![0.0; n], vec![0.0; n]);
+    tridiagonalise(&mut v, &mut d, &mut e, n);
+    if !tridiagonal_ql(&mut v, &mut d, &mut e, n) {
+        return symmetric_eigen_jacobi(a);
+    }
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&i, &k| d[k].total_cmp(&d[i]));
+    let vals = order.iter().map(|&i| d[i].max(0.0)).collect();
+    let vecs = (0..n).map(|r| order.iter().map(|&i| v[r * n + i]).collect()).collect();
+    (vals, vecs)
+}
+
+/// Householder reduction of the symmetric v (n × n, row-major) to
+/// tridiagonal form: d the diagonal, e the sub-diagonal (e[0] = 0), v the
+/// accumulated orthogonal transformation (tred2).
+fn tridiagonalise(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
+    for j in 0..n {
+        d[j] = v[(n - 1) * n + j];
+    }
+    for i in (1..n).rev() {
+        let scale: f64 = d[..i].iter().map(|x| x.abs()).sum();
+        let mut h = 0.0;
+        if scale == 0.0 {
+            e[i] = d[i - 1];
+            for j in 0..i {
+                d[j] = v[(i - 1) * n + j];
+                v[i * n + j] = 0.0;
+                v[j * n + i] = 0.0;
+            }
+        } else {
+            for k in 0..i {
+                d[k] /= scale;
+                h += d[k] * d[k];
+            }
+            let mut f = d[i - 1];
+            let g = if f > 0.0 { -h.sqrt() } else { h.sqrt() };
+            e[i] = scale * g;
+            h -= f * g;
+            d[i - 1] = f - g;
+            for x in e[..i].iter_mut() {
+                *x = 0.0;
+            }
+            for j in 0..i {
+                f = d[j];
+                v[j * n + i] = f;
+                let mut g = e[j] + v[j * n + j] * f;
+                for k in j + 1..i {
+                    g += v[k * n + j] * d[k];
+                    e[k] += v[k * n + j] * f;
+                }
+                e[j] = g;
+            }
+            f = 0.0;
+            for j in 0..i {
+                e[j] /= h;
+                f += e[j] * d[j];
+            }
+            let hh = f / (h + h);
+            for j in 0..i {
+                e[j] -= hh * d[j];
+            }
+            for j in 0..i {
+                let (f, g) = (d[j], e[j]);
+                for k in j..i {
+                    v[k * n + j] -= f * e[k] + g * d[k];
+                }
+                d[j] = v[(i - 1) * n + j];
+                v[i * n + j] = 0.0;
+            }
+        }
+        d[i] = h;
+    }
+    // accumulate the transformations
+    for i in 0..n - 1 {
+        v[(n - 1) * n + i] = v[i * n + i];
+        v[i * n + i] = 1.0;
+        let h = d[i + 1];
+        if h != 0.0 {
+            for k in 0..=i {
+                d[k] = v[k * n + i + 1] / h;
+            }
+            for j in 0..=i {
+                let g: f64 = (0..=i).map(|k| v[k * n + i + 1] * v[k * n + j]).sum();
+                for k in 0..=i {
+                    v[k * n + j] -= g * d[k];
+                }
+            }
+        }
+        for k in 0..=i {
+            v[k * n + i + 1] = 0.0;
+        }
+    }
+    for j in 0..n {
+        d[j] = v[(n - 1) * n + j];
+        v[(n - 1) * n + j] = 0.0;
+    }
+    v[(n - 1) * n + n - 1] = 1.0;
+    e[0] = 0.0;
+}
+
+/// Eigenvalues (into d) and eigenvectors (v's columns) of the tridiagonal
+/// matrix from [`tridiagonalise`] by the implicit QL algorithm (tql2).
+/// false if an eigenvalue has not converged in 60 iterations.
+fn tridiagonal_ql(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) -> bool {
+    for i in 1..n {
+        e[i - 1] = e[i];
+    }
+    e[n - 1] = 0.0;
+    let (mut f, mut tst1) = (0.0f64, 0.0f64);
+    let eps = f64::EPSILON;
+    for l in 0..n {
+        tst1 = tst1.max(d[l].abs() + e[l].abs());
+        let mut m = l;
+        while m < n - 1 && e[m].abs() > eps * tst1 {
+            m += 1;
+        }
+        if m > l {
+            let mut iterations = 0;
+            loop {
+                iterations += 1;
+                if iterations > 60 {
+                    return false;
+                }
+                let mut g = d[l];
+                let mut p = (d[l + 1] - g) / (2.0 * e[l]);
+                let mut r = p.hypot(1.0);
+                if p < 0.0 {
+                    r = -r;
+                }
+                d[l] = e[l] / (p + r);
+                d[l + 1] = e[l] * (p + r);
+                let dl1 = d[l + 1];
+                let mut h = g - d[l];
+                for x in d[l + 2..].iter_mut() {
+                    *x -= h;
+                }
+                f += h;
+                p = d[m];
+                let (mut c, mut c2, mut c3) = (1.0, 1.0, 1.0);
+                let el1 = e[l + 1];
+                let (mut s, mut s2) = (0.0, 0.0);
+                for i in (l..m).rev() {
+                    c3 = c2;
+                    c2 = c;
+                    s2 = s;
+                    g = c * e[i];
+                    h = c * p;
+                    r = p.hypot(e[i]);
+                    e[i + 1] = s * r;
+                    s = e[i] / r;
+                    c = p / r;
+                    p = c * d[i] - s * g;
+                    d[i + 1] = h + s * (c * g + s * d[i]);
+                    for k in 0..n {
+                        let h = v[k * n + i + 1];
+                        v[k * n + i + 1] = s * v[k * n + i] + c * h;
+                        v[k * n + i] = c * v[k * n + i] - s * h;
+                    }
+                }
+                p = -s * s2 * c3 * el1 * e[l] / dl1;
+                e[l] = s * p;
+                d[l] = c * p;
+                if e[l].abs() <= eps * tst1 {
+                    break;
+                }
+            }
+        }
+        d[l] += f;
+        e[l] = 0.0;
+    }
+    true
+}
+
 /// Eigen-decomposition of a symmetric matrix by cyclic Jacobi rotations:
-/// (eigenvalues, eigenvectors as columns), sorted descending.
-pub fn symmetric_eigen(mut a: Vec<Vec<f64>>) -> (Vec<f64>, Vec<Vec<f64>>) {
+/// (eigenvalues, eigenvectors as columns), sorted descending. Slow (about
+/// 10 sweeps of n³ work each) but simple; kept as the reference the
+/// tests compare [`symmetric_eigen`] with, and its fallback.
+pub fn symmetric_eigen_jacobi(mut a: Vec<Vec<f64>>) -> (Vec<f64>, Vec<Vec<f64>>) {
     let n = a.len();
     let mut v = vec![vec![0.0; n]; n];
     for i in 0..n {
@@ -79,4 +271,52 @@ pub fn solve_dense(mut m: Vec<Vec<f64>>, mut g: Vec<f64>) -> Vec<f64> {
         x[i] = if m[i][i].abs() > 1e-300 { (g[i] - s) / m[i][i] } else { 0.0 };
     }
     x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A random symmetric positive semi-definite matrix, n × n, of rank r (a
+    /// covariance of r-dimensional data, as PCA builds).
+    fn covariance(n: usize, r: usize, seed: u64) -> Vec<Vec<f64>> {
+        let mut x = seed;
+        let mut next = || {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((x >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        let b: Vec<Vec<f64>> = (0..n).map(|_| (0..r).map(|_| next()).collect()).collect();
+        (0..n).map(|i| (0..n).map(|j| (0..r).map(|k| b[i][k] * b[j][k]).sum()).collect()).collect()
+    }
+
+    #[test]
+    fn householder_ql_matches_jacobi_and_diagonalises() {
+        for (n, r, seed) in [(1, 1, 1), (2, 2, 2), (7, 7, 3), (20, 5, 4), (93, 93, 5), (93, 40, 6)] {
+            let a = covariance(n, r, seed);
+            let (vals, vecs) = symmetric_eigen(a.clone());
+            let (ref_vals, _) = symmetric_eigen_jacobi(a.clone());
+            let scale = ref_vals[0].max(1e-12);
+            for (x, y) in vals.iter().zip(&ref_vals) {
+                assert!((x - y).abs() < 1e-9 * scale, "n={n}: eigenvalue {x} vs Jacobi's {y}");
+            }
+            for j in 0..n {
+                // A v_j = λ_j v_j and |v_j| = 1
+                let norm: f64 = (0..n).map(|i| vecs[i][j] * vecs[i][j]).sum();
+                assert!((norm - 1.0).abs() < 1e-9, "n={n}: eigenvector {j} has norm² {norm}");
+                for i in 0..n {
+                    let av: f64 = (0..n).map(|k| a[i][k] * vecs[k][j]).sum();
+                    assert!((av - vals[j] * vecs[i][j]).abs() < 1e-9 * scale, "n={n}: A v ≠ λ v at ({i}, {j})");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn non_finite_input_falls_back_without_a_panic() {
+        let mut a = covariance(5, 5, 9);
+        a[2][3] = f64::NAN;
+        a[3][2] = f64::NAN;
+        let (vals, vecs) = symmetric_eigen(a);
+        assert_eq!((vals.len(), vecs.len()), (5, 5));
+    }
 }
