@@ -288,10 +288,7 @@ fn dense_computes_what_candles_linear_computes_on_3d_input() {
     assert!(d < 1e-5, "{d}");
     // GELU inside the product's pass where nothing needs a gradient (plain
     // weights, as a fill loads them), and its own op where the weights are variables
-    let plain = rgn_tpr::Dense::new(candle_nn::Linear::new(
-        lin.weight().detach(),
-        lin.bias().map(|b| b.detach()),
-    ));
+    let plain = rgn_tpr::Dense::new(candle_nn::Linear::new(lin.weight().detach(), lin.bias().map(|b| b.detach())));
     let fused = plain.forward_gelu(&x).unwrap();
     let tracked = dense.forward_gelu(&x).unwrap();
     let reference = a.gelu_erf().unwrap();

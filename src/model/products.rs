@@ -164,7 +164,7 @@ impl Affine {
             WeightLayout::OutIn => (c, r),
         };
         let xn = x.shape().elem_count();
-        if x.dims().last() != Some(&din) || g == 0 || din == 0 || xn % (g * din) != 0 {
+        if x.dims().last() != Some(&din) || g == 0 || din == 0 || !xn.is_multiple_of(g * din) {
             candle_core::bail!("affine: input {:?} does not fit weight {:?}", x.dims(), w.dims());
         }
         Ok((g, xn / (g * din), din, dout))
@@ -235,11 +235,13 @@ impl CustomOp3 for Affine {
         // dL/dW = xᵀ · dL/dy, or its transpose (dL/dy)ᵀ · x for (dout, din)
         let gw = match self.layout {
             WeightLayout::InOut => {
-                let op = GroupProduct { groups: g, m: din, n: dout, k: n, a_t: true, b_t: false, shape: w.shape().clone() };
+                let op =
+                    GroupProduct { groups: g, m: din, n: dout, k: n, a_t: true, b_t: false, shape: w.shape().clone() };
                 x.apply_op2_no_bwd(&grad, &op)?
             }
             WeightLayout::OutIn => {
-                let op = GroupProduct { groups: g, m: dout, n: din, k: n, a_t: true, b_t: false, shape: w.shape().clone() };
+                let op =
+                    GroupProduct { groups: g, m: dout, n: din, k: n, a_t: true, b_t: false, shape: w.shape().clone() };
                 grad.apply_op2_no_bwd(&x, &op)?
             }
         };
@@ -306,7 +308,15 @@ fn head_t<'a>(window: &'a [f32], t: usize, d: usize, which: usize, offset: usize
 }
 
 /// softmax(q kᵀ · scale) for one window and head, into `scores` (T × T).
-fn attention_weights(w: &[f32], t: usize, d: usize, off: usize, dh: usize, scratch: &mut [f32], scores: &mut [f32]) -> Result<()> {
+fn attention_weights(
+    w: &[f32],
+    t: usize,
+    d: usize,
+    off: usize,
+    dh: usize,
+    scratch: &mut [f32],
+    scores: &mut [f32],
+) -> Result<()> {
     let scale = 1.0 / (dh as f32).sqrt();
     gemm_strided(scratch.as_mut_ptr(), t, false, scale, head(w, t, d, 0, off, dh), head_t(w, t, d, 1, off, dh))?;
     super::ops::softmax_rows(scratch, t, scores);
