@@ -219,3 +219,34 @@ fn bone_projection_restores_the_skeletons_lengths_and_moves_only_filled_samples(
     bones::project_bones(&bare, &mut same.fills, bones::SWEEPS);
     assert_eq!(same.fills, lin.fills);
 }
+
+#[test]
+fn eval_scores_a_folder_of_marker_takes() {
+    // a folder that is not the training layout: every take file in it, subfolders too
+    let d = tempfile::tempdir().unwrap();
+    std::fs::create_dir(d.path().join("session")).unwrap();
+    std::fs::copy(gapless::samples::c3d(), d.path().join("session/walk.c3d")).unwrap();
+    let out = d.path().join("report.md");
+    let o = common::gapless()
+        .arg("eval")
+        .arg(d.path())
+        .args(["--protocol", "occlusion:10", "--methods", "linear,pca-seeded", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let md = std::fs::read_to_string(&out).unwrap();
+    assert!(md.contains("Evaluated on 1 takes"), "{md}");
+    let csv = std::fs::read_to_string(out.with_extension("csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().filter(|l| l.contains("session/walk.c3d")).collect();
+    assert_eq!(rows.len(), 2, "{csv}");
+    for row in rows {
+        let rmse: f64 = row.split(',').nth(3).unwrap().parse().unwrap();
+        assert!(rmse.is_finite() && rmse > 0.0, "{row}");
+    }
+    // an empty folder is an error, not an empty report
+    let empty = tempfile::tempdir().unwrap();
+    let o = common::gapless().arg("eval").arg(empty.path()).args(["--methods", "linear"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no takes to evaluate"));
+}

@@ -131,7 +131,7 @@ enum Command {
     },
     /// Score fills on simulated gaps: RMSE, MPJPE, max error, bone-length deviation, time
     Eval {
-        /// Data folder (cmu/, hdm05/)
+        /// Data folder: the training layout (cmu/, hdm05/), or any folder of takes (AMC, BVH, C3D, TRC)
         dir: PathBuf,
         /// random, continuous, occlusion, all, or one level such as occlusion:10
         #[arg(long, default_value = "all")]
@@ -507,7 +507,9 @@ fn eval_cmd(
     let protocols = crate::eval::protocols(protocol).map_err(|e| file_err(dir, e))?;
     let held_out = split == Split::HeldOut;
     let paths: Vec<PathBuf> = if split == Split::All {
-        crate::model::train::collect_takes(dir)
+        // the training layout (cmu/, hdm05/), else every take file in the folder
+        let training = crate::model::train::collect_takes(dir);
+        if training.is_empty() { take_files(dir) } else { training }
     } else {
         let mpath = crate::model::ModelFiles::in_dir(&crate::model::shipped_dir()).manifest;
         let text = std::fs::read_to_string(&mpath).map_err(|e| file_err(&mpath, e))?;
@@ -583,6 +585,25 @@ fn eval_cmd(
         io::write_atomic(&out.with_extension("csv"), crate::eval::csv(&rows).as_bytes())?;
     }
     Ok(())
+}
+
+/// The take files (AMC, BVH, C3D, TRC) in a folder and its subfolders, sorted.
+fn take_files(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let Ok(entries) = std::fs::read_dir(dir) else { return out };
+    for p in entries.flatten().map(|e| e.path()) {
+        if p.is_dir() {
+            out.extend(take_files(&p));
+        } else if p
+            .extension()
+            .and_then(|x| x.to_str())
+            .is_some_and(|x| ["amc", "bvh", "c3d", "trc"].iter().any(|k| x.eq_ignore_ascii_case(k)))
+        {
+            out.push(p);
+        }
+    }
+    out.sort();
+    out
 }
 
 /// The bundled CMU take tiled to `frames` frames (joins between copies are
