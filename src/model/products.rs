@@ -46,23 +46,30 @@ fn parallelism() -> gemm::Parallelism {
     }
 }
 
-/// dst (a.rows × b.cols, row-major) = a · b, or dst + a · b when `accumulate`.
-/// `dst` must have room for the result; without `accumulate` it is only
-/// written (so it may be uninitialised).
-fn gemm_into(dst: *mut f32, accumulate: bool, a: Mat, b: Mat) -> Result<()> {
-    gemm_strided(dst, b.cols, accumulate, 1.0, a, b)
+/// dst (a.rows × b.cols, row-major) = a · b; dst is only written.
+///
+/// # Safety
+/// dst must be valid for writes of a.rows · b.cols values (it may be
+/// uninitialised).
+unsafe fn gemm_into(dst: *mut f32, a: Mat, b: Mat) -> Result<()> {
+    // SAFETY: the caller's promise, with rows b.cols apart.
+    unsafe { gemm_strided(dst, b.cols, 1.0, a, b) }
 }
 
-/// dst = scale · a · b (or dst + scale · a · b) where dst's rows lie `dst_rs`
-/// values apart; the same contract as [`gemm_into`].
-fn gemm_strided(dst: *mut f32, dst_rs: usize, accumulate: bool, scale: f32, a: Mat, b: Mat) -> Result<()> {
+/// dst = scale · a · b where dst's rows lie `dst_rs` values apart; dst is
+/// only written.
+///
+/// # Safety
+/// dst must be valid for writes of (a.rows − 1) · dst_rs + b.cols values
+/// (it may be uninitialised).
+unsafe fn gemm_strided(dst: *mut f32, dst_rs: usize, scale: f32, a: Mat, b: Mat) -> Result<()> {
     if a.cols != b.rows || !a.fits() || !b.fits() || dst_rs < b.cols {
         candle_core::bail!("matrix product: operands ({}×{}, {}×{}) do not fit", a.rows, a.cols, b.rows, b.cols);
     }
     let (m, n, k) = (a.rows, b.cols, a.cols);
-    // SAFETY: both operand views lie inside their slices (checked above) and
-    // the caller gives dst room for m × n values; gemm reads dst only when
-    // `accumulate` (read_dst), so a dst it only writes may be uninitialised.
+    // SAFETY: both operand views lie inside their slices (checked above), the
+    // caller gives dst room for the m rows; with read_dst false gemm only
+    // writes dst.
     unsafe {
         gemm::gemm(
             m,
@@ -71,7 +78,7 @@ fn gemm_strided(dst: *mut f32, dst_rs: usize, accumulate: bool, scale: f32, a: M
             dst,
             1,
             dst_rs as isize,
-            accumulate,
+            false,
             a.data.as_ptr(),
             a.cs as isize,
             a.rs as isize,
@@ -129,8 +136,8 @@ impl CustomOp2 for GroupProduct {
         for gi in 0..g {
             let ag = Mat::new(&a[gi * m * k..(gi + 1) * m * k], m, k, self.a_t);
             let bg = Mat::new(&b[gi * k * n..(gi + 1) * k * n], k, n, self.b_t);
-            // group gi's rows of the output, inside the capacity reserved above
-            gemm_into(dst.wrapping_add(gi * m * n), false, ag, bg)?;
+            // SAFETY: group gi's m · n values, inside the capacity reserved above
+            unsafe { gemm_into(dst.wrapping_add(gi * m * n), ag, bg)? };
         }
         // SAFETY: gemm wrote every one of the g · m · n values above.
         unsafe { out.set_len(g * m * n) };
@@ -199,8 +206,8 @@ impl CustomOp3 for Affine {
             let xg = Mat::new(&x[gi * n * din..(gi + 1) * n * din], n, din, false);
             let wg = &w[gi * din * dout..(gi + 1) * din * dout];
             let wg = Mat::new(wg, din, dout, self.layout == WeightLayout::OutIn);
-            // group gi's rows of the output, inside the capacity reserved above
-            gemm_into(dst.wrapping_add(gi * n * dout), false, xg, wg)?;
+            // SAFETY: group gi's n · dout values, inside the capacity reserved above
+            unsafe { gemm_into(dst.wrapping_add(gi * n * dout), xg, wg)? };
         }
         // SAFETY: gemm wrote every one of the g · n · dout values above.
         unsafe { out.set_len(g * n * dout) };
@@ -251,8 +258,8 @@ impl CustomOp3 for Affine {
     }
 }
 
-/// x · W + b (or x · Wᵀ + b), with gradients, in one product that adds into
-/// the bias: for `InOut` W is (G, din, dout) and x (G, N, din); for `OutIn`
+/// x · W + b (or x · Wᵀ + b), with gradients: the product, then the bias
+/// added in place. For `InOut` W is (G, din, dout) and x (G, N, din); for `OutIn`
 /// W is (dout, din) or (G, dout, din). b has G · dout values.
 pub fn affine(x: &Tensor, w: &Tensor, b: &Tensor, layout: WeightLayout) -> Result<Tensor> {
     let w = if w.rank() == 2 { w.unsqueeze(0)? } else { w.clone() };
@@ -318,7 +325,11 @@ fn attention_weights(
     scores: &mut [f32],
 ) -> Result<()> {
     let scale = 1.0 / (dh as f32).sqrt();
-    gemm_strided(scratch.as_mut_ptr(), t, false, scale, head(w, t, d, 0, off, dh), head_t(w, t, d, 1, off, dh))?;
+    if scratch.len() < t * t {
+        candle_core::bail!("attention: scratch of {} for {t} × {t} scores", scratch.len());
+    }
+    // SAFETY: scratch holds the t × t scores (checked above).
+    unsafe { gemm_strided(scratch.as_mut_ptr(), t, scale, head(w, t, d, 0, off, dh), head_t(w, t, d, 1, off, dh))? };
     super::ops::softmax_rows(scratch, t, scores);
     Ok(())
 }
@@ -340,7 +351,10 @@ impl CustomOp1 for Attention {
                 attention_weights(w, t, d, off, dh, &mut scratch, &mut p)?;
                 // y_h = P v_h, written into the head's columns of the output
                 let pm = Mat::new(&p, t, t, false);
-                gemm_strided(dst.wrapping_add(bi * t * d + off), d, false, 1.0, pm, head(w, t, d, 2, off, dh))?;
+                let v = head(w, t, d, 2, off, dh);
+                // SAFETY: window bi's t rows of d, the head's dh columns
+                // (off + dh <= d): inside the b · t · d reserved above.
+                unsafe { gemm_strided(dst.wrapping_add(bi * t * d + off), d, 1.0, pm, v)? };
             }
         }
         // SAFETY: the heads' columns of every window cover all b · t · d values.
@@ -382,15 +396,23 @@ impl CustomOp2 for AttentionGrad {
                 attention_weights(w, t, d, off, dh, &mut scratch, &mut p)?;
                 let gy = Mat { data: &gw[off..], rows: t, cols: dh, rs: d, cs: 1 };
                 let pt = Mat::new(&p, t, t, true);
-                // dv = Pᵀ dy
-                gemm_strided(base.wrapping_add(2 * d + off), 3 * d, false, 1.0, pt, gy)?;
-                // dP = dy vᵀ, then through the softmax
-                gemm_strided(dp.as_mut_ptr(), t, false, 1.0, gy, head_t(w, t, d, 2, off, dh))?;
+                // SAFETY for the four products: dq, dk and dv of this head
+                // are dh columns of window bi's t rows of 3d (off + dh <= d),
+                // inside the b · t · 3d reserved above; dp holds t × t values.
+                unsafe {
+                    // dv = Pᵀ dy
+                    gemm_strided(base.wrapping_add(2 * d + off), 3 * d, 1.0, pt, gy)?;
+                    // dP = dy vᵀ, then through the softmax
+                    gemm_strided(dp.as_mut_ptr(), t, 1.0, gy, head_t(w, t, d, 2, off, dh))?;
+                }
                 super::ops::softmax_grad_rows(&p, &dp, t, &mut ds);
                 let (dsm, dst_t) = (Mat::new(&ds, t, t, false), Mat::new(&ds, t, t, true));
-                // dq = dS k · scale, dk = dSᵀ q · scale
-                gemm_strided(base.wrapping_add(off), 3 * d, false, scale, dsm, head(w, t, d, 1, off, dh))?;
-                gemm_strided(base.wrapping_add(d + off), 3 * d, false, scale, dst_t, head(w, t, d, 0, off, dh))?;
+                // SAFETY: as above.
+                unsafe {
+                    // dq = dS k · scale, dk = dSᵀ q · scale
+                    gemm_strided(base.wrapping_add(off), 3 * d, scale, dsm, head(w, t, d, 1, off, dh))?;
+                    gemm_strided(base.wrapping_add(d + off), 3 * d, scale, dst_t, head(w, t, d, 0, off, dh))?;
+                }
             }
         }
         // SAFETY: dq, dk and dv of every head and window cover all b · t · 3d values.

@@ -5,8 +5,9 @@
 //! Choices the paper leaves open, made here: sinusoidal temporal position
 //! encoding; the ReLU edge products are scaled by 1/√dim, as attention
 //! scores are, to keep them from growing with the embedding width (a choice,
-//! not the paper's, and not ablated); layer norm and softmax in composite
-//! form, because candle's fused versions return no gradient.
+//! not the paper's, and not ablated); layer norm, softmax and the other
+//! fused steps as custom ops with their own gradients (`ops`, `products`),
+//! because candle's fused layer norm and softmax return none.
 
 use super::products::WeightLayout;
 use candle_core::{D, DType, Device, Module, Result, Tensor};
