@@ -253,43 +253,25 @@ simd_fn! {
 }
 
 simd_fn! {
-    /// out += b row by row (b: groups of d, one per block of out's rows).
-    fn add_rows_kernel(bs: &[f32], d: usize, out: &mut [f32]) {
-        let block = out.len() / (bs.len() / d).max(1);
-        for (ob, b) in out.chunks_exact_mut(block).zip(bs.chunks_exact(d)) {
-            for o in ob.chunks_exact_mut(d) {
-                for (y, bv) in o.iter_mut().zip(b) {
-                    *y += bv;
-                }
-            }
-        }
-    }
-}
-
-simd_fn! {
-    /// out = GELU(out + b) row by row (b as in `add_rows_kernel`).
-    fn add_rows_gelu_kernel(bs: &[f32], d: usize, out: &mut [f32]) {
+    /// out += b row by row (b: groups of d, one per block of out's rows),
+    /// then GELU if `gelu` (a loop-invariant branch the compiler hoists).
+    fn add_rows_kernel(bs: &[f32], d: usize, gelu: bool, out: &mut [f32]) {
         let block = out.len() / (bs.len() / d).max(1);
         for (ob, b) in out.chunks_exact_mut(block).zip(bs.chunks_exact(d)) {
             for o in ob.chunks_exact_mut(d) {
                 for (y, bv) in o.iter_mut().zip(b) {
                     let x = *y + bv;
-                    *y = 0.5 * x * cdf2_and_gauss(x).0;
+                    *y = if gelu { 0.5 * x * cdf2_and_gauss(x).0 } else { x };
                 }
             }
         }
     }
 }
 
-/// out = GELU(out + b) for each row of out, b as in [`add_rows`].
-pub(super) fn add_rows_gelu(bs: &[f32], d: usize, out: &mut [f32]) {
-    add_rows_gelu_kernel(bs, d, out)
-}
-
-/// out += b for each row of out (…, d): b holds one or more groups of d,
-/// one per equal block of out's rows.
-pub(super) fn add_rows(bs: &[f32], d: usize, out: &mut [f32]) {
-    add_rows_kernel(bs, d, out)
+/// out += b for each row of out (…, d), then GELU if `gelu`: b holds one or
+/// more groups of d, one per equal block of out's rows.
+pub(super) fn add_rows(bs: &[f32], d: usize, gelu: bool, out: &mut [f32]) {
+    add_rows_kernel(bs, d, gelu, out)
 }
 
 /// Softmax of each row of d, from xs into out.

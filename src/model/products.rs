@@ -211,10 +211,7 @@ impl CustomOp3 for Affine {
         }
         // SAFETY: gemm wrote every one of the g · n · dout values above.
         unsafe { out.set_len(g * n * dout) };
-        match self.gelu {
-            true => super::ops::add_rows_gelu(b, dout, &mut out),
-            false => super::ops::add_rows(b, dout, &mut out),
-        }
+        super::ops::add_rows(b, dout, self.gelu, &mut out);
         let mut shape = l1.dims().to_vec();
         if let Some(last) = shape.last_mut() {
             *last = dout;
