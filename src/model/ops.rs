@@ -589,18 +589,33 @@ struct PartMessages {
     scale: f32,
 }
 
+impl PartMessages {
+    /// The directed edges of the part that row `row` of `rows` belongs to.
+    #[inline(always)]
+    fn edges_of(&self, row: usize, rows: usize) -> &[(usize, usize)] {
+        let per_part = (rows / self.edges.len().max(1)).max(1);
+        &self.edges[(row / per_part).min(self.edges.len() - 1)]
+    }
+}
+
+/// Edge (i, j) of one part row of the packed [a | b | m] (P slots of 3c):
+/// a_i · b_j · scale (the edge weight before its ReLU), a_i, b_j and m_j.
+#[inline(always)]
+fn edge(slots: &[f32], i: usize, j: usize, c: usize, scale: f32) -> (f32, &[f32], &[f32], &[f32]) {
+    let ai = &slots[i * 3 * c..i * 3 * c + c];
+    let bj = &slots[j * 3 * c + c..j * 3 * c + 2 * c];
+    let mj = &slots[j * 3 * c + 2 * c..(j + 1) * 3 * c];
+    (lanes_dot(ai, bj) * scale, ai, bj, mj)
+}
+
 simd_fn! {
     fn part_messages_kernel(abm: &[f32], op: &PartMessages, p: usize, c: usize, out: &mut [f32]) {
-        let (edges, scale) = (&op.edges, op.scale);
-        let per_part = out.len() / (p * c) / edges.len().max(1);
+        let rows = out.len() / (p * c);
         for (row, o) in out.chunks_exact_mut(p * c).enumerate() {
             let slots = &abm[row * p * 3 * c..(row + 1) * p * 3 * c];
-            for &(i, j) in &edges[(row / per_part.max(1)).min(edges.len() - 1)] {
-                let ai = &slots[i * 3 * c..i * 3 * c + c];
-                let bj = &slots[j * 3 * c + c..j * 3 * c + 2 * c];
-                let e = lanes_dot(ai, bj) * scale;
+            for &(i, j) in op.edges_of(row, rows) {
+                let (e, _, _, mj) = edge(slots, i, j, c, op.scale);
                 if e > 0.0 {
-                    let mj = &slots[j * 3 * c + 2 * c..(j + 1) * 3 * c];
                     for (y, v) in o[i * c..(i + 1) * c].iter_mut().zip(mj) {
                         *y += e * v;
                     }
@@ -614,17 +629,13 @@ simd_fn! {
     /// The gradient of the packed [a | b | m] (K·N, P, 3c) from the output's
     /// gradient g (K·N, P, c).
     fn part_messages_grad_kernel(abm: &[f32], g: &[f32], op: &PartMessages, p: usize, c: usize, out: &mut [f32]) {
-        let (edges, scale) = (&op.edges, op.scale);
-        let per_part = g.len() / (p * c) / edges.len().max(1);
+        let (rows, scale) = (g.len() / (p * c), op.scale);
         for (row, o) in out.chunks_exact_mut(p * 3 * c).enumerate() {
             let slots = &abm[row * p * 3 * c..(row + 1) * p * 3 * c];
             let base = row * p * c;
-            for &(i, j) in &edges[(row / per_part.max(1)).min(edges.len() - 1)] {
-                let ai = &slots[i * 3 * c..i * 3 * c + c];
-                let bj = &slots[j * 3 * c + c..j * 3 * c + 2 * c];
-                let e = lanes_dot(ai, bj) * scale;
+            for &(i, j) in op.edges_of(row, rows) {
+                let (e, ai, bj, mj) = edge(slots, i, j, c, scale);
                 if e > 0.0 {
-                    let mj = &slots[j * 3 * c + 2 * c..(j + 1) * 3 * c];
                     let gi = &g[base + i * c..base + (i + 1) * c];
                     let ge = lanes_dot(gi, mj) * scale;
                     let (oi, oj) = (i * 3 * c, j * 3 * c);
