@@ -181,9 +181,15 @@ fn adapt_to_take_fits_a_marker_set_the_weights_do_not_cover() {
     // markers: parts from L/R prefixes and heights
     let s_adapt = gapless::eval::score(&adapt, &take, &truth, &removed).unwrap();
     let s_lin = gapless::eval::score(&gapless::fill::interp::Linear, &take, &truth, &removed).unwrap();
-    println!("adapt {:.3} cm, linear {:.3} cm", s_adapt.rmse_cm(), s_lin.rmse_cm());
-    assert!(s_adapt.rmse_cm().is_finite());
-    assert!(s_adapt.rmse_cm() < 3.0 * s_lin.rmse_cm().max(1.0), "adapted fill is in the range of the classical ones");
+    let s_pca = gapless::eval::score(&gapless::fill::pca::Pca::seeded(), &take, &truth, &removed).unwrap();
+    let (a, l, p) = (s_adapt.rmse_cm(), s_lin.rmse_cm(), s_pca.rmse_cm());
+    println!("adapt {a:.3} cm, linear {l:.3} cm, seeded PCA {p:.3} cm");
+    assert!(a.is_finite());
+    // a few seconds of fine-tuning are not enough on their own; the seeded-PCA
+    // weight chosen on the take's own hidden samples keeps the fill near the
+    // better classical one (before it: 8.2 cm here, worse than linear)
+    assert!(a < l, "adapted fill {a:.3} cm is better than linear {l:.3} cm");
+    assert!(a < 1.5 * p, "adapted fill {a:.3} cm is near seeded PCA's {p:.3} cm");
     // too short a take for one window is a clear error
     let mut short = truth.clone();
     gapless::eval::truncate(&mut short, 100);

@@ -167,8 +167,60 @@ impl FillMethod for AdaptFill {
         "adapt-to-take"
     }
 
+    /// Fine-tune on a probe: the take with a further tenth of its observed
+    /// samples hidden in occlusion-like gaps. Then choose, on those hidden
+    /// samples (never seen in the fine-tune, known in the take), how much
+    /// of each long gap's fill comes from the take's own seeded-PCA fill
+    /// rather than the network. Then fill the take's gaps with both. On a
+    /// take where a minute of fine-tuning is not enough (the real marker
+    /// captures of docs/marker_takes.md), this lets seeded PCA carry the fill.
     fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError> {
-        let adapted = self.adapt(take, progress)?;
+        let mut probe = take.clone();
+        let protocol = "occlusion:10".parse().map_err(FillError::Failed)?;
+        let hidden = crate::domain::corrupt::corrupt(&mut probe, protocol, self.seed);
+        let mut adapted = self.adapt(&probe, progress)?;
+        if let Some(w) = pca_weight_on(&mut adapted, &probe, take, &hidden)? {
+            adapted.meta.fill.pca_weight = w;
+        }
         adapted.fill(take, gaps, progress)
     }
+}
+
+/// The weight w of seeded PCA in (1 − w) · network + w · PCA that fits the
+/// hidden samples of `probe` best (least squares, in closed form, clamped
+/// to [0, 1]), scored against `truth` on the hidden gaps the network fills
+/// (longer than its short-gap limit). None if there are none to score.
+fn pca_weight_on(
+    adapted: &mut RgnTprFill,
+    probe: &Take,
+    truth: &Take,
+    hidden: &[Gap],
+) -> Result<Option<f64>, FillError> {
+    use crate::fill::{Edges, FillOptions, apply, fill_quiet, pca::Pca, select_gaps};
+    let short = adapted.meta.fill.short_gap;
+    let scored: Vec<&Gap> = hidden.iter().filter(|g| g.len > short).collect();
+    if scored.is_empty() {
+        return Ok(None);
+    }
+    let gaps = select_gaps(probe, &FillOptions { edges: Edges::Hold, max_gap: None });
+    let kept = adapted.meta.fill.pca_weight;
+    adapted.meta.fill.pca_weight = 0.0;
+    let net = fill_quiet(adapted, probe, &gaps);
+    adapted.meta.fill.pca_weight = kept;
+    let pca = fill_quiet(&Pca::seeded(), probe, &gaps)?;
+    let (mut by_net, mut by_pca) = (probe.clone(), probe.clone());
+    apply(&mut by_net, &net?);
+    apply(&mut by_pca, &pca);
+    let (mut num, mut den) = (0.0, 0.0);
+    for g in scored {
+        let (tn, tp, tx) = (&by_net.tracks[g.track], &by_pca.tracks[g.track], &truth.tracks[g.track]);
+        for f in g.start..g.end() {
+            if tn.valid[f] && tp.valid[f] && tx.valid[f] {
+                let (n, d) = (tn.positions[f], tp.positions[f] - tn.positions[f]);
+                num += d.dot(tx.positions[f] - n);
+                den += d.length_squared();
+            }
+        }
+    }
+    Ok((den > 0.0).then(|| (num / den).clamp(0.0, 1.0)))
 }
