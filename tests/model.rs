@@ -190,6 +190,16 @@ fn adapt_to_take_fits_a_marker_set_the_weights_do_not_cover() {
     // better classical one (before it: 8.2 cm here, worse than linear)
     assert!(a < l, "adapted fill {a:.3} cm is better than linear {l:.3} cm");
     assert!(a < 1.5 * p, "adapted fill {a:.3} cm is near seeded PCA's {p:.3} cm");
+    // a marker set whose labels repeat (C3D files can hold the same set more
+    // than once): every track is the network's, none is left unfilled
+    let mut twice = truth.clone();
+    let copies: Vec<_> = twice.tracks.clone();
+    twice.tracks.extend(copies);
+    let mut holed = twice.clone();
+    let removed = gapless::domain::corrupt::corrupt(&mut holed, "occlusion:5".parse().unwrap(), 4);
+    let quick = AdaptFill { seconds: 2.0, ..Default::default() };
+    let s_twice = gapless::eval::score(&quick, &holed, &twice, &removed).unwrap();
+    assert_eq!(s_twice.unfilled, 0, "repeated labels leave no gap unfilled");
     // too short a take for one window is a clear error
     let mut short = truth.clone();
     gapless::eval::truncate(&mut short, 100);

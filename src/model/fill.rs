@@ -58,9 +58,22 @@ impl RgnTprFill {
         RgnTprFill { model, meta, smooth: 5, batch: 32 }
     }
 
-    /// Track index of each model joint, or why the take does not fit.
+    /// Track index of each model joint, or why the take does not fit. A name
+    /// that occurs more than once (C3D files can repeat a marker set's
+    /// labels) maps its k-th occurrence to the take's k-th track of that name.
     pub fn joint_map(&self, take: &Take) -> Result<Vec<usize>, String> {
-        let missing: Vec<&String> = self.meta.track_names.iter().filter(|n| take.track_index(n).is_none()).collect();
+        let mut used = vec![false; take.tracks.len()];
+        let mut map = Vec::with_capacity(self.meta.track_names.len());
+        let mut missing: Vec<&String> = Vec::new();
+        for n in &self.meta.track_names {
+            match (0..take.tracks.len()).find(|&i| !used[i] && take.tracks[i].name == *n) {
+                Some(i) => {
+                    used[i] = true;
+                    map.push(i);
+                }
+                None => missing.push(n),
+            }
+        }
         if !missing.is_empty() {
             return Err(format!(
                 "the pretrained RGN-TPR weights fit the CMU/HDM05 {}-joint layout; this take lacks {} of its tracks ({}…): \
@@ -70,7 +83,7 @@ impl RgnTprFill {
                 missing.iter().take(3).map(|s| s.as_str()).collect::<Vec<_>>().join(", ")
             ));
         }
-        Ok(self.meta.track_names.iter().filter_map(|n| take.track_index(n)).collect())
+        Ok(map)
     }
 
     /// The network's estimate at every native frame and model joint (mm),
