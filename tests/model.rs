@@ -316,7 +316,7 @@ fn dense_computes_what_candles_linear_computes_on_3d_input() {
 }
 
 #[test]
-fn the_layer_norm_softmax_and_l2_ops_match_their_composite_forms_and_gradients() {
+fn the_layer_norm_and_l2_ops_match_their_composite_forms_and_gradients() {
     use candle_core::{D, Var};
     // rows of 96 (the model width) and of 13 (not a multiple of the kernels' 8 lanes)
     for shape in [(6, 5, 96), (4, 3, 13)] {
@@ -337,13 +337,6 @@ fn the_layer_norm_softmax_and_l2_ops_match_their_composite_forms_and_gradients()
         let ga = ours.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
         let gb = composite.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
         close(ga.get(&x).unwrap(), gb.get(&x).unwrap(), 1e-4, "normalise gradient");
-        // softmax
-        let ours = gapless::model::ops::softmax_last_dim(xt).unwrap();
-        let composite = candle_nn::ops::softmax(xt, D::Minus1).unwrap();
-        close(&ours, &composite, 1e-6, "softmax");
-        let ga = ours.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
-        let gb = composite.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
-        close(ga.get(&x).unwrap(), gb.get(&x).unwrap(), 1e-5, "softmax gradient");
         // layer norm with its affine step, gradients for x, weight and bias
         let d = shape.2;
         let lw = Var::from_tensor(&Tensor::randn(1f32, 0.5, d, &Device::Cpu).unwrap()).unwrap();

@@ -1,6 +1,6 @@
 //! Custom candle ops with their own backward passes: GELU (erf form), layer
-//! norm (and its normalisation step alone), softmax and l2-normalisation over
-//! the last dimension, a bias's row sums, and the local graph encoder's message
+//! norm (and its normalisation step alone), l2-normalisation over the last
+//! dimension, the softmax rows the attention op uses, a bias's row sums, and the local graph encoder's message
 //! passing over skeleton edges (eqs 3.3–3.4).
 //! candle's fused layer norm and `softmax_last_dim` return no gradient, and
 //! the composite forms make one pass and one allocation per element-wise op
@@ -285,7 +285,7 @@ pub(super) fn softmax_grad_rows(ys: &[f32], gs: &[f32], d: usize, out: &mut [f32
 }
 
 /// The rows (last dimension) of a contiguous f32 tensor.
-fn rows<'a>(storage: &'a CpuStorage, layout: &Layout, name: &str) -> Result<(&'a [f32], usize)> {
+pub(super) fn rows<'a>(storage: &'a CpuStorage, layout: &Layout, name: &str) -> Result<(&'a [f32], usize)> {
     let CpuStorage::F32(vs) = storage else {
         candle_core::bail!("{name}: f32 only");
     };
@@ -509,39 +509,6 @@ pub fn layer_norm(x: &Tensor, weight: &Tensor, bias: &Tensor, eps: f64) -> Resul
 /// Layer norm's normalisation (no affine), with a gradient.
 pub fn normalise_last_dim(x: &Tensor, eps: f64) -> Result<Tensor> {
     x.contiguous()?.apply_op1(RowNormalise { kind: RowNorm::Standardise, eps: eps as f32 })
-}
-
-struct Softmax;
-/// Its gradient, from (y, g).
-struct SoftmaxGrad;
-
-impl CustomOp1 for Softmax {
-    fn name(&self) -> &'static str {
-        "softmax-last-dim"
-    }
-
-    fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> Result<(CpuStorage, Shape)> {
-        map_rows(storage, layout, self.name(), softmax_kernel)
-    }
-
-    fn bwd(&self, _arg: &Tensor, res: &Tensor, grad_res: &Tensor) -> Result<Option<Tensor>> {
-        Ok(Some(res.contiguous()?.apply_op2_no_bwd(&grad_res.contiguous()?, &SoftmaxGrad)?))
-    }
-}
-
-impl CustomOp2 for SoftmaxGrad {
-    fn name(&self) -> &'static str {
-        "softmax-last-dim-grad"
-    }
-
-    fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> Result<(CpuStorage, Shape)> {
-        map_rows2(s1, l1, s2, l2, self.name(), softmax_grad_kernel)
-    }
-}
-
-/// Softmax over the last dimension, with a gradient.
-pub fn softmax_last_dim(x: &Tensor) -> Result<Tensor> {
-    x.contiguous()?.apply_op1(Softmax)
 }
 
 /// x / √(|x|² + ε) over the last dimension, with a gradient.

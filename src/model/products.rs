@@ -8,7 +8,12 @@
 //! zeroing and the bias pass at about a third of the forward pass.
 //! `tests/model.rs` checks values and gradients against candle's `matmul`.
 
-use super::ops::column_sums;
+use super::ops::{column_sums, rows};
+
+/// The whole contiguous f32 data of a tensor's storage (`ops::rows` without the row length).
+fn data<'a>(storage: &'a CpuStorage, layout: &Layout, name: &str) -> Result<&'a [f32]> {
+    Ok(rows(storage, layout, name)?.0)
+}
 use candle_core::{CpuStorage, CustomOp1, CustomOp2, CustomOp3, Layout, Result, Shape, Tensor};
 
 /// A strided view of an f32 matrix: element (i, j) is `data[i·rs + j·cs]`.
@@ -94,17 +99,6 @@ unsafe fn gemm_strided(dst: *mut f32, dst_rs: usize, scale: f32, a: Mat, b: Mat)
         );
     }
     Ok(())
-}
-
-/// The whole contiguous f32 data of a tensor's storage.
-fn data<'a>(storage: &'a CpuStorage, layout: &Layout, name: &str) -> Result<&'a [f32]> {
-    let CpuStorage::F32(vs) = storage else {
-        candle_core::bail!("{name}: f32 only");
-    };
-    let Some((a, b)) = layout.contiguous_offsets() else {
-        candle_core::bail!("{name}: input must be contiguous");
-    };
-    Ok(&vs[a..b])
 }
 
 /// Per group g of `groups`: op(A_g) · op(B_g), where A_g is stored row-major
@@ -257,7 +251,8 @@ impl CustomOp3 for Affine {
 
 /// x · W + b (or x · Wᵀ + b), with gradients: the product, then the bias
 /// added in place. For `InOut` W is (G, din, dout) and x (G, N, din); for `OutIn`
-/// W is (dout, din) or (G, dout, din). b has G · dout values.
+/// W is (dout, din) or (G, dout, din). With one group x may have any leading
+/// dimensions (…, din); the result is (…, dout). b has G · dout values.
 pub fn affine(x: &Tensor, w: &Tensor, b: &Tensor, layout: WeightLayout) -> Result<Tensor> {
     let w = if w.rank() == 2 { w.unsqueeze(0)? } else { w.clone() };
     x.contiguous()?.apply_op3(&w.contiguous()?, &b.contiguous()?, Affine { layout, gelu: false })

@@ -163,11 +163,11 @@ impl LayerNorm {
     }
 }
 
-/// A linear layer over the last dimension, run as one 2-D matrix product.
-/// candle's `Linear` broadcasts its weight over the leading dimensions of a
-/// 3-D input, so its backward pass builds one weight gradient per batch
-/// element and sums them (a fifth of a training step here); flattening the
-/// leading dimensions first computes the same thing with one gradient.
+/// A linear layer over the last dimension, one matrix product over all the
+/// leading dimensions (`products::affine`). candle's `Linear` broadcasts its
+/// weight over the leading dimensions of a 3-D input, so its backward pass
+/// builds one weight gradient per batch element and sums them (a fifth of a
+/// training step here).
 pub struct Dense(Linear);
 
 impl Dense {
@@ -176,37 +176,19 @@ impl Dense {
     }
 
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        let dims = x.dims().to_vec();
-        let (din, lead) = match dims.split_last() {
-            Some((d, rest)) => (*d, rest.iter().product::<usize>()),
-            None => return self.0.forward(x),
-        };
-        let x2 = x.reshape((lead, din))?;
-        // the product added into the bias, in one op (`products::affine`)
-        let y = match self.0.bias() {
-            Some(b) => super::products::affine(&x2, self.0.weight(), b, WeightLayout::OutIn)?,
-            None => x2.matmul(&self.0.weight().t()?)?,
-        };
-        let mut out = dims;
-        if let Some(last) = out.last_mut() {
-            *last = y.dim(1)?;
+        match self.0.bias() {
+            Some(b) => super::products::affine(x, self.0.weight(), b, WeightLayout::OutIn),
+            None => self.0.forward(x),
         }
-        y.reshape(out)
     }
 
     /// GELU(forward(x)); at inference the GELU runs inside the product's
     /// pass (`products::affine_gelu`), in training as its own op with a gradient.
     pub fn forward_gelu(&self, x: &Tensor) -> Result<Tensor> {
-        let (w, dims) = (self.0.weight(), x.dims());
-        match (self.0.bias(), dims.split_last()) {
-            (Some(b), Some((&din, lead))) if !super::products::needs_gradient(&[x, w, b]) => {
-                let x2 = x.reshape((lead.iter().product::<usize>(), din))?;
-                let y = super::products::affine_gelu(&x2, w, b, WeightLayout::OutIn)?;
-                let mut out = dims.to_vec();
-                if let Some(last) = out.last_mut() {
-                    *last = y.dim(1)?;
-                }
-                y.reshape(out)
+        let w = self.0.weight();
+        match self.0.bias() {
+            Some(b) if !super::products::needs_gradient(&[x, w, b]) => {
+                super::products::affine_gelu(x, w, b, WeightLayout::OutIn)
             }
             _ => super::ops::gelu(&self.forward(x)?),
         }
