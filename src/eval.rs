@@ -115,10 +115,15 @@ pub fn protocols(which: &str) -> Result<Vec<Protocol>, String> {
 }
 
 /// Fill `corrupted` with `method` and score against `truth` on `removed`.
-pub fn score(method: &dyn FillMethod, corrupted: &Take, truth: &Take, removed: &[Gap]) -> Result<Score, String> {
+pub fn score(
+    method: &dyn FillMethod,
+    corrupted: &Take,
+    truth: &Take,
+    removed: &[Gap],
+) -> Result<Score, fill::FillError> {
     let gaps = fill::select_gaps(corrupted, &FillOptions { edges: Edges::Hold, max_gap: None });
     let t0 = Instant::now();
-    let res = fill::fill_quiet(method, corrupted, &gaps).map_err(|e| e.to_string())?;
+    let res = fill::fill_quiet(method, corrupted, &gaps)?;
     let seconds = t0.elapsed().as_secs_f64();
     let mut filled = corrupted.clone();
     fill::apply(&mut filled, &res);

@@ -115,13 +115,15 @@ fn a_take_the_weights_do_not_fit_says_so() {
     let fill = RgnTprFill::load(&out).unwrap();
     let c3d = read_take(&gapless::samples::c3d(), &ReadOptions::default()).unwrap();
     let e = fill.joint_map(&c3d).unwrap_err();
-    assert!(e.contains("--adapt"), "{e}");
-    // missing and corrupt weights are clear errors
+    assert!(e.file.is_none() && e.msg.contains("--adapt"), "{e}");
+    // missing and corrupt weights are clear errors naming the file
     let e = RgnTprFill::load(&data.path().join("nowhere")).err().unwrap();
-    assert!(e.contains("gapless train"), "{e}");
+    assert_eq!(e.file.as_deref(), Some(data.path().join("nowhere").join("rgn_tpr.json").as_path()));
+    assert!(e.to_string().contains("gapless train"), "{e}");
     std::fs::write(out.join("rgn_tpr.safetensors"), b"garbage").unwrap();
     let e = RgnTprFill::load(&out).err().unwrap();
-    assert!(e.contains("cannot load weights"), "{e}");
+    assert_eq!(e.file.as_deref(), Some(out.join("rgn_tpr.safetensors").as_path()));
+    assert!(e.to_string().contains("cannot load weights"), "{e}");
 }
 
 #[test]
@@ -422,7 +424,7 @@ fn short_gaps_go_to_interpolation_inside_the_learned_fill_and_settings_parse() {
     assert!(r.fills.iter().any(|f| f.gap.len > 1 && f.positions != interpolated(&f.gap)));
     assert!(r.fills.iter().filter(|f| f.gap.len == 1).all(|f| f.positions == interpolated(&f.gap)));
     let e = method_by_name("rgn-tpr:short=x").err().unwrap();
-    assert!(e.contains("short=x"), "{e}");
+    assert!(e.method == "rgn-tpr:short=x" && e.msg.contains("short=x"), "{e}");
 }
 
 #[test]
@@ -496,7 +498,7 @@ fn the_pca_weight_averages_the_network_with_the_takes_seeded_pca_fill() {
     }
     assert!(differs, "the network and PCA disagree somewhere (mm), so the test can tell them apart");
     let e = method_by_name("rgn-tpr:pca=2").err().unwrap();
-    assert!(e.contains("from 0 to 1"), "{e}");
+    assert!(e.msg.contains("from 0 to 1"), "{e}");
 }
 
 #[test]

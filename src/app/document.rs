@@ -95,12 +95,16 @@ pub struct SolvedGhost {
 }
 
 impl SolvedGhost {
-    pub fn solve(take: &Take) -> Result<SolvedGhost, String> {
+    pub fn solve(take: &Take) -> Result<SolvedGhost, crate::domain::solve::SolveError> {
         use crate::domain::solve;
         let (template, _) = solve::template_for(take, None)?;
         let solved = solve::solve(take, &solve::SolveOptions::default())?;
         let out = &solved.take;
-        let parents = out.skeleton.as_ref().ok_or("the solve made no skeleton")?.track_parents();
+        let parents = out
+            .skeleton
+            .as_ref()
+            .ok_or_else(|| solve::SolveError("the solve made no skeleton".into()))?
+            .track_parents();
         let up = take.up_axis();
         // the hierarchy's joints, not the markers the solved take carries as fixed points
         let keep: Vec<usize> = (0..out.tracks.len())

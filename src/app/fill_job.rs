@@ -27,7 +27,7 @@ impl FillJob {
         method: &str,
         smooth: usize,
         repaint: impl Fn() + Send + Sync + 'static,
-    ) -> Result<FillJob, String> {
+    ) -> Result<FillJob, crate::methods::MethodError> {
         let m =
             crate::methods::MethodSpec::parse(method)?.build(&crate::methods::BuildContext { smooth: Some(smooth) })?;
         let progress = Arc::new(AtomicU32::new(0));

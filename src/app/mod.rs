@@ -354,7 +354,7 @@ impl GaplessApp {
                 true
             }
             Err(e) => {
-                self.error = Some(e);
+                self.error = Some(e.to_string());
                 false
             }
         }
@@ -636,16 +636,34 @@ impl eframe::App for GaplessApp {
 }
 
 /// The bundled real sample the editor opens with no file given.
-pub fn sample_take() -> Result<(Take, PathBuf), String> {
+pub fn sample_take() -> Result<(Take, PathBuf), io::IoError> {
     let p = crate::samples::c3d();
-    io::read_take(&p, &ReadOptions::default()).map(|t| (t, p)).map_err(|e| e.to_string())
+    io::read_take(&p, &ReadOptions::default()).map(|t| (t, p))
 }
 
+/// Why the editor did not open: the file it was given, or the window.
+#[derive(Debug)]
+pub enum EditorError {
+    Open(io::IoError),
+    Window(eframe::Error),
+}
+
+impl std::fmt::Display for EditorError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            EditorError::Open(e) => write!(f, "{e}"),
+            EditorError::Window(e) => write!(f, "cannot open the editor window: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for EditorError {}
+
 /// Open the editor window.
-pub fn run(file: Option<PathBuf>) -> Result<(), String> {
+pub fn run(file: Option<PathBuf>) -> Result<(), EditorError> {
     let (take, path) = match file {
-        Some(p) => (io::read_take(&p, &ReadOptions::default()).map_err(|e| e.to_string())?, p),
-        None => sample_take()?,
+        Some(p) => (io::read_take(&p, &ReadOptions::default()).map_err(EditorError::Open)?, p),
+        None => sample_take().map_err(EditorError::Open)?,
     };
     let depth = 24;
     let options = eframe::NativeOptions {
@@ -667,5 +685,5 @@ pub fn run(file: Option<PathBuf>) -> Result<(), String> {
             Ok(Box::new(app))
         }),
     )
-    .map_err(|e| format!("cannot open the editor window: {e}"))
+    .map_err(EditorError::Window)
 }

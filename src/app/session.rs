@@ -385,7 +385,7 @@ pub fn decode(bytes: &[u8]) -> Result<Loaded, String> {
             (Some(Source { path: p, hash }), t)
         }
         (None, Some(t)) => {
-            t.validate()?;
+            t.validate().map_err(|e| e.0)?;
             (None, t)
         }
         (None, None) => return Err("the session has neither a source file nor a take".into()),

@@ -295,8 +295,8 @@ pub fn main() -> ExitCode {
 
 fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
-        None => crate::app::run(None).map_err(CliError),
-        Some(Command::Edit { file }) => crate::app::run(file).map_err(CliError),
+        None => Ok(crate::app::run(None)?),
+        Some(Command::Edit { file }) => Ok(crate::app::run(file)?),
         Some(Command::Info { file, json, read }) => info(&file, json, &read),
         Some(Command::Fill {
             input,
@@ -436,7 +436,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
             Ok(())
         }
         Some(Command::PlotLog { csv, output, title }) => {
-            crate::model::plot::loss_png(&csv, &output, &title).map_err(CliError)?;
+            crate::model::plot::loss_png(&csv, &output, &title)?;
             say!("wrote {}", output.display());
             Ok(())
         }
@@ -892,7 +892,7 @@ fn bench_take(frames: usize) -> Result<Take, CliError> {
 fn network_bench(repeats: usize) -> Result<(), CliError> {
     use crate::model::bench;
     use crate::model::rgn_tpr::Variant;
-    let meta = crate::model::ModelMeta::load(&crate::model::shipped_dir()).map_err(CliError)?;
+    let meta = crate::model::ModelMeta::load(&crate::model::shipped_dir())?;
     let threads = std::env::var("CANDLE_NUM_THREADS").unwrap_or_else(|_| "all cores' worth of".into());
     say!(
         "network benchmark (candle, {threads} threads, fresh weights, T={}): forward = {} windows in batches of {}, \
@@ -939,7 +939,7 @@ fn bench_cmd(methods: &str, repeats: usize) -> Result<(), CliError> {
     let base = time(&crate::fill::interp::Linear)?;
     say!("{:<12} {:>10.2} ms {:>12.0} frames/s   1.00x linear", "linear", base * 1e3, take.frames() as f64 / base);
     for name in methods.split(',').map(str::trim).filter(|s| !s.is_empty() && *s != "linear") {
-        let m = methods::by_name(name).map_err(CliError)?;
+        let m = methods::by_name(name)?;
         let s = time(m.as_ref())?;
         say!("{:<12} {:>10.2} ms {:>12.0} frames/s {:>8.1}x linear", name, s * 1e3, take.frames() as f64 / s, s / base);
     }

@@ -124,11 +124,11 @@ impl Template {
     }
 
     /// Check the template's own references (a broken template file says what is wrong).
-    fn check(&self, file: &Path) -> Result<(), String> {
+    fn check(&self) -> Result<(), String> {
         let seg = |s: &str| self.segments.iter().any(|x| x.name == s);
         let point = |p: &str| self.points.iter().any(|x| x.name == p);
         let known = |n: &str| point(n) || self.markers().contains(&n);
-        let bad = |what: String| Err(format!("{}: {what}", file.display()));
+        let bad = |what: String| Err(what);
         for p in &self.points {
             if !seg(&p.segment) {
                 return bad(format!("point {} is in unknown segment {}", p.name, p.segment));
@@ -167,18 +167,47 @@ pub fn templates_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/marker_sets")
 }
 
-pub fn load(path: &Path) -> Result<Template, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let t: Template =
-        serde_json::from_str(&text).map_err(|e| format!("{}: not a marker-set template: {e}", path.display()))?;
-    t.check(path)?;
+/// A template file that cannot be read or makes no sense, or a take whose
+/// markers fit no template: the file where there is one, and what is wrong.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TemplateError {
+    pub file: Option<PathBuf>,
+    pub msg: String,
+}
+
+impl TemplateError {
+    fn in_file(file: &Path, msg: impl Into<String>) -> TemplateError {
+        TemplateError { file: Some(file.to_path_buf()), msg: msg.into() }
+    }
+
+    pub(crate) fn no_fit(msg: impl Into<String>) -> TemplateError {
+        TemplateError { file: None, msg: msg.into() }
+    }
+}
+
+impl std::fmt::Display for TemplateError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.file {
+            Some(p) => write!(f, "{}: {}", p.display(), self.msg),
+            None => write!(f, "{}", self.msg),
+        }
+    }
+}
+
+impl std::error::Error for TemplateError {}
+
+pub fn load(path: &Path) -> Result<Template, TemplateError> {
+    let text = std::fs::read_to_string(path).map_err(|e| TemplateError::in_file(path, e.to_string()))?;
+    let t: Template = serde_json::from_str(&text)
+        .map_err(|e| TemplateError::in_file(path, format!("not a marker-set template: {e}")))?;
+    t.check().map_err(|m| TemplateError::in_file(path, m))?;
     Ok(t)
 }
 
 /// Every shipped template, by name.
-pub fn shipped() -> Result<Vec<Template>, String> {
+pub fn shipped() -> Result<Vec<Template>, TemplateError> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(templates_dir())
-        .map_err(|e| format!("{}: {e}", templates_dir().display()))?
+        .map_err(|e| TemplateError::in_file(&templates_dir(), e.to_string()))?
         .flatten()
         .map(|e| e.path())
         .filter(|p| p.extension().is_some_and(|x| x == "json"))
@@ -223,7 +252,7 @@ pub fn fit(t: &Template, labels: &[&str]) -> Fit {
 }
 
 /// The template that fits `labels`, or why none does: the closest one and what it lacks.
-pub fn detect<'a>(templates: &'a [Template], labels: &[&str]) -> Result<(&'a Template, Fit), String> {
+pub fn detect<'a>(templates: &'a [Template], labels: &[&str]) -> Result<(&'a Template, Fit), TemplateError> {
     let mut fits: Vec<(usize, Fit)> = templates.iter().enumerate().map(|(i, t)| (i, fit(t, labels))).collect();
     // the complete fit that uses the most of the take's markers, else the closest
     fits.sort_by(|a, b| {
@@ -231,16 +260,18 @@ pub fn detect<'a>(templates: &'a [Template], labels: &[&str]) -> Result<(&'a Tem
             .partial_cmp(&(a.1.missing.is_empty(), a.1.score, std::cmp::Reverse(a.1.unused.len())))
             .unwrap_or(std::cmp::Ordering::Equal)
     });
-    let Some((i, best)) = fits.into_iter().next() else { return Err("no marker-set templates".into()) };
+    let Some((i, best)) = fits.into_iter().next() else {
+        return Err(TemplateError::no_fit("no marker-set templates"));
+    };
     if best.missing.is_empty() {
         Ok((&templates[i], best))
     } else {
-        Err(format!(
+        Err(TemplateError::no_fit(format!(
             "the markers fit no marker-set template; the closest is {} ({:.0} % of its markers), which also needs {}",
             best.template,
             100.0 * best.score,
             best.missing.join(", ")
-        ))
+        )))
     }
 }
 
@@ -260,6 +291,6 @@ mod tests {
             assert!(found.name == t.name || fit.unused.is_empty(), "{} detected as {}", t.name, found.name);
         }
         let e = detect(&all, &["LASI", "RASI", "FOO"]).err().unwrap();
-        assert!(e.contains("closest") && e.contains("LKNE"), "{e}");
+        assert!(e.file.is_none() && e.msg.contains("closest") && e.msg.contains("LKNE"), "{e}");
     }
 }

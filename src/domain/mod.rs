@@ -13,4 +13,4 @@ pub mod take;
 
 pub use gaps::{Gap, GapStats, find_gaps, mask_gaps};
 pub use skeleton::Skeleton;
-pub use take::{FillRecord, Format, LengthUnit, OutputKind, Provenance, Take, Track, TrackKind};
+pub use take::{FillRecord, Format, InvalidTake, LengthUnit, OutputKind, Provenance, Take, Track, TrackKind};

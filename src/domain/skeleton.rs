@@ -5,6 +5,7 @@
 //! written back is bit-for-bit what was read); `unit_mm` converts FK output to
 //! millimetres.
 
+use super::take::InvalidTake;
 use glam::{DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
@@ -137,25 +138,25 @@ impl Skeleton {
 
     /// Check the tree is well formed: parents come before children, one root,
     /// no zero-length bones between tracked points.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), InvalidTake> {
         if self.joints.is_empty() {
-            return Err("skeleton has no joints".into());
+            return Err(InvalidTake("skeleton has no joints".into()));
         }
         let roots = self.joints.iter().filter(|j| j.parent.is_none()).count();
         if roots != 1 {
-            return Err(format!("skeleton has {roots} roots; expected one"));
+            return Err(InvalidTake(format!("skeleton has {roots} roots; expected one")));
         }
         for (i, j) in self.joints.iter().enumerate() {
             if let Some(p) = j.parent
                 && p >= i
             {
-                return Err(format!("joint {} is listed before its parent", j.name));
+                return Err(InvalidTake(format!("joint {} is listed before its parent", j.name)));
             }
         }
         let n = self.channel_count();
         for (f, row) in self.motion.iter().enumerate() {
             if row.len() != n {
-                return Err(format!("frame {} has {} channels, expected {n}", f + 1, row.len()));
+                return Err(InvalidTake(format!("frame {} has {} channels, expected {n}", f + 1, row.len())));
             }
         }
         Ok(())

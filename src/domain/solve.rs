@@ -24,7 +24,7 @@
 //! is turned by -90° about X.
 
 use super::ik::sync_skeleton;
-use super::markers::{self, Fit, Rule, Template};
+use super::markers::{self, Fit, Rule, Template, TemplateError};
 use super::skeleton::{Channel, EulerConvention, Joint, Skeleton, TrackSource};
 use super::{Format, LengthUnit, Provenance, Take, Track, TrackKind};
 use glam::{DQuat, DVec3};
@@ -325,20 +325,23 @@ fn score(a: &[Option<(DQuat, DVec3)>], b: &[Option<(DQuat, DVec3)>]) -> Option<(
 }
 
 /// Find a template (named, or detected) for a take's markers.
-pub fn template_for(take: &Take, name: Option<&str>) -> Result<(Template, Fit), String> {
+pub fn template_for(take: &Take, name: Option<&str>) -> Result<(Template, Fit), TemplateError> {
     let all = markers::shipped()?;
     let labels: Vec<&str> = take.tracks.iter().filter(|t| t.kind.is_marker()).map(|t| t.name.as_str()).collect();
     match name {
         Some(n) => {
             let t = all.iter().find(|t| t.name == n).ok_or_else(|| {
-                format!(
+                TemplateError::no_fit(format!(
                     "no marker-set template {n}: choose one of {}",
                     all.iter().map(|t| t.name.as_str()).collect::<Vec<_>>().join(", ")
-                )
+                ))
             })?;
             let fit = markers::fit(t, &labels);
             if !fit.missing.is_empty() {
-                return Err(format!("the take lacks markers template {n} needs: {}", fit.missing.join(", ")));
+                return Err(TemplateError::no_fit(format!(
+                    "the take lacks markers template {n} needs: {}",
+                    fit.missing.join(", ")
+                )));
             }
             Ok((t.clone(), fit))
         }
@@ -448,8 +451,31 @@ fn locate(t: &Template, take: &Take, calib_take: &Take) -> Result<Located, Strin
 }
 
 /// Solve a marker take onto its template's skeleton.
-pub fn solve(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
-    let (t, fit) = template_for(take, opts.template.as_deref())?;
+pub fn solve(take: &Take, opts: &SolveOptions) -> Result<Solved, SolveError> {
+    solve_onto(take, opts).map_err(SolveError)
+}
+
+/// A marker take that cannot be solved: no template fits, or the static
+/// trial or a segment lacks what the solve needs (the message says which).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SolveError(pub String);
+
+impl std::fmt::Display for SolveError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.0)
+    }
+}
+
+impl std::error::Error for SolveError {}
+
+impl From<TemplateError> for SolveError {
+    fn from(e: TemplateError) -> Self {
+        SolveError(e.to_string())
+    }
+}
+
+fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
+    let (t, fit) = template_for(take, opts.template.as_deref()).map_err(|e| e.to_string())?;
     let calib_take = opts.static_trial.as_ref().unwrap_or(take);
     if let Some(s) = &opts.static_trial {
         let labels: Vec<&str> = s.tracks.iter().filter(|x| x.kind.is_marker()).map(|x| x.name.as_str()).collect();
@@ -565,7 +591,7 @@ pub fn solve(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
         .collect();
     let skeleton =
         Skeleton { joints, convention: EulerConvention::FirstOutermost, unit_mm: 10.0, motion, track_sources: sources };
-    skeleton.validate()?;
+    skeleton.validate().map_err(|e| e.to_string())?;
     let mut out = Take {
         frame_rate: take.frame_rate,
         tracks,

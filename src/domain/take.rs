@@ -285,30 +285,43 @@ impl Take {
     }
 
     /// Check invariants every reader must leave true; a failure names what broke.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), InvalidTake> {
         if !(self.frame_rate.is_finite() && self.frame_rate > 0.0) {
-            return Err(format!("frame rate {} is not a positive number", self.frame_rate));
+            return Err(InvalidTake(format!("frame rate {} is not a positive number", self.frame_rate)));
         }
         if self.tracks.is_empty() {
-            return Err("no tracks".into());
+            return Err(InvalidTake("no tracks".into()));
         }
         let n = self.frames();
         if n == 0 {
-            return Err("zero frames".into());
+            return Err(InvalidTake("zero frames".into()));
         }
         for t in &self.tracks {
             if t.positions.len() != n || t.valid.len() != n {
-                return Err(format!("track {} has {} frames, expected {n}", t.name, t.positions.len()));
+                return Err(InvalidTake(format!("track {} has {} frames, expected {n}", t.name, t.positions.len())));
             }
             if let Some(r) = t.residual.as_ref().filter(|r| r.len() != n) {
-                return Err(format!("track {} has {} residuals for {n} frames", t.name, r.len()));
+                return Err(InvalidTake(format!("track {} has {} residuals for {n} frames", t.name, r.len())));
             }
             for (f, (p, v)) in t.positions.iter().zip(&t.valid).enumerate() {
                 if *v && !p.is_finite() {
-                    return Err(format!("track {} frame {} is not finite", t.name, f + 1));
+                    return Err(InvalidTake(format!("track {} frame {} is not finite", t.name, f + 1)));
                 }
             }
         }
         Ok(())
     }
 }
+
+/// A take or skeleton that breaks an invariant every reader must leave true
+/// (the message names the track, joint or frame).
+#[derive(Debug, Clone, PartialEq)]
+pub struct InvalidTake(pub String);
+
+impl std::fmt::Display for InvalidTake {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.0)
+    }
+}
+
+impl std::error::Error for InvalidTake {}

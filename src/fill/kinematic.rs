@@ -24,7 +24,7 @@ impl FillMethod for Kinematic {
     }
 
     fn unsuited(&self, take: &Take) -> Option<String> {
-        crate::domain::solve::template_for(take, self.template.as_deref()).err()
+        crate::domain::solve::template_for(take, self.template.as_deref()).err().map(|e| e.to_string())
     }
 
     fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError> {

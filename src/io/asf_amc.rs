@@ -355,7 +355,7 @@ pub fn read(asf_path: &Path, asf_bytes: &[u8], amc_path: &Path, amc_bytes: &[u8]
     }
     check_frame(&seen, frame_line)?;
     skel.motion = motion;
-    skel.validate().map_err(|m| IoError::new(asf_path, m))?;
+    skel.validate().map_err(|m| IoError::new(asf_path, m.0))?;
     let positions = skel.track_positions();
     let tracks = names.into_iter().zip(positions).map(|(name, positions)| Track::complete(name, positions)).collect();
     Ok(Take {

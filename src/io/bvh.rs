@@ -284,7 +284,7 @@ pub fn read(path: &Path, bytes: &[u8], unit: LengthUnit) -> IoResult<Take> {
     }
     let skel =
         Skeleton { joints, convention: EulerConvention::FirstOutermost, unit_mm: unit.to_mm(), motion, track_sources };
-    skel.validate().map_err(|m| IoError::at_line(path, s.first_row_line, m))?;
+    skel.validate().map_err(|m| IoError::at_line(path, s.first_row_line, m.0))?;
     let positions = skel.track_positions();
     let tracks = names.into_iter().zip(positions).map(|(name, positions)| Track::complete(name, positions)).collect();
     Ok(Take {

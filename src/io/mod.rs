@@ -90,7 +90,7 @@ pub fn read_take(path: &Path, opts: &ReadOptions) -> IoResult<Take> {
     if format != Format::C3d {
         read_sidecar(path, &mut take);
     }
-    take.validate().map_err(|m| IoError::new(path, m))?;
+    take.validate().map_err(|m| IoError::new(path, m.0))?;
     Ok(take)
 }
 

@@ -16,7 +16,31 @@ pub mod auto;
 
 use crate::fill::{self, FillMethod};
 use crate::model;
+use std::fmt;
 use std::path::PathBuf;
+
+/// A method name that does not parse, an option it does not take, or a
+/// method that cannot be built (a learned fill's weights): the name as
+/// given, and a message that names it and the option.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MethodError {
+    pub method: String,
+    pub msg: String,
+}
+
+impl MethodError {
+    fn new(method: &str, msg: impl Into<String>) -> MethodError {
+        MethodError { method: method.to_string(), msg: msg.into() }
+    }
+}
+
+impl fmt::Display for MethodError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.msg)
+    }
+}
+
+impl std::error::Error for MethodError {}
 
 /// One option a method takes.
 #[derive(Debug, Clone, Copy)]
@@ -191,7 +215,7 @@ pub static METHODS: &[MethodInfo] = &[
                     (Some(d), "rgn-tpr-plus") => format!("rgn-tpr@{d}"),
                     _ => name.to_string(),
                 };
-                let spec = MethodSpec::parse(&name)?;
+                let spec = MethodSpec::parse(&name).map_err(|e| e.to_string())?;
                 if spec.info.learned && !learned {
                     continue;
                 }
@@ -264,7 +288,7 @@ fn pca_with(o: &mut Options, mut p: fill::pca::Pca) -> Result<fill::pca::Pca, St
 }
 
 fn learned(o: &mut Options, c: &BuildContext, dir: &std::path::Path) -> Result<Box<dyn FillMethod>, String> {
-    let mut m = model::fill::RgnTprFill::load(dir)?;
+    let mut m = model::fill::RgnTprFill::load(dir).map_err(|e| e.to_string())?;
     m.meta.fill = learned_settings(o, m.meta.fill.clone())?;
     if let Some(s) = c.smooth {
         m.smooth = s;
@@ -388,13 +412,13 @@ pub struct MethodSpec {
 }
 
 impl MethodSpec {
-    pub fn parse(name: &str) -> Result<MethodSpec, String> {
+    pub fn parse(name: &str) -> Result<MethodSpec, MethodError> {
         Self::parse_in(name, METHODS)
     }
 
     /// Parse against a given list of methods ([`METHODS`] everywhere but
     /// the test that shows how a method is added).
-    pub fn parse_in(name: &str, registry: &'static [MethodInfo]) -> Result<MethodSpec, String> {
+    pub fn parse_in(name: &str, registry: &'static [MethodInfo]) -> Result<MethodSpec, MethodError> {
         let name = name.trim();
         let (base, dir, rest) = if let Some(after) = name.strip_prefix("rgn-tpr@") {
             let (d, rest) = match after.split_once(':') {
@@ -402,7 +426,7 @@ impl MethodSpec {
                 None => (after, None),
             };
             if d.is_empty() {
-                return Err("rgn-tpr@ needs a model folder after the @".into());
+                return Err(MethodError::new(name, "rgn-tpr@ needs a model folder after the @"));
             }
             ("rgn-tpr@DIR", Some(PathBuf::from(d)), rest)
         } else {
@@ -412,24 +436,28 @@ impl MethodSpec {
             }
         };
         let info = registry.iter().find(|m| m.name == base).ok_or_else(|| {
-            format!(
-                "unknown method '{name}': choose one of {}, or rgn-tpr@DIR (a model folder from `gapless train`)",
-                registry.iter().map(|m| m.name).filter(|n| !n.contains('@')).collect::<Vec<_>>().join(", ")
+            MethodError::new(
+                name,
+                format!(
+                    "unknown method '{name}': choose one of {}, or rgn-tpr@DIR (a model folder from `gapless train`)",
+                    registry.iter().map(|m| m.name).filter(|n| !n.contains('@')).collect::<Vec<_>>().join(", ")
+                ),
             )
         })?;
         let options = match rest {
-            Some(r) => Options::parse(r).map_err(|e| format!("method '{name}': {e}"))?,
+            Some(r) => Options::parse(r).map_err(|e| MethodError::new(name, format!("method '{name}': {e}")))?,
             None => Options::default(),
         };
         Ok(MethodSpec { name: name.to_string(), info, dir, options })
     }
 
     /// The fill this name stands for. Loading a learned fill's weights can fail.
-    pub fn build(&self, ctx: &BuildContext) -> Result<Box<dyn FillMethod>, String> {
+    pub fn build(&self, ctx: &BuildContext) -> Result<Box<dyn FillMethod>, MethodError> {
         let mut o = self.options.clone();
         // learned fills take `bones` as one of their settings; every other method as a post-process
         let bones = if self.info.learned { None } else { o.switch("bones", "nobones") };
-        let m = (self.info.build)(&mut o, ctx, self.dir.as_deref()).map_err(|e| format!("{}: {e}", self.name))?;
+        let m = (self.info.build)(&mut o, ctx, self.dir.as_deref())
+            .map_err(|e| MethodError::new(&self.name, format!("{}: {e}", self.name)))?;
         if let Some(bad) = o.leftover() {
             let takes = if self.info.options.is_empty() {
                 "it takes none but bones".to_string()
@@ -437,7 +465,10 @@ impl MethodSpec {
                 let own: Vec<&str> = self.info.options.iter().map(|d| d.syntax).collect();
                 format!("it takes {}{}", own.join(", "), if self.info.learned { "" } else { ", bones" })
             };
-            return Err(format!("method '{}': unknown option '{bad}' ({takes})", self.name));
+            return Err(MethodError::new(
+                &self.name,
+                format!("method '{}': unknown option '{bad}' ({takes})", self.name),
+            ));
         }
         Ok(match bones {
             Some(true) => Box::new(fill::bones::BoneProjected { inner: m, sweeps: fill::bones::SWEEPS }),
@@ -452,7 +483,7 @@ pub fn names() -> impl Iterator<Item = &'static str> {
 }
 
 /// Parse and build a method name with the default context.
-pub fn by_name(name: &str) -> Result<Box<dyn FillMethod>, String> {
+pub fn by_name(name: &str) -> Result<Box<dyn FillMethod>, MethodError> {
     MethodSpec::parse(name)?.build(&BuildContext::default())
 }
 
@@ -491,17 +522,17 @@ mod tests {
         assert!(by_name("linear").is_ok());
         assert!(by_name("pca-seeded+bones").is_ok());
         assert!(by_name("pca:short=8+continuity").is_ok());
-        let e = by_name("pca:short=x").err().unwrap();
+        let e = by_name("pca:short=x").err().unwrap().to_string();
         assert!(e.contains("short=x"), "{e}");
-        let e = by_name("spline:wobble").err().unwrap();
+        let e = by_name("spline:wobble").err().unwrap().to_string();
         assert!(e.contains("unknown option 'wobble'"), "{e}");
-        let e = by_name("adapt-to-take:abc").err().unwrap();
+        let e = by_name("adapt-to-take:abc").err().unwrap().to_string();
         assert!(e.contains("'abc'"), "{e}");
-        let e = by_name("adapt-to-take:-3").err().unwrap();
+        let e = by_name("adapt-to-take:-3").err().unwrap().to_string();
         assert!(e.contains("positive"), "{e}");
-        let e = by_name("nope").err().unwrap();
+        let e = by_name("nope").err().unwrap().to_string();
         assert!(e.contains("unknown method 'nope'") && e.contains("pca-seeded"), "{e}");
-        let e = by_name("rgn-tpr@").err().unwrap();
+        let e = by_name("rgn-tpr@").err().unwrap().to_string();
         assert!(e.contains("model folder"), "{e}");
     }
 
@@ -543,10 +574,10 @@ mod tests {
         let res = fill::fill_quiet(m.as_ref(), &take, &gaps).unwrap();
         assert_eq!(res.fills.len(), gaps.len());
         let e = MethodSpec::parse_in("hold-before:wobble", registry).unwrap().build(&BuildContext::default());
-        assert!(e.err().unwrap().contains("wobble"));
+        assert!(e.err().unwrap().to_string().contains("wobble"));
         assert!(markdown_table_of(registry).contains("| `hold-before` | each gap holds the sample before it |"));
         // and the shipped list does not have it
-        assert!(MethodSpec::parse("hold-before").err().unwrap().contains("unknown method"));
+        assert!(MethodSpec::parse("hold-before").err().unwrap().to_string().contains("unknown method"));
     }
 
     #[test]

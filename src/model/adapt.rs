@@ -67,7 +67,7 @@ impl AdaptFill {
         let dev = Device::Cpu;
         let shipped = ModelFiles::in_dir(&super::shipped_plus_dir());
         // a corrupt shipped metadata file is an error, not a silent fresh start
-        let shipped_meta = ModelMeta::load(&super::shipped_plus_dir()).map_err(FillError::Failed)?;
+        let shipped_meta = ModelMeta::load(&super::shipped_plus_dir())?;
         let base_meta = (shipped_meta.track_names == names).then_some(shipped_meta);
         let from_shipped = base_meta.is_some() && shipped.weights.exists();
         let (bones, meta) = match base_meta {

@@ -14,7 +14,7 @@
 
 use super::data::{stride, window_input};
 use super::rgn_tpr::RgnTpr;
-use super::{ModelFiles, ModelMeta};
+use super::{ModelError, ModelFiles, ModelMeta};
 use crate::domain::{Gap, Take};
 use crate::fill::interp::{hold, linear_gap};
 use crate::fill::{FillError, FillMethod, FillResult, GapFill, Progress};
@@ -37,15 +37,15 @@ pub struct RgnTprFill {
 impl RgnTprFill {
     /// Load weights and metadata from a model folder (the shipped one is
     /// [`super::shipped_dir`]).
-    pub fn load(dir: &Path) -> Result<RgnTprFill, String> {
+    pub fn load(dir: &Path) -> Result<RgnTprFill, ModelError> {
         let files = ModelFiles::in_dir(dir);
         let meta = ModelMeta::load(dir)?;
         let dev = Device::Cpu;
         let tensors = candle_core::safetensors::load(&files.weights, &dev)
-            .map_err(|e| format!("{}: cannot load weights: {e}", files.weights.display()))?;
+            .map_err(|e| ModelError::new(&files.weights, format!("cannot load weights: {e}")))?;
         let vb = VarBuilder::from_tensors(tensors, DType::F32, &dev);
         let model = RgnTpr::load(vb, &meta.config, &meta.layout)
-            .map_err(|e| format!("{}: weights do not fit the model: {e}", files.weights.display()))?;
+            .map_err(|e| ModelError::new(&files.weights, format!("weights do not fit the model: {e}")))?;
         Ok(RgnTprFill { model, meta, smooth: 5, batch: 32 })
     }
 
@@ -57,7 +57,7 @@ impl RgnTprFill {
     /// Track index of each model joint, or why the take does not fit. A name
     /// that occurs more than once (C3D files can repeat a marker set's
     /// labels) maps its k-th occurrence to the take's k-th track of that name.
-    pub fn joint_map(&self, take: &Take) -> Result<Vec<usize>, String> {
+    pub fn joint_map(&self, take: &Take) -> Result<Vec<usize>, ModelError> {
         let mut used = vec![false; take.tracks.len()];
         let mut map = Vec::with_capacity(self.meta.track_names.len());
         let mut missing: Vec<&String> = Vec::new();
@@ -71,13 +71,13 @@ impl RgnTprFill {
             }
         }
         if !missing.is_empty() {
-            return Err(format!(
+            return Err(ModelError::plain(format!(
                 "the pretrained RGN-TPR weights fit the CMU/HDM05 {}-joint layout; this take lacks {} of its tracks ({}…): \
                  use --adapt to fine-tune on the take, or a classical method",
                 self.meta.track_names.len(),
                 missing.len(),
                 missing.iter().take(3).map(|s| s.as_str()).collect::<Vec<_>>().join(", ")
-            ));
+            )));
         }
         Ok(map)
     }
@@ -254,11 +254,11 @@ impl FillMethod for RgnTprFill {
     }
 
     fn unsuited(&self, take: &Take) -> Option<String> {
-        self.joint_map(take).err()
+        self.joint_map(take).err().map(|e| e.to_string())
     }
 
     fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError> {
-        let map = self.joint_map(take).map_err(FillError::Failed)?;
+        let map = self.joint_map(take)?;
         let n = take.frames();
         let short_gap = self.meta.fill.short_gap;
         let long: Vec<&Gap> = gaps.iter().filter(|g| g.len > short_gap).collect();

@@ -14,7 +14,44 @@ pub mod train;
 
 use rgn_tpr::{Config, PartLayout};
 use serde::{Deserialize, Serialize};
+use std::fmt;
 use std::path::{Path, PathBuf};
+
+/// A model that cannot be loaded, trained or plotted, or a take it does not
+/// fit: the file concerned where there is one, and what went wrong.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelError {
+    pub file: Option<PathBuf>,
+    pub msg: String,
+}
+
+impl ModelError {
+    pub fn new(file: &Path, msg: impl Into<String>) -> ModelError {
+        ModelError { file: Some(file.to_path_buf()), msg: msg.into() }
+    }
+
+    /// An error whose message already says what it concerns (a layout, a take).
+    pub fn plain(msg: impl Into<String>) -> ModelError {
+        ModelError { file: None, msg: msg.into() }
+    }
+}
+
+impl fmt::Display for ModelError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match &self.file {
+            Some(p) => write!(f, "{}: {}", p.display(), self.msg),
+            None => write!(f, "{}", self.msg),
+        }
+    }
+}
+
+impl std::error::Error for ModelError {}
+
+impl From<ModelError> for crate::fill::FillError {
+    fn from(e: ModelError) -> Self {
+        crate::fill::FillError::Failed(e.to_string())
+    }
+}
 
 /// What a trained model needs besides its weights.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -32,12 +69,12 @@ pub struct ModelMeta {
 
 impl ModelMeta {
     /// A model folder's `rgn_tpr.json`; an error names the file.
-    pub fn load(dir: &Path) -> Result<ModelMeta, String> {
+    pub fn load(dir: &Path) -> Result<ModelMeta, ModelError> {
         let path = ModelFiles::in_dir(dir).meta;
         let text = std::fs::read_to_string(&path).map_err(|e| {
-            format!("{}: cannot read model metadata ({e}); train one with `gapless train`", path.display())
+            ModelError::new(&path, format!("cannot read model metadata ({e}); train one with `gapless train`"))
         })?;
-        serde_json::from_str(&text).map_err(|e| format!("{}: corrupt model metadata: {e}", path.display()))
+        serde_json::from_str(&text).map_err(|e| ModelError::new(&path, format!("corrupt model metadata: {e}")))
     }
 }
 

@@ -3,6 +3,7 @@
 //! point, children that come in a left/right pair (by name) start limbs;
 //! the rest continue the spine. The upper pair are the arms.
 
+use super::ModelError;
 use super::rgn_tpr::PartLayout;
 
 /// Name with its left/right marker swapped, if it has one.
@@ -30,7 +31,7 @@ fn is_left(name: &str) -> bool {
 }
 
 /// Parts from track names and each track's parent track.
-pub fn derive(names: &[String], parents: &[Option<usize>]) -> Result<PartLayout, String> {
+pub fn derive(names: &[String], parents: &[Option<usize>]) -> Result<PartLayout, ModelError> {
     let n = names.len();
     let children = |t: usize| (0..n).filter(move |&c| parents[c] == Some(t));
     let subtree = |t: usize| {
@@ -42,7 +43,7 @@ pub fn derive(names: &[String], parents: &[Option<usize>]) -> Result<PartLayout,
         }
         out
     };
-    let root = (0..n).find(|&t| parents[t].is_none()).ok_or("no root track")?;
+    let root = (0..n).find(|&t| parents[t].is_none()).ok_or_else(|| ModelError::plain("no root track"))?;
     // walk the spine, collecting limb pairs in order of distance from the root
     let mut limb_pairs: Vec<(usize, usize)> = Vec::new();
     let mut spine = vec![root];
@@ -67,10 +68,10 @@ pub fn derive(names: &[String], parents: &[Option<usize>]) -> Result<PartLayout,
         }
     }
     if limb_pairs.len() != 2 {
-        return Err(format!(
+        return Err(ModelError::plain(format!(
             "found {} left/right limb pairs in the hierarchy; the model needs exactly 2 (arms, legs)",
             limb_pairs.len()
-        ));
+        )));
     }
     // the pair found nearer the root in the walk is not necessarily the legs: arms hang higher in the tree
     let depth = |mut t: usize| {

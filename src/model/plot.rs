@@ -24,7 +24,11 @@ pub fn read_log(csv: &Path) -> Result<Vec<LogRow>, String> {
     Ok(rows)
 }
 
-pub fn loss_png(csv: &Path, png: &Path, title: &str) -> Result<(), String> {
+pub fn loss_png(csv: &Path, png: &Path, title: &str) -> Result<(), super::ModelError> {
+    draw(csv, png, title).map_err(super::ModelError::plain)
+}
+
+fn draw(csv: &Path, png: &Path, title: &str) -> Result<(), String> {
     let rows = read_log(csv)?;
     if rows.is_empty() {
         return Err(format!("{}: no rows", csv.display()));

@@ -1,10 +1,10 @@
 //! `gapless train`: RGN-TPR on CMU + HDM05, split by take (one in five held
 //! out), with checkpoints and resume, a fixed seed, a CSV log and a manifest.
 
-use super::ModelFiles;
 use super::data::{self, CANONICAL_RATE, Clip};
 use super::parts;
 use super::rgn_tpr::{self, Config, RgnTpr};
+use super::{ModelError, ModelFiles};
 use crate::io::{ReadOptions, read_take};
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarBuilder, VarMap};
@@ -86,10 +86,10 @@ pub struct Manifest {
 
 impl Manifest {
     /// A model folder's `manifest.json`; an error names the file.
-    pub fn load(dir: &Path) -> Result<Manifest, String> {
+    pub fn load(dir: &Path) -> Result<Manifest, ModelError> {
         let path = ModelFiles::in_dir(dir).manifest;
-        let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-        serde_json::from_str(&text).map_err(|e| format!("{}: corrupt manifest: {e}", path.display()))
+        let text = std::fs::read_to_string(&path).map_err(|e| ModelError::new(&path, e.to_string()))?;
+        serde_json::from_str(&text).map_err(|e| ModelError::new(&path, format!("corrupt manifest: {e}")))
     }
 }
 
@@ -295,7 +295,12 @@ fn batch(
     ))
 }
 
-pub fn train(opts: &TrainOptions) -> Result<Manifest, String> {
+/// Train a model into `opts.out`; an error names the file or folder it concerns.
+pub fn train(opts: &TrainOptions) -> Result<Manifest, ModelError> {
+    train_into(opts).map_err(ModelError::plain)
+}
+
+fn train_into(opts: &TrainOptions) -> Result<Manifest, String> {
     let e = |e: candle_core::Error| e.to_string();
     let dev = Device::Cpu;
     let all = collect_takes(&opts.data);
@@ -326,7 +331,7 @@ pub fn train(opts: &TrainOptions) -> Result<Manifest, String> {
     let first = train_takes.first().cloned().ok_or("no training takes")?;
     let names: Vec<String> = first.tracks.iter().map(|t| t.name.clone()).collect();
     let parents = first.skeleton.as_ref().ok_or("training takes need a skeleton")?.track_parents();
-    let layout = parts::derive(&names, &parents)?;
+    let layout = parts::derive(&names, &parents).map_err(|e| e.to_string())?;
     let part_size = layout.parts[0].len();
     let mut cfg = if opts.tiny { Config::tiny(names.len(), part_size) } else { Config::base(names.len(), part_size) };
     cfg.variant = opts.variant;
