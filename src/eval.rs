@@ -56,8 +56,11 @@ pub struct Score {
     pub seconds: f64,
     /// Entries no fill proposed (scored as held at the nearest sample).
     pub unfilled: usize,
-    /// Entries the method filled with its fallback (e.g. PCA without a model).
+    /// Samples the method filled with its fallback (e.g. PCA without a
+    /// model), over every gap it filled: the take's own gaps too.
     pub fallback: usize,
+    /// Samples the method filled, over the same gaps.
+    pub filled: usize,
     /// Per gap a choosing method (`auto`) reported an expected error for:
     /// (expected, actual RMSE over the gap's removed samples), cm.
     pub expected: Vec<(f64, f64)>,
@@ -72,6 +75,7 @@ impl Score {
         self.seconds += o.seconds;
         self.unfilled += o.unfilled;
         self.fallback += o.fallback;
+        self.filled += o.filled;
         self.expected.extend_from_slice(&o.expected);
     }
 
@@ -148,6 +152,7 @@ pub fn score(
     s.seconds = seconds;
     s.unfilled = unfilled;
     s.fallback = res.fallback_samples;
+    s.filled = res.samples();
     Ok(s)
 }
 
@@ -236,7 +241,7 @@ pub fn report(rows: &[EvalRow], methods: &[String], header: &str) -> String {
         ("Max error (cm, interior gaps)", 2),
         ("RMSE of edge gaps (cm; gaps with no sample on one side; blank where a level made none)", 5),
         ("Bone-length deviation (cm, bones touching a filled sample)", 3),
-        ("Share of removed entries a method filled with its fallback (%)", 6),
+        ("Share of the samples a method filled that its fallback filled (%; a take's own gaps included)", 6),
         ("Wall time per take (s)", 4),
     ] {
         let _ = writeln!(out, "\n### {title}\n");
@@ -259,7 +264,7 @@ pub fn report(rows: &[EvalRow], methods: &[String], header: &str) -> String {
                         2 => s.max_cm(),
                         3 => s.bone_cm(),
                         5 => s.edge.rmse_cm(),
-                        6 => 100.0 * s.fallback as f64 / (s.interior.count + s.edge.count).max(1) as f64,
+                        6 => 100.0 * s.fallback as f64 / s.filled.max(1) as f64,
                         _ => s.seconds / takes.max(1) as f64,
                     }
                 })
@@ -354,13 +359,13 @@ pub fn calibration_report(rows: &[EvalRow], methods: &[String]) -> String {
 /// Per-take CSV of every row.
 pub fn csv(rows: &[EvalRow]) -> String {
     let mut out = String::from(
-        "protocol,take,method,rmse_cm,mpjpe_cm,max_cm,edge_rmse_cm,bone_cm,seconds,entries,edge_entries,unfilled,fallback\n",
+        "protocol,take,method,rmse_cm,mpjpe_cm,max_cm,edge_rmse_cm,bone_cm,seconds,entries,edge_entries,unfilled,fallback,filled\n",
     );
     for r in rows {
         let s = &r.score;
         let _ = writeln!(
             out,
-            "{},{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.3},{},{},{},{}",
+            "{},{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.3},{},{},{},{},{}",
             r.protocol,
             r.take,
             r.method,
@@ -373,7 +378,8 @@ pub fn csv(rows: &[EvalRow]) -> String {
             s.interior.count,
             s.edge.count,
             s.unfilled,
-            s.fallback
+            s.fallback,
+            s.filled
         );
     }
     out
