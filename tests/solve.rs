@@ -84,6 +84,35 @@ fn a_static_trial_calibrates_the_take() {
     assert!(s.report.overall_full.rms() <= 15.0, "{}", s.report);
 }
 
+/// Walking_Hybrid_1_2 opens with about 80 frames in which the pelvis cluster is
+/// not solvable but the legs are: the root must follow the legs there, not
+/// stay where the pelvis was first seen (it was 53 cm off the shank markers).
+#[test]
+fn a_root_whose_segment_is_unsolved_is_placed_by_the_joints_below_it() {
+    let Some(d) = common::shared_data("a_root_whose_segment_is_unsolved") else { return };
+    let walk = read_take(&d.join("c3d/sample26/Walking_Hybrid_1_2.c3d"), &ReadOptions::default()).unwrap();
+    let s = solve(&walk, &SolveOptions::default()).unwrap();
+    let (take, skel) = (&s.take, s.take.skeleton.as_ref().unwrap());
+    // the opening frames without a pelvis (the last few, where the markers leave the
+    // volume, disagree with each other by up to 10 cm whatever the root does)
+    let rootless: Vec<usize> = (0..take.frames() / 2).filter(|&f| !take.tracks[0].valid[f]).collect();
+    assert!(rootless.len() >= 50, "the file still opens without a pelvis: {} frames", rootless.len());
+    let (mut worst, mut sq, mut count): (f64, f64, usize) = (0.0, 0.0, 0);
+    for &f in &rootless {
+        let pose = skel.pose(&skel.motion[f]);
+        for (t, src) in skel.track_sources.iter().enumerate().filter(|(t, _)| take.tracks[*t].valid[f]) {
+            let d = skel.track_point(&pose, *src).distance(take.tracks[t].positions[f]);
+            worst = worst.max(d);
+            sq += d * d;
+            count += 1;
+        }
+    }
+    let rms = (sq / count.max(1) as f64).sqrt();
+    eprintln!("without a pelvis: {} frames, FK to the found points RMS {rms:.1} mm, max {worst:.1} mm", rootless.len());
+    // the root left where the pelvis was first seen put FK half a metre off the shank markers
+    assert!(rms < 10.0 && worst < 60.0, "FK is RMS {rms:.1} mm, max {worst:.1} mm off the found points there");
+}
+
 #[test]
 fn blender_reads_a_solved_marker_take_with_our_joint_positions() {
     let Some(dir) = markersets("blender_reads_a_solved_marker_take") else { return };

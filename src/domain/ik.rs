@@ -53,7 +53,15 @@ fn refine(skel: &Skeleton, take: &Take, f: usize, row: &mut [f64], joints: &[usi
     let mut vars: Vec<usize> = Vec::new();
     for &j in joints {
         let joint = &skel.joints[j];
-        vars.extend((0..joint.channels.len()).filter(|&k| joint.channels[k].is_rotation()).map(|k| offs[j] + k));
+        // a root with no position of its own in this frame (its segment unsolved, or an
+        // unfilled edge gap) is placed by its subtree too, not left where it started
+        let placed = skel
+            .track_sources
+            .iter()
+            .position(|s| *s == TrackSource::Origin(j))
+            .is_some_and(|t| take.tracks[t].valid[f]);
+        let free = |k: usize| joint.channels[k].is_rotation() || (joint.parent.is_none() && !placed);
+        vars.extend((0..joint.channels.len()).filter(|&k| free(k)).map(|k| offs[j] + k));
     }
     let mut tracks: Vec<usize> = joints.iter().flat_map(|&j| subtree[j].iter().copied()).collect();
     tracks.sort_unstable();
@@ -341,6 +349,13 @@ pub fn sync_skeleton(take: &mut Take) -> Result<Option<IkReport>, String> {
         // joint further down reveals (a hinge knee below a femur) needs the
         // joints solved together: a few Gauss–Newton sweeps over the solved
         // joints, each on the error of all targets in its subtree
+        // a root without a sample of its own here is placed by the refinement
+        for (j, joint) in skel.joints.iter().enumerate().filter(|(_, jt)| jt.parent.is_none()) {
+            let placed = tracks.get(&TrackSource::Origin(j)).is_some_and(|&t| take.tracks[t].valid[f]);
+            if !placed && joint.channels.iter().any(|c| !c.is_rotation()) && !solved_joints.contains(&j) {
+                solved_joints.insert(0, j);
+            }
+        }
         refine(skel, take, f, &mut row, &solved_joints, &subtree_tracks);
         motion[f] = row;
         solved_prev = Some(f);

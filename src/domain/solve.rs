@@ -575,17 +575,29 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
             tracks.push(tr);
         }
     }
-    // initial motion: the root at its centre, every rotation zero; the IK solves them all
+    // initial motion: the root at its centre, every rotation zero; the IK solves them all.
+    // Where the root's segment is not solved, the root starts interpolated between the
+    // frames either side, and the IK moves it onto the joints and markers that are found.
     let root_point = &t.hierarchy[0].point;
-    let mut last = DVec3::ZERO;
+    let found: Vec<usize> = (0..n).filter(|&f| at(root_point, f).is_some()).collect();
+    let root_at = |f: usize| -> DVec3 {
+        let cm = |g: usize| to_y_up(at(root_point, g).expect("found"), up) / 10.0;
+        match found.binary_search(&f) {
+            Ok(_) => cm(f),
+            Err(0) => found.first().map_or(DVec3::ZERO, |&g| cm(g)),
+            Err(i) if i == found.len() => cm(found[i - 1]),
+            Err(i) => {
+                let (a, b) = (found[i - 1], found[i]);
+                cm(a).lerp(cm(b), (f - a) as f64 / (b - a) as f64)
+            }
+        }
+    };
     let channels: usize = joints.iter().map(|j| j.channels.len()).sum();
     let motion: Vec<Vec<f64>> = (0..n)
         .map(|f| {
-            if let Some(p) = at(root_point, f) {
-                last = to_y_up(p, up) / 10.0;
-            }
+            let r = root_at(f);
             let mut row = vec![0.0; channels];
-            row[..3].copy_from_slice(&[last.x, last.y, last.z]);
+            row[..3].copy_from_slice(&[r.x, r.y, r.z]);
             row
         })
         .collect();
