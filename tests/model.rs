@@ -106,6 +106,40 @@ fn tiny_training_learns_and_its_weights_fill_gaps() {
     }
 }
 
+/// `--also-hold-out` leaves a person out of training besides the subjects
+/// split's own held-out people, and says so in the manifest; a person with
+/// no takes is an error, not a silent no-op.
+#[test]
+fn another_person_can_be_held_out_of_training() {
+    let d = tempfile::tempdir().unwrap();
+    for person in ["cmu/01", "cmu/02", "hdm05/bd"] {
+        let dir = d.path().join(person);
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::copy(gapless::samples::dir().join("02.asf"), dir.join("02.asf")).unwrap();
+        for i in 1..=5 {
+            std::fs::copy(gapless::samples::cmu_amc(), dir.join(format!("02_0{i}.amc"))).unwrap();
+        }
+    }
+    let out = d.path().join("model");
+    let args = ["--tiny", "--steps", "5", "--batch", "4", "--split", "subjects", "--also-hold-out", "cmu/01"];
+    let o = train_cli(d.path(), &out, &args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    let trained: Vec<&str> = manifest["train_takes"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
+    assert_eq!(trained.len(), 4, "{trained:?}");
+    assert!(trained.iter().all(|t| t.starts_with("hdm05/bd")), "{trained:?}");
+    assert_eq!(manifest["also_held_out"], serde_json::json!(["cmu/01"]));
+    let o = train_cli(
+        d.path(),
+        &d.path().join("m2"),
+        &["--tiny", "--steps", "5", "--split", "subjects", "--also-hold-out", "cmu/99"],
+    );
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no takes of cmu/99"));
+    assert!(!d.path().join("m2").join("rgn_tpr.safetensors").exists());
+}
+
 #[test]
 fn a_take_the_weights_do_not_fit_says_so() {
     let data = bundled_data();

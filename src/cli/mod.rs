@@ -167,6 +167,9 @@ enum Command {
         /// With --prior-input: give each corrupted take another body (bone lengths) and speed
         #[arg(long, requires = "prior_input")]
         augment_people: bool,
+        /// Leave these people (subject folders, comma-separated: cmu/01) out of training too
+        #[arg(long, value_delimiter = ',')]
+        also_hold_out: Vec<String>,
     },
     /// Score fills on simulated gaps: RMSE, MPJPE, max error, bone-length deviation, time
     Eval {
@@ -342,6 +345,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
             split,
             prior_input,
             augment_people,
+            also_hold_out,
         }) => {
             let opts = crate::model::train::TrainOptions {
                 data: data.clone(),
@@ -366,6 +370,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
                 split,
                 prior_input,
                 augment_people,
+                also_hold_out,
             };
             let m = crate::model::train::train(&opts).map_err(|e| file_err(&data, e))?;
             say!(

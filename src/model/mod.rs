@@ -116,15 +116,14 @@ impl FillSettings {
     /// was at least as good as either; the variant adds bone projection,
     /// averages its estimate with that of the mirrored take (kept once its
     /// 20,000-step network made it 2.7 % better over the ten protocol levels,
-    /// past the rule's 2 %). The take's seeded-PCA fill is not averaged in:
-    /// its weight, chosen again once seeded PCA had its partner guard, is 0
-    /// (docs/fill_settings_pca2.md; it was 0.25 before, docs/fill_settings_pca.md).
+    /// past the rule's 2 %) and with the take's seeded-PCA fill at weight
+    /// 0.25, chosen on people held out of training (docs/lopo_settings_notes.md).
     pub fn chosen(variant: rgn_tpr::Variant) -> FillSettings {
         FillSettings {
             short_gap: 16,
             mirror_average: variant == rgn_tpr::Variant::Plus,
             project_bones: variant == rgn_tpr::Variant::Plus,
-            pca_weight: 0.0,
+            pca_weight: if variant == rgn_tpr::Variant::Plus { 0.25 } else { 0.0 },
         }
     }
 }

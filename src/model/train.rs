@@ -43,6 +43,10 @@ pub struct TrainOptions {
     pub prior_input: bool,
     /// Give each corrupted take another body and speed first (change 7 only).
     pub augment_people: bool,
+    /// People (subject folders, `cmu/01`) left out of training besides the
+    /// split's own held-out people, to choose settings on a person the
+    /// network never saw (docs/lopo_settings_notes.md).
+    pub also_hold_out: Vec<String>,
 }
 
 /// What was trained on, and how it went.
@@ -57,6 +61,9 @@ pub struct Manifest {
     /// Takes of the training people not trained on (subjects split).
     #[serde(default)]
     pub validation_takes: Vec<String>,
+    /// People left out of training besides the split's held-out ones.
+    #[serde(default)]
+    pub also_held_out: Vec<String>,
     pub steps: usize,
     pub batch: usize,
     pub seed: u64,
@@ -308,6 +315,12 @@ fn train_into(opts: &TrainOptions) -> Result<Manifest, String> {
         return Err(format!("{}: no CMU/HDM05 .amc takes found", opts.data.display()));
     }
     let Split { train: mut train_p, held_out: mut held_p, validation } = split(&opts.data, &all, opts.split);
+    for person in &opts.also_hold_out {
+        if !all.iter().any(|t| subject_of(&opts.data, t) == *person) {
+            return Err(format!("{}: no takes of {person} to hold out", opts.data.display()));
+        }
+    }
+    train_p.retain(|t| !opts.also_hold_out.contains(&subject_of(&opts.data, t)));
     if let Some(n) = opts.limit_takes {
         train_p.truncate(n);
         held_p.truncate(n.div_ceil(4));
@@ -518,6 +531,7 @@ fn train_into(opts: &TrainOptions) -> Result<Manifest, String> {
         train_takes: train_p.iter().map(|p| rel(&opts.data, p)).collect(),
         held_out_takes: held_p.iter().map(|p| rel(&opts.data, p)).collect(),
         validation_takes: validation.iter().map(|p| rel(&opts.data, p)).collect(),
+        also_held_out: opts.also_hold_out.clone(),
         steps: step,
         batch: opts.batch,
         seed: opts.seed,
