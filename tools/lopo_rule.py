@@ -1,28 +1,60 @@
-"""The rule of docs/lopo_settings_notes.md, applied to its two reports: the plus network's
-PCA weight and mirror averaging, from the interior-gap RMSE tables of docs/lopo_settings_cmu01.md
-and docs/lopo_settings_hdm05bd.md. Run from the repository root: python3 tools/lopo_rule.py"""
+"""The rules of docs/lopo_settings_notes.md and docs/lopo_auto_notes.md, applied to their reports
+(the interior-gap RMSE tables of docs/lopo_settings_*.md and docs/lopo_auto_*.md, each scored on a
+person its network never saw). Run from the repository root:
+    python3 tools/lopo_rule.py         # the plus network's PCA weight and mirror averaging
+    python3 tools/lopo_rule.py auto    # auto's margin
+"""
+import sys
+
+NETWORKS = {'cmu01': 'assets/lopo/without_cmu01', 'hdm05bd': 'assets/lopo/without_hdm05bd'}
+LONG = ['continuous:500', 'continuous:1000', 'continuous:1500', 'continuous:2000', 'occlusion:10', 'occlusion:20']
+
+
 def table(path):
-    s=open(path).read().split('### RMSE (cm, 3-D error')[1].split('###')[0]
-    lines=[l for l in s.splitlines() if l.startswith('|')]
-    head=[h.strip() for h in lines[0].split('|')[1:-1]]
-    rows={}
+    s = open(path).read().split('### RMSE (cm, 3-D error')[1].split('###')[0]
+    lines = [l for l in s.splitlines() if l.startswith('|')]
+    head = [h.strip() for h in lines[0].split('|')[1:-1]]
+    rows = {}
     for l in lines[2:]:
-        c=[x.strip(' *') for x in l.split('|')[1:-1]]
-        rows[c[0]]={head[i]:float(c[i]) for i in range(1,len(c))}
+        c = [x.strip(' *') for x in l.split('|')[1:-1]]
+        rows[c[0]] = {head[i]: float(c[i]) for i in range(1, len(c))}
     return rows
-docs={'A':('docs/lopo_settings_cmu01.md','assets/lopo/without_cmu01'),'B':('docs/lopo_settings_hdm05bd.md','assets/lopo/without_hdm05bd')}
-long=['continuous:500','continuous:1000','continuous:1500','continuous:2000','occlusion:10','occlusion:20']
-def mean_ratio(mirror,w,levels):
-    vals=[]
-    for k,(p,d) in docs.items():
-        t=table(p)
-        col=f'rgn-tpr@{d}:{mirror}+bones+pca={w}'
+
+
+def mean_ratio(report, column, levels):
+    """Mean over both people and `levels` of the column's RMSE over seeded PCA's."""
+    vals = []
+    for person, net in NETWORKS.items():
+        t = table(f'docs/{report}_{person}.md')
         for lv in levels:
-            vals.append(t[lv][col]/t[lv]['pca-seeded'])
-    return sum(vals)/len(vals)
-alll=list(table(docs['A'][0]).keys())
-for w in ['0','0.25','0.5']:
-    print('mirror w',w,'six-level mean ratio',round(mean_ratio('mirror',w,long),4),' nomirror',round(mean_ratio('nomirror',w,long),4))
-best=min(['0','0.25','0.5'],key=lambda w:mean_ratio('mirror',w,long))
-m=mean_ratio('mirror',best,alll); n=mean_ratio('nomirror',best,alll)
-print('w*',best,'ten-level mirror',round(m,4),'nomirror',round(n,4),'mirror kept' if m<=0.98*n else 'mirror off')
+            vals.append(t[lv][column(net)] / t[lv]['pca-seeded'])
+    return sum(vals) / len(vals)
+
+
+def settings():
+    ten = list(table('docs/lopo_settings_cmu01.md').keys())
+    col = lambda mirror, w: (lambda net: f'rgn-tpr@{net}:{mirror}+bones+pca={w}')
+    for w in ['0', '0.25', '0.5']:
+        print(f'weight {w}: six-level mean ratio {mean_ratio("lopo_settings", col("mirror", w), LONG):.4f} '
+              f'(without mirror {mean_ratio("lopo_settings", col("nomirror", w), LONG):.4f})')
+    best = min(['0', '0.25', '0.5'], key=lambda w: mean_ratio('lopo_settings', col('mirror', w), LONG))
+    m = mean_ratio('lopo_settings', col('mirror', best), ten)
+    n = mean_ratio('lopo_settings', col('nomirror', best), ten)
+    print(f'weight {best}; ten-level mean {m:.4f} with mirror, {n:.4f} without: '
+          + ('mirror kept' if m <= 0.98 * n else 'mirror off'))
+
+
+def auto():
+    margins = ['0', '0.1', '0.25']
+    col = lambda mg: (lambda net: f'auto:learned={net}:margin={mg}')
+    scores = {mg: mean_ratio('lopo_auto', col(mg), LONG) for mg in margins}
+    for mg in margins:
+        print(f'margin {mg}: six-level mean ratio {scores[mg]:.4f}')
+    best = min(margins, key=lambda mg: scores[mg])
+    # within 1 % of the best, the larger margin wins
+    chosen = max((mg for mg in margins if scores[mg] <= 1.01 * scores[best]), key=float)
+    print(f'margin {chosen}')
+
+
+if __name__ == '__main__':
+    auto() if sys.argv[1:] == ['auto'] else settings()
