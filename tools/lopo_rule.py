@@ -46,7 +46,7 @@ def settings():
 
 def auto():
     margins = ['0', '0.1', '0.25']
-    col = lambda mg: (lambda net: f'auto:learned={net}:margin={mg}')
+    col = lambda mg: (lambda net: f'auto:learned={net}+margin={mg}')
     scores = {mg: mean_ratio('lopo_auto', col(mg), LONG) for mg in margins}
     for mg in margins:
         print(f'margin {mg}: six-level mean ratio {scores[mg]:.4f}')

@@ -224,7 +224,9 @@ pub static METHODS: &[MethodInfo] = &[
                         candidates.push((name.clone(), Box::new(NeedsBones(m)) as Box<dyn FillMethod>))
                     }
                     Ok(m) => candidates.push((name.clone(), m)),
-                    // corrupt or missing weights: auto goes on without them, and says so
+                    // weights asked for by name must load; the shipped ones, if corrupt or
+                    // missing, leave auto to go on without them, saying so
+                    Err(e) if spec.info.learned && dir.is_some() => return Err(format!("learned=…: {e}")),
                     Err(e) => skipped.push(format!("auto: {name} is not a candidate: {e}")),
                 }
             }
@@ -534,6 +536,10 @@ mod tests {
         assert!(e.contains("unknown method 'nope'") && e.contains("pca-seeded"), "{e}");
         let e = by_name("rgn-tpr@").err().unwrap().to_string();
         assert!(e.contains("model folder"), "{e}");
+        // a learned candidate asked for by folder must load (here the ':' is not an option separator)
+        let e = by_name("auto:learned=assets/lso/rgn_tpr_plus:margin=0").err().unwrap().to_string();
+        assert!(e.contains("learned=") && e.contains("rgn_tpr_plus:margin=0"), "{e}");
+        assert!(by_name("auto:learned=assets/lso/rgn_tpr_plus+margin=0").is_ok());
     }
 
     /// How a method is added: its own code (here, a fill that holds the
