@@ -97,7 +97,7 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
     OptionDoc {
         syntax: "margin=M",
         what: "share by which a candidate must beat the default (the first that fits) on the probes (default 0.25, \
-               chosen on the validation takes)",
+               chosen on people the learned candidate never saw)",
     },
     OptionDoc { syntax: "nolearned", what: "leave the learned fill out of the candidates" },
     OptionDoc { syntax: "learned=DIR", what: "the learned candidate from model folder DIR instead of rgn-tpr-plus" },
