@@ -455,18 +455,11 @@ pub fn solve(take: &Take, opts: &SolveOptions) -> Result<Solved, SolveError> {
     solve_onto(take, opts).map_err(SolveError)
 }
 
-/// A marker take that cannot be solved: no template fits, or the static
-/// trial or a segment lacks what the solve needs (the message says which).
-#[derive(Debug, Clone, PartialEq)]
-pub struct SolveError(pub String);
-
-impl std::fmt::Display for SolveError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}", self.0)
-    }
-}
-
-impl std::error::Error for SolveError {}
+message_error!(
+    /// A marker take that cannot be solved: no template fits, or the static
+    /// trial or a segment lacks what the solve needs (the message says which).
+    SolveError
+);
 
 impl From<TemplateError> for SolveError {
     fn from(e: TemplateError) -> Self {

@@ -313,15 +313,8 @@ impl Take {
     }
 }
 
-/// A take or skeleton that breaks an invariant every reader must leave true
-/// (the message names the track, joint or frame).
-#[derive(Debug, Clone, PartialEq)]
-pub struct InvalidTake(pub String);
-
-impl std::fmt::Display for InvalidTake {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}", self.0)
-    }
-}
-
-impl std::error::Error for InvalidTake {}
+message_error!(
+    /// A take or skeleton that breaks an invariant every reader must leave true
+    /// (the message names the track, joint or frame).
+    InvalidTake
+);
