@@ -141,12 +141,12 @@ pub fn score(
         let Some(e) = c.expected_error_cm else { continue };
         let g = c.gap;
         let (t, tt) = (&filled.tracks[g.track], &truth.tracks[g.track]);
-        let sq: Vec<f64> = (g.start..g.end())
-            .filter(|&f| tt.valid[f] && !corrupted.tracks[g.track].valid[f])
-            .map(|f| t.positions[f].distance_squared(tt.positions[f]))
-            .collect();
-        if !sq.is_empty() {
-            s.expected.push((e, (sq.iter().sum::<f64>() / sq.len() as f64).sqrt() / 10.0));
+        let mut actual = Errors::default();
+        for f in (g.start..g.end()).filter(|&f| tt.valid[f] && !corrupted.tracks[g.track].valid[f]) {
+            actual.push(t.positions[f].distance(tt.positions[f]));
+        }
+        if actual.count > 0 {
+            s.expected.push((e, actual.rmse_cm()));
         }
     }
     s.seconds = seconds;

@@ -12,8 +12,9 @@
 //! differences along each run (a smooth fill takes about a byte a
 //! coordinate). Loading
 //! checks every index against the take and says what is wrong, never panics.
-//! Saving encodes on the caller's thread and writes atomically on a
-//! background thread ([`save_in_background`]).
+//! Saving takes a [`Snapshot`] on the caller's thread (shared, not copied),
+//! then encodes and writes it atomically on a background thread
+//! ([`save_in_background`]).
 
 use super::document::{Document, Edit, Simulated, Source, content_hash};
 use crate::domain::{Gap, Take};
@@ -289,8 +290,6 @@ impl In<'_> {
         }
         Ok(q.iter().map(|v| DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64) / QUANTUM).collect())
     }
-    /// (label, method, changes as (track, start, after), preview fills removed)
-    #[allow(clippy::type_complexity)]
     fn edit(&mut self, frames: usize, tracks: usize) -> Result<Recorded, String> {
         let label = self.str()?;
         let method = Some(self.str()?).filter(|m| !m.is_empty());

@@ -409,12 +409,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
                 Some(p) => Some(std::fs::read_to_string(&p).map_err(|e| file_err(&p, e))?),
                 None => None,
             };
-            let notes = notes.map(|n| (n, files));
             if bench {
-                let (notes, files) = match notes {
-                    Some((n, f)) => (Some(n), f),
-                    None => (None, out.as_ref().map_or(String::new(), |p| format!(" --out {}", p.display()))),
-                };
                 return bench_eval_cmd(&dir, &methods, out.as_deref(), notes, &files);
             }
             let split = match (held_out, training, validation) {
@@ -422,10 +417,6 @@ fn run(cli: Cli) -> Result<(), CliError> {
                 (_, true, _) => Split::Training(kind),
                 (_, _, true) => Split::Validation,
                 _ => Split::All,
-            };
-            let (notes, files) = match notes {
-                Some((n, f)) => (Some(n), f),
-                None => (None, out.as_ref().map_or(String::new(), |p| format!(" --out {}", p.display()))),
             };
             eval_cmd(&dir, &protocol, &methods, seed, split, max_frames, out.as_deref(), limit, notes, &files)
         }

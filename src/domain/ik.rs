@@ -44,23 +44,24 @@ impl std::fmt::Display for IkReport {
     }
 }
 
-/// Points a joint's rotation moves directly: (track, offset in the joint's
-/// frame, mm), following children that cannot rotate.
 /// Levenberg–Marquardt over the rotation channels of the solved joints
-/// together, on every valid target of their subtrees.
-fn refine(skel: &Skeleton, take: &Take, f: usize, row: &mut [f64], joints: &[usize], subtree: &[Vec<usize>]) {
-    let offs = skel.channel_offsets();
+/// together, and the translation channels of the `unplaced` roots, on every
+/// valid target of their subtrees.
+#[allow(clippy::too_many_arguments)]
+fn refine(
+    skel: &Skeleton,
+    offs: &[usize],
+    take: &Take,
+    f: usize,
+    row: &mut [f64],
+    joints: &[usize],
+    unplaced: &[usize],
+    subtree: &[Vec<usize>],
+) {
     let mut vars: Vec<usize> = Vec::new();
     for &j in joints {
         let joint = &skel.joints[j];
-        // a root with no position of its own in this frame (its segment unsolved, or an
-        // unfilled edge gap) is placed by its subtree too, not left where it started
-        let placed = skel
-            .track_sources
-            .iter()
-            .position(|s| *s == TrackSource::Origin(j))
-            .is_some_and(|t| take.tracks[t].valid[f]);
-        let free = |k: usize| joint.channels[k].is_rotation() || (joint.parent.is_none() && !placed);
+        let free = |k: usize| joint.channels[k].is_rotation() || unplaced.contains(&j);
         vars.extend((0..joint.channels.len()).filter(|&k| free(k)).map(|k| offs[j] + k));
     }
     let mut tracks: Vec<usize> = joints.iter().flat_map(|&j| subtree[j].iter().copied()).collect();
@@ -140,6 +141,8 @@ fn refine(skel: &Skeleton, take: &Take, f: usize, row: &mut [f64], joints: &[usi
     }
 }
 
+/// Points a joint's rotation moves directly: (track, offset in the joint's
+/// frame, mm), following children that cannot rotate.
 fn direct_points(
     skel: &Skeleton,
     offs: &[usize],
@@ -345,18 +348,22 @@ pub fn sync_skeleton(take: &mut Take) -> Result<Option<IkReport>, String> {
             g.push((gp * skel.local_rotation(j, &vals)).normalize());
             p.push(pj);
         }
+        // a root with no position of its own in this frame (its segment unsolved, or an
+        // unfilled edge gap) is placed by its subtree, not left where it started
+        let unplaced: Vec<usize> = (0..skel.joints.len())
+            .filter(|&j| skel.joints[j].parent.is_none() && skel.joints[j].channels.iter().any(|c| !c.is_rotation()))
+            .filter(|&j| !tracks.get(&TrackSource::Origin(j)).is_some_and(|&t| take.tracks[t].valid[f]))
+            .collect();
+        for &j in &unplaced {
+            if !solved_joints.contains(&j) {
+                solved_joints.insert(0, j);
+            }
+        }
         // the first pass fixes each joint by its own points; twist that only a
         // joint further down reveals (a hinge knee below a femur) needs the
         // joints solved together: a few Gauss–Newton sweeps over the solved
         // joints, each on the error of all targets in its subtree
-        // a root without a sample of its own here is placed by the refinement
-        for (j, joint) in skel.joints.iter().enumerate().filter(|(_, jt)| jt.parent.is_none()) {
-            let placed = tracks.get(&TrackSource::Origin(j)).is_some_and(|&t| take.tracks[t].valid[f]);
-            if !placed && joint.channels.iter().any(|c| !c.is_rotation()) && !solved_joints.contains(&j) {
-                solved_joints.insert(0, j);
-            }
-        }
-        refine(skel, take, f, &mut row, &solved_joints, &subtree_tracks);
+        refine(skel, &offs, take, f, &mut row, &solved_joints, &unplaced, &subtree_tracks);
         motion[f] = row;
         solved_prev = Some(f);
     }

@@ -681,15 +681,11 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
         .map(|&ti| {
             let name = &out.tracks[ti].name;
             let mut r = Residual::default();
-            if let Some((seg, sf)) =
-                t.segments.iter().filter(|s| s.markers.contains(name)).find_map(|s| Some((s, fits.get(&s.name)?)))
-            {
-                let _ = seg;
-                if let Some(l) = sf.local.get(name) {
-                    for f in 0..calib_take.frames().min(sf.poses.len()) {
-                        if let (Some((q, tr)), Some(w)) = (sf.poses[f], calm.at(name, f)) {
-                            r.push((q * *l + tr).distance(w));
-                        }
+            let fit = t.segments.iter().filter(|s| s.markers.contains(name)).find_map(|s| fits.get(&s.name));
+            if let Some((sf, l)) = fit.and_then(|sf| Some((sf, sf.local.get(name)?))) {
+                for f in 0..calib_take.frames().min(sf.poses.len()) {
+                    if let (Some((q, tr)), Some(w)) = (sf.poses[f], calm.at(name, f)) {
+                        r.push((q * *l + tr).distance(w));
                     }
                 }
             }

@@ -362,8 +362,8 @@ impl Pca {
         let excluded: Vec<usize> = (0..n).filter(|&f| !in_train[f]).collect();
         let (mut sum, mut sq) = (vec![0.0; d], vec![vec![0.0; d]; d]);
         let (frames, sign) = if excluded.len() < train.len() {
+            let sums = data.sums();
             for a in 0..d {
-                let sums = data.sums();
                 sum[a] = sums.sum[col(a)];
                 for b in a..d {
                     sq[a][b] = sums.get(col(a), col(b));
@@ -594,9 +594,8 @@ impl FillMethod for Pca {
             let positions = match model {
                 Some(m) if g.len > short => {
                     let fill = self.gap_fill(take, &data, m, g);
-                    let checked =
-                        if self.partner_guard { plausible_or_fallback(take, g, partners[gi], fill) } else { Ok(fill) };
-                    match checked {
+                    // without the guard no partner is looked for, and every fill stands
+                    match plausible_or_fallback(take, g, partners[gi], fill) {
                         Ok(fill) => fill,
                         Err(fallback) => {
                             implausible.0 += 1;

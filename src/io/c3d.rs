@@ -380,8 +380,7 @@ pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
     let mut filled_json = String::new();
     for k in 1.. {
         let key = if k == 1 { "GAPLESS:FILLED".to_string() } else { format!("GAPLESS:FILLED{k}") };
-        let Some(Param::Chars { dims, bytes }) = get(&key) else { break };
-        let _ = dims;
+        let Some(Param::Chars { bytes, .. }) = get(&key) else { break };
         filled_json.push_str(String::from_utf8_lossy(bytes).trim_end_matches(['\0', ' ']));
     }
     let filled: Vec<crate::domain::FillRecord> = if filled_json.is_empty() {

@@ -226,7 +226,9 @@ pub static METHODS: &[MethodInfo] = &[
                     Ok(m) => candidates.push((name.clone(), m)),
                     // weights asked for by name must load; the shipped ones, if corrupt or
                     // missing, leave auto to go on without them, saying so
-                    Err(e) if spec.info.learned && dir.is_some() => return Err(format!("learned=…: {e}")),
+                    Err(e) if spec.info.learned && dir.is_some() => {
+                        return Err(format!("learned={}: {e}", dir.as_deref().unwrap_or_default()));
+                    }
                     Err(e) => skipped.push(format!("auto: {name} is not a candidate: {e}")),
                 }
             }
