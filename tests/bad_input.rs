@@ -167,3 +167,28 @@ fn broken_asf_skeletons_give_clear_errors() {
     check(format!("{}length 0{}", &asf[..j], &asf[k..]), "zero length");
     check(asf.replace(":root", ":rooot"), "no :root section");
 }
+
+/// Fill records beside a file that do not fit the take (a start past any
+/// length, which once overflowed) are ignored with a warning; the take opens.
+#[test]
+fn fill_records_that_do_not_fit_the_take_are_ignored_with_a_warning() {
+    let d = tempfile::tempdir().unwrap();
+    let bvh = write(d.path(), "walk.bvh", GOOD_BVH.as_bytes());
+    let side = gapless::io::sidecar_path(&bvh);
+    let huge = usize::MAX;
+    std::fs::write(
+        &side,
+        format!(r#"[{{"track":"Leg","start":{huge},"len":5,"method":"linear","expected_error_cm":null}}]"#),
+    )
+    .unwrap();
+    let take = gapless::io::read_take(&bvh, &Default::default()).unwrap();
+    assert!(take.provenance.filled.is_empty());
+    assert!(take.provenance.notes.iter().any(|n| n.contains("does not fit this take")), "{:?}", take.provenance.notes);
+    let o = common::gapless().arg("info").arg(&bvh).output().unwrap();
+    assert!(o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("does not fit this take"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}

@@ -456,7 +456,7 @@ fn read_take(path: &Path, read: &ReadArgs) -> Result<Take, CliError> {
 /// Reader notes that are about a damaged or inconsistent file (the rest,
 /// such as dropped analog channels, `info` lists).
 fn is_warning(note: &str) -> bool {
-    ["holds", "disagree", "says", "no label", "absent", "not a length unit", "does not hold"]
+    ["holds", "disagree", "says", "no label", "absent", "not a length unit", "does not hold", "damaged", "does not fit"]
         .iter()
         .any(|k| note.contains(k))
 }

@@ -149,7 +149,7 @@ impl Take {
         let mut m: Vec<Vec<bool>> = self.tracks.iter().map(|t| vec![false; t.valid.len()]).collect();
         for r in &self.provenance.filled {
             if let Some(i) = self.track_index(&r.track) {
-                let end = (r.start + r.len).min(m[i].len());
+                let end = r.start.saturating_add(r.len).min(m[i].len());
                 m[i][r.start.min(end)..end].iter_mut().for_each(|x| *x = true);
             }
         }

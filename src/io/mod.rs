@@ -87,8 +87,21 @@ pub fn read_take(path: &Path, opts: &ReadOptions) -> IoResult<Take> {
         Format::Trc => trc::read(path, &bytes)?,
     };
     let mut take = take;
-    if format != Format::C3d {
+    // the fill records: a C3D's own GAPLESS group, else the sidecar beside the file;
+    // either is checked against the take the same way
+    let records_from = if format == Format::C3d {
+        "its GAPLESS group".to_string()
+    } else {
         read_sidecar(path, &mut take);
+        sidecar_path(path).display().to_string()
+    };
+    let n = take.frames();
+    let fits = |r: &crate::domain::FillRecord| {
+        take.track_index(&r.track).is_some() && r.start.checked_add(r.len).is_some_and(|end| end <= n)
+    };
+    if !take.provenance.filled.iter().all(fits) {
+        take.provenance.filled.clear();
+        take.provenance.notes.push(format!("{records_from} does not fit this take: ignored"));
     }
     take.validate().map_err(|m| IoError::new(path, m.0))?;
     Ok(take)
@@ -101,21 +114,13 @@ pub fn sidecar_path(path: &Path) -> PathBuf {
     PathBuf::from(s)
 }
 
-/// Read the fill records beside a file; one that does not fit the take is
-/// ignored and said so.
+/// Read the fill records beside a file (a damaged one is ignored and said so);
+/// [`read_take`] checks they fit the take.
 fn read_sidecar(path: &Path, take: &mut Take) {
     let side = sidecar_path(path);
     let Ok(text) = std::fs::read_to_string(&side) else { return };
     match serde_json::from_str::<Vec<crate::domain::FillRecord>>(&text) {
-        Ok(recs) => {
-            let n = take.frames();
-            let fits = recs.iter().all(|r| take.track_index(&r.track).is_some() && r.start + r.len <= n);
-            if fits {
-                take.provenance.filled = recs;
-            } else {
-                take.provenance.notes.push(format!("{} does not fit this take: ignored", side.display()));
-            }
-        }
+        Ok(recs) => take.provenance.filled = recs,
         Err(e) => take.provenance.notes.push(format!("{} is damaged ({e}): ignored", side.display())),
     }
 }
