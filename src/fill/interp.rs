@@ -6,6 +6,12 @@ use super::{FillError, FillMethod, FillResult, GapFill, Progress};
 use crate::domain::{Gap, Take};
 use glam::DVec3;
 
+/// Linear interpolation where the gap has samples on both sides, else the
+/// nearest sample held: every fill's fallback.
+pub fn linear_or_hold(take: &Take, g: &Gap) -> Option<Vec<DVec3>> {
+    if g.is_interior(take.frames()) { Some(linear_gap(take, g)) } else { hold(take, g) }
+}
+
 /// Positions held at the nearest observed sample, for a gap at a track's end.
 pub fn hold(take: &Take, g: &Gap) -> Option<Vec<DVec3>> {
     let t = &take.tracks[g.track];
@@ -196,11 +202,7 @@ impl FillMethod for RootRelative {
 
     fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError> {
         let Some(root) = root_track(take) else { return Linear.fill(take, gaps, progress) };
-        let n = take.frames();
-        fill_gaps(gaps, progress, |g| {
-            root_relative_gap(take, g, root)
-                .or_else(|| if g.is_interior(n) { Some(linear_gap(take, g)) } else { hold(take, g) })
-        })
+        fill_gaps(gaps, progress, |g| root_relative_gap(take, g, root).or_else(|| linear_or_hold(take, g)))
     }
 }
 

@@ -7,7 +7,7 @@
 //! cannot be solved in a frame, the gap falls back to linear interpolation
 //! (held at a track's ends), and the result counts those samples.
 
-use super::interp::{hold, linear_gap};
+use super::interp::linear_or_hold;
 use super::{FillError, FillMethod, FillResult, GapFill, Progress};
 use crate::domain::solve::{SolveOptions, solve};
 use crate::domain::{Gap, Take, markers};
@@ -59,7 +59,7 @@ impl FillMethod for Kinematic {
                     p
                 }
                 None => {
-                    let p = if g.is_interior(n) { Some(linear_gap(take, g)) } else { hold(take, g) };
+                    let p = linear_or_hold(take, g);
                     let Some(p) = p else { continue };
                     fell_back = (fell_back.0 + 1, fell_back.1 + g.len);
                     p

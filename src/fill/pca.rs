@@ -81,7 +81,7 @@
 // index loops mirror the matrix algebra they implement
 #![allow(clippy::needless_range_loop)]
 
-use super::interp::{Linear, hold, linear_gap};
+use super::interp::{Linear, linear_or_hold};
 use super::{FillError, FillMethod, FillResult, GapFill, Progress};
 use crate::domain::linalg::symmetric_eigen;
 use crate::domain::{Gap, Take, mask_gaps};
@@ -549,8 +549,7 @@ fn plausible_or_fallback(
     if worst <= (6.0 * sd).max(150.0) {
         return Ok(fill);
     }
-    let alternative = if g.is_interior(take.frames()) { Some(linear_gap(take, g)) } else { hold(take, g) };
-    match alternative {
+    match linear_or_hold(take, g) {
         Some(alt) if deviation(&alt).1 < average => Err(alt),
         _ => Ok(fill),
     }
@@ -562,7 +561,6 @@ impl FillMethod for Pca {
     }
 
     fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError> {
-        let n = take.frames();
         let short = self.short_frames(take.frame_rate);
         let prefilled = linearly_prefilled(take)?;
         let data = centre(take, &prefilled);
@@ -605,7 +603,7 @@ impl FillMethod for Pca {
                     }
                 }
                 _ => {
-                    let p = if g.is_interior(n) { Some(linear_gap(take, g)) } else { hold(take, g) };
+                    let p = linear_or_hold(take, g);
                     let Some(p) = p else { continue };
                     if g.len > short {
                         fell_back.0 += 1;
@@ -727,7 +725,10 @@ mod tests {
         // drifting a metre off the body, as an extrapolating model can
         let off: Vec<DVec3> =
             right.iter().enumerate().map(|(k, p)| *p + DVec3::new(0.0, 0.0, 1000.0 * (k as f64 / 300.0))).collect();
-        assert_eq!(plausible_or_fallback(&take, &g, rigid_partner(&take, &g), off), Err(linear_gap(&take, &g)));
+        assert_eq!(
+            plausible_or_fallback(&take, &g, rigid_partner(&take, &g), off),
+            Err(crate::fill::interp::linear_gap(&take, &g))
+        );
     }
 
     #[test]
