@@ -327,3 +327,33 @@ fn the_readme_method_table_is_the_registry() {
     let end = readme.find("<!-- end of methods table -->").expect("end marker");
     assert_eq!(&readme[start..end], gapless::methods::markdown_table(), "run `gapless methods` and paste it in");
 }
+
+/// What `auto` filled, by which method and with what expected error, goes
+/// with the file: C3D's GAPLESS group, a TRC's sidecar; the reader gets it
+/// back, and filled samples get C3D residual 0 (computed, not measured).
+#[test]
+fn auto_fill_records_survive_the_file() {
+    let d = tempfile::tempdir().unwrap();
+    let input = gapless::samples::c3d();
+    let before = read_take(&input, &ReadOptions::default()).unwrap();
+    let gaps = gapless::fill::select_gaps(&before, &Default::default());
+    for ext in ["c3d", "trc"] {
+        let out = d.path().join(format!("filled.{ext}"));
+        let o =
+            common::gapless().arg("fill").arg(&input).arg("-o").arg(&out).args(["--method", "auto"]).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let t = read_take(&out, &ReadOptions::default()).unwrap();
+        let recs = &t.provenance.filled;
+        assert_eq!(recs.len(), gaps.len(), "{ext}: one record per filled gap");
+        for (r, g) in recs.iter().zip(&gaps) {
+            assert_eq!((r.track.as_str(), r.start, r.len), (before.tracks[g.track].name.as_str(), g.start, g.len));
+            assert_ne!(r.method, "auto", "{ext}: the method auto chose, not auto");
+        }
+        assert!(recs.iter().any(|r| r.expected_error_cm.is_some()), "{ext}: probed gaps carry their expected error");
+        if ext == "c3d" {
+            let g = &gaps[0];
+            let res = t.tracks[g.track].residual.as_ref().expect("C3D residuals");
+            assert!(res[g.start..g.end()].iter().all(|r| *r == 0.0), "filled samples have residual 0");
+        }
+    }
+}

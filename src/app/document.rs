@@ -414,21 +414,13 @@ impl Document {
         let mut out = take.provenance.filled.clone();
         for e in &self.undo {
             let Some(method) = &e.method else { continue };
-            for c in &e.changes {
-                let t = &take.tracks[c.track];
+            let in_place = e
+                .changes
+                .iter()
                 // a fill later marked missing again is not in the file
-                if !t.valid[c.start..c.start + c.after.len()].iter().all(|v| *v) {
-                    continue;
-                }
-                let choice = e.choices.iter().find(|ch| ch.gap.track == c.track && ch.gap.start == c.start);
-                out.push(crate::domain::FillRecord {
-                    track: t.name.clone(),
-                    start: c.start,
-                    len: c.after.len(),
-                    method: choice.map_or(method.clone(), |ch| ch.method.clone()),
-                    expected_error_cm: choice.and_then(|ch| ch.expected_error_cm),
-                });
-            }
+                .filter(|c| take.tracks[c.track].valid[c.start..c.start + c.after.len()].iter().all(|v| *v))
+                .map(|c| Gap { track: c.track, start: c.start, len: c.after.len() });
+            out.extend(crate::fill::records_of(take, in_place, method, &e.choices));
         }
         out
     }

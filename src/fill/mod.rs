@@ -127,16 +127,32 @@ pub fn select_gaps(take: &Take, opts: &FillOptions) -> Vec<Gap> {
 /// method (a choosing method's own choice per gap) and with what expected
 /// error: writers keep it with the file.
 pub fn record(take: &mut Take, result: &FillResult, method: &str) {
-    for f in &result.fills {
-        let choice = result.choices.iter().find(|c| c.gap == f.gap);
-        take.provenance.filled.push(crate::domain::FillRecord {
-            track: take.tracks[f.gap.track].name.clone(),
-            start: f.gap.start,
-            len: f.gap.len,
-            method: choice.map_or(method, |c| c.method.as_str()).to_string(),
-            expected_error_cm: choice.and_then(|c| c.expected_error_cm),
-        });
-    }
+    let records = records_of(take, result.fills.iter().map(|f| f.gap), method, &result.choices);
+    take.provenance.filled.extend(records);
+}
+
+/// The records of `gaps` filled by `method`: where a choosing method chose
+/// per gap (`choices`), its choice and expected error.
+pub fn records_of(
+    take: &Take,
+    gaps: impl IntoIterator<Item = Gap>,
+    method: &str,
+    choices: &[GapChoice],
+) -> Vec<crate::domain::FillRecord> {
+    let chosen: std::collections::HashMap<(usize, usize), &GapChoice> =
+        choices.iter().map(|c| ((c.gap.track, c.gap.start), c)).collect();
+    gaps.into_iter()
+        .map(|g| {
+            let choice = chosen.get(&(g.track, g.start));
+            crate::domain::FillRecord {
+                track: take.tracks[g.track].name.clone(),
+                start: g.start,
+                len: g.len,
+                method: choice.map_or(method, |c| c.method.as_str()).to_string(),
+                expected_error_cm: choice.and_then(|c| c.expected_error_cm),
+            }
+        })
+        .collect()
 }
 
 /// Write accepted fills into the take, marking the samples valid.
