@@ -167,3 +167,39 @@ fn amc_round_trip_gives_the_same_positions() {
         }
     }
 }
+
+/// The GAPLESS group keeps its JSON in 255-byte rows, 128 rows a parameter
+/// (FILLED, FILLED2, …; a record's offset to the next is a signed 16-bit
+/// number): many records must come back, and a space that falls at the end
+/// of a parameter (here inside a track name) too, not trimmed as padding.
+#[test]
+fn c3d_fill_records_survive_a_space_at_a_parameter_boundary() {
+    let mut take = read_take(&gapless::samples::c3d(), &ReadOptions::default()).unwrap();
+    let name: String = (0..125).map(|_| "a ").collect::<String>() + "b";
+    take.tracks[0].name = name.clone();
+    let record = |method: String| gapless::domain::FillRecord {
+        track: name.clone(),
+        start: 0,
+        len: 1,
+        method,
+        expected_error_cm: None,
+    };
+    // enough records to fill several parameters, the first one's method
+    // lengthened until the first parameter's last byte is a space
+    let boundary = 128 * 255 - 1;
+    let mut pad = 0;
+    loop {
+        let mut recs = vec![record(format!("linear{}", "x".repeat(pad)))];
+        recs.extend((0..300).map(|_| record("linear".into())));
+        if serde_json::to_string(&recs).unwrap().as_bytes()[boundary] == b' ' {
+            take.provenance.filled = recs;
+            break;
+        }
+        pad += 1;
+    }
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("records.c3d");
+    write_take(&out, &take).unwrap();
+    let back = read_take(&out, &ReadOptions::default()).unwrap();
+    assert_eq!(back.provenance.filled, take.provenance.filled, "{:?}", back.provenance.notes);
+}

@@ -377,12 +377,16 @@ pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
         .filter(|(_, v)| v.is_finite())
         .collect();
     // what Gapless filled, when it wrote the file: GAPLESS:FILLED, FILLED2, … hold JSON in 255-byte rows
-    let mut filled_json = String::new();
+    // (only the last row is padded: the rows are joined as bytes, then the padding trimmed once,
+    // so a space or a multi-byte character at a row's end survives)
+    let mut filled_bytes: Vec<u8> = Vec::new();
     for k in 1.. {
         let key = if k == 1 { "GAPLESS:FILLED".to_string() } else { format!("GAPLESS:FILLED{k}") };
         let Some(Param::Chars { bytes, .. }) = get(&key) else { break };
-        filled_json.push_str(String::from_utf8_lossy(bytes).trim_end_matches(['\0', ' ']));
+        filled_bytes.extend_from_slice(bytes);
     }
+    let filled_json = String::from_utf8_lossy(&filled_bytes);
+    let filled_json = filled_json.trim_end_matches(['\0', ' ']);
     let filled: Vec<crate::domain::FillRecord> = if filled_json.is_empty() {
         vec![]
     } else {
@@ -466,10 +470,10 @@ impl ParamWriter {
     }
 
     /// A character parameter of 255-byte rows, kept as they are (not trimmed or filtered).
-    fn param_raw_strings(&mut self, group: u8, name: &str, rows: &[String]) {
+    fn param_raw_strings(&mut self, group: u8, name: &str, rows: &[&[u8]]) {
         let mut body = vec![(-1i8) as u8, 2, 255, rows.len() as u8];
         for r in rows {
-            let mut b = r.as_bytes().to_vec();
+            let mut b = r.to_vec();
             b.resize(255, b' ');
             body.extend_from_slice(&b);
         }
@@ -561,10 +565,11 @@ pub fn write(take: &Take, warnings: &mut Vec<String>) -> Vec<u8> {
         if !take.provenance.filled.is_empty() {
             // which samples a fill made, by which method, with what expected error (JSON in 255-byte rows)
             let json = serde_json::to_string(&take.provenance.filled).unwrap_or_default();
-            let rows: Vec<String> =
-                json.as_bytes().chunks(255).map(|c| String::from_utf8_lossy(c).into_owned()).collect();
+            let rows: Vec<&[u8]> = json.as_bytes().chunks(255).collect();
             p.group(4, "GAPLESS", "Samples Gapless filled: track, frames, method, expected error");
-            for (k, chunk) in rows.chunks(255).enumerate() {
+            // a parameter record's "next" offset is a signed 16-bit number (ezc3d reads it so
+            // too): 128 rows of 255 bytes keep one under 32,767
+            for (k, chunk) in rows.chunks(128).enumerate() {
                 let name = if k == 0 { "FILLED".to_string() } else { format!("FILLED{}", k + 1) };
                 p.param_raw_strings(4, &name, chunk);
             }
