@@ -352,6 +352,48 @@ fn a_session_stores_edits_not_the_take_and_says_when_the_source_changed() {
     assert!(h4.state().error.is_some());
 }
 
+/// What an export records per gap (the method `auto` chose, its expected
+/// error) survives a saved session: the accepted fills' choices are in it.
+#[test]
+fn a_session_keeps_what_auto_chose_for_each_accepted_gap() {
+    let d = tempfile::tempdir().unwrap();
+    let src = d.path().join("02_01.amc");
+    std::fs::copy(gapless::samples::cmu_amc(), &src).unwrap();
+    std::fs::copy(gapless::samples::dir().join("02.asf"), d.path().join("02.asf")).unwrap();
+    let mut h = open(&src);
+    h.run_steps(1);
+    assert!(run(&mut h, Command::SimulateGaps { protocol: "occlusion:10".into(), seed: 3 }));
+    h.state_mut().fill_panel.method = "auto:nolearned".into();
+    assert!(run(&mut h, Command::RunFill), "{:?}", h.state().error);
+    wait_for_fill(&mut h);
+    assert!(run(&mut h, Command::Accept { all: true }));
+    let records = h.state().doc.fill_records();
+    assert!(!records.is_empty());
+    assert!(
+        records.iter().all(|r| r.method != "auto" && r.method != "auto:nolearned"),
+        "each record names the method auto chose: {:?}",
+        records.iter().map(|r| &r.method).collect::<Vec<_>>()
+    );
+    assert!(records.iter().any(|r| r.expected_error_cm.is_some()));
+    let file = d.path().join("s.gapless");
+    assert!(run(&mut h, Command::SaveSession(file.clone())), "{:?}", h.state().error);
+    let mut h2 = harness(GaplessApp::new(None, None));
+    assert!(run(&mut h2, Command::Open(file)), "{:?}", h2.state().error);
+    let back = h2.state().doc.fill_records();
+    assert_eq!(back.len(), records.len());
+    for (a, b) in records.iter().zip(&back) {
+        assert_eq!(
+            (a.track.as_str(), a.start, a.len, a.method.as_str()),
+            (b.track.as_str(), b.start, b.len, b.method.as_str())
+        );
+        let close = match (a.expected_error_cm, b.expected_error_cm) {
+            (Some(x), Some(y)) => (x - y).abs() < 1e-4,
+            (x, y) => x == y,
+        };
+        assert!(close, "{:?} {:?}", a.expected_error_cm, b.expected_error_cm);
+    }
+}
+
 #[test]
 fn the_frame_track_key_goes_through_its_command() {
     let path = gapless::samples::c3d();

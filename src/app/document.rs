@@ -393,7 +393,14 @@ impl Document {
 
     /// Re-apply an edit recorded as after-states only (a restored session):
     /// its before-states come from the take as it is now.
-    pub(super) fn replay(&mut self, label: String, after: AfterStates, removed: Vec<GapFill>, method: Option<String>) {
+    pub(super) fn replay(
+        &mut self,
+        label: String,
+        after: AfterStates,
+        removed: Vec<GapFill>,
+        method: Option<String>,
+        choices: Vec<GapChoice>,
+    ) {
         let Some(take) = self.take.as_ref() else { return };
         let changes = after
             .into_iter()
@@ -404,7 +411,7 @@ impl Document {
                 after,
             })
             .collect();
-        self.apply(Edit { label, changes, preview_removed: removed, method, choices: vec![] });
+        self.apply(Edit { label, changes, preview_removed: removed, method, choices });
     }
 
     /// What was filled, for the exported file: the source's own records and

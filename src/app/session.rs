@@ -26,7 +26,9 @@ use std::sync::Arc;
 
 pub const EXTENSION: &str = "gapless";
 const MAGIC: &[u8; 16] = b"GAPLESS SESSION\n";
-const VERSION: u32 = 2;
+const VERSION: u32 = 3;
+/// The oldest version this Gapless reads: version 2 had no per-gap choices in its edits.
+const OLDEST_VERSION: u32 = 2;
 /// Positions are stored in hundredths of a millimetre.
 const QUANTUM: f64 = 100.0;
 
@@ -107,8 +109,23 @@ impl Out {
             }
         }
     }
+    /// What `auto` chose per gap: the method, the expected error, the candidates' probe errors.
+    fn choices(&mut self, choices: &[GapChoice]) {
+        self.u32(choices.len());
+        for c in choices {
+            self.gap(&c.gap);
+            self.str(&c.method);
+            self.f32(c.expected_error_cm.unwrap_or(f64::NAN));
+            self.u32(c.candidates.len());
+            for (m, e) in &c.candidates {
+                self.str(m);
+                self.f32(*e);
+            }
+        }
+    }
     /// An edit as after-states: per change the validity bits, and the
-    /// positions of the samples it leaves valid.
+    /// positions of the samples it leaves valid; an accept's choices (what
+    /// the exported file records per gap).
     fn edit(&mut self, e: &Edit) {
         self.str(&e.label);
         self.str(e.method.as_deref().unwrap_or(""));
@@ -137,6 +154,7 @@ impl Out {
                 self.points(&f.positions);
             }
         }
+        self.choices(&e.choices);
     }
 }
 
@@ -188,17 +206,7 @@ impl Snapshot {
         self.removed.iter().for_each(|g| o.gap(g));
         o.u32(self.preview.len());
         self.preview.iter().for_each(|f| o.fill(f));
-        o.u32(self.choices.len());
-        for c in &self.choices {
-            o.gap(&c.gap);
-            o.str(&c.method);
-            o.f32(c.expected_error_cm.unwrap_or(f64::NAN));
-            o.u32(c.candidates.len());
-            for (m, e) in &c.candidates {
-                o.str(m);
-                o.f32(*e);
-            }
-        }
+        o.choices(&self.choices);
         o.u32(self.undo.len());
         self.undo.iter().for_each(|e| o.edit(e));
         o.u32(self.redo.len());
@@ -290,7 +298,21 @@ impl In<'_> {
         }
         Ok(q.iter().map(|v| DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64) / QUANTUM).collect())
     }
-    fn edit(&mut self, frames: usize, tracks: usize) -> Result<Recorded, String> {
+    fn choices(&mut self, frames: usize, tracks: usize) -> Result<Vec<GapChoice>, String> {
+        let n = self.u32()?;
+        let mut choices = Vec::new();
+        for _ in 0..n {
+            let gap = self.gap(frames, tracks)?;
+            let method = self.str()?;
+            let e = self.f32()?;
+            let k = self.u32()?;
+            let candidates = (0..k).map(|_| Ok((self.str()?, self.f32()?))).collect::<Result<Vec<_>, String>>()?;
+            choices.push(GapChoice { gap, method, expected_error_cm: e.is_finite().then_some(e), candidates });
+        }
+        Ok(choices)
+    }
+    /// An edit; `with_choices`: the session's version stores its choices.
+    fn edit(&mut self, frames: usize, tracks: usize, with_choices: bool) -> Result<Recorded, String> {
         let label = self.str()?;
         let method = Some(self.str()?).filter(|m| !m.is_empty());
         let n = self.u32()?;
@@ -318,7 +340,8 @@ impl In<'_> {
             };
             removed.push(GapFill { gap, positions });
         }
-        Ok(Recorded { label, method, changes, removed })
+        let choices = if with_choices { self.choices(frames, tracks)? } else { vec![] };
+        Ok(Recorded { label, method, changes, removed, choices })
     }
 }
 
@@ -329,11 +352,12 @@ struct Recorded {
     /// (track, start, after: the position where the sample is valid)
     changes: Vec<(usize, usize, Vec<Option<DVec3>>)>,
     removed: Vec<GapFill>,
+    choices: Vec<GapChoice>,
 }
 
 /// Turn decoded after-states into the take's own (an invalid sample keeps
 /// the position the take has there) and replay the edit.
-fn replay(doc: &mut Document, Recorded { label, method, changes, removed }: Recorded) {
+fn replay(doc: &mut Document, Recorded { label, method, changes, removed, choices }: Recorded) {
     let Some(take) = doc.take.as_ref() else { return };
     let after = changes
         .into_iter()
@@ -344,7 +368,7 @@ fn replay(doc: &mut Document, Recorded { label, method, changes, removed }: Reco
             (track, start, vals)
         })
         .collect();
-    doc.replay(label, after, removed, method);
+    doc.replay(label, after, removed, method, choices);
 }
 
 /// A loaded session: the document, and what the user should be told.
@@ -365,9 +389,12 @@ pub fn decode(bytes: &[u8]) -> Result<Loaded, String> {
         return Err("not a Gapless session (no GAPLESS SESSION header)".into());
     }
     let version = u32::from_le_bytes([bytes[16], bytes[17], bytes[18], bytes[19]]);
-    if version != VERSION {
-        return Err(format!("session version {version} is not supported (this Gapless reads version {VERSION})"));
+    if !(OLDEST_VERSION..=VERSION).contains(&version) {
+        return Err(format!(
+            "session version {version} is not supported (this Gapless reads versions {OLDEST_VERSION} to {VERSION})"
+        ));
     }
+    let with_choices = version >= 3;
     let mut r = In { b: bytes, at: 20 };
     let hlen = r.u32()?;
     let header: Header = serde_json::from_slice(r.take(hlen)?).map_err(|e| format!("damaged session header: {e}"))?;
@@ -415,23 +442,14 @@ pub fn decode(bytes: &[u8]) -> Result<Loaded, String> {
     doc.source = source;
     let np = r.u32()?;
     let preview: Vec<GapFill> = (0..np).map(|_| r.fill(frames, tracks)).collect::<Result<_, _>>()?;
-    let nc = r.u32()?;
-    let mut choices = Vec::new();
-    for _ in 0..nc {
-        let gap = r.gap(frames, tracks)?;
-        let method = r.str()?;
-        let e = r.f32()?;
-        let k = r.u32()?;
-        let candidates = (0..k).map(|_| Ok((r.str()?, r.f32()?))).collect::<Result<Vec<_>, String>>()?;
-        choices.push(GapChoice { gap, method, expected_error_cm: e.is_finite().then_some(e), candidates });
-    }
+    let choices = r.choices(frames, tracks)?;
     let nu = r.u32()?;
     for _ in 0..nu {
-        let e = r.edit(frames, tracks)?;
+        let e = r.edit(frames, tracks, with_choices)?;
         replay(&mut doc, e);
     }
     let nr = r.u32()?;
-    let redo = (0..nr).map(|_| r.edit(frames, tracks)).collect::<Result<Vec<_>, _>>()?;
+    let redo = (0..nr).map(|_| r.edit(frames, tracks, with_choices)).collect::<Result<Vec<_>, _>>()?;
     if r.at != bytes.len() {
         return Err(format!("{} bytes after the end of the session (a damaged file)", bytes.len() - r.at));
     }
