@@ -133,3 +133,53 @@ fn blender_reads_a_solved_marker_take_with_our_joint_positions() {
     let n = read_take(&out, &ReadOptions::default()).unwrap().frames();
     assert!(common::blender_matches_our_fk(&out, &[0, n / 2, n - 1]) >= 27);
 }
+
+/// The learned fill on a marker take: the solved joints have the CMU layout's
+/// names, so the pretrained network fills the joint centres the solve could
+/// not place, and the markers are placed from them. Under occlusion (where
+/// neighbouring markers go together, so segments go unsolved) that must beat
+/// the plain kinematic fill, which falls back to linear interpolation there.
+#[test]
+fn the_learned_fill_fills_a_marker_takes_unsolved_joints() {
+    use gapless::methods::MethodSpec;
+    let truth = read_take(&gapless::samples::c3d(), &ReadOptions::default()).unwrap();
+    let solved = solve(&truth, &SolveOptions::default()).unwrap();
+    let joints = gapless::domain::solve::joints_only(&solved.take);
+    let net = gapless::model::fill::RgnTprFill::load(&gapless::model::shipped_plus_dir()).unwrap();
+    let map = net.joint_map(&joints).expect("the solved joints fit part of the network's layout");
+    assert_eq!(map.iter().flatten().count(), joints.tracks.len(), "every solved joint is one of the network's");
+    // a take with the root and too few of the layout's tracks does not fit, and says so
+    let mut few = joints.clone();
+    few.tracks.truncate(3);
+    let e = net.joint_map(&few).unwrap_err().to_string();
+    assert!(e.contains("lacks") && e.contains("at least 9"), "{e}");
+
+    let mut take = truth.clone();
+    let removed = gapless::domain::corrupt::corrupt(&mut take, "occlusion:10".parse().unwrap(), 1);
+    let build = |name: &str| MethodSpec::parse(name).unwrap().build(&Default::default()).unwrap();
+    let plain = gapless::eval::score(build("kinematic").as_ref(), &take, &truth, &removed).unwrap();
+    let learned =
+        gapless::eval::score(build("kinematic:joints=rgn-tpr-plus").as_ref(), &take, &truth, &removed).unwrap();
+    let (p, l) = (plain.rmse_cm(), learned.rmse_cm());
+    eprintln!(
+        "occlusion:10: kinematic {p:.2} cm ({} of {} samples linear), with the learned joints {l:.2} cm ({} linear)",
+        plain.fallback, plain.filled, learned.fallback
+    );
+    assert!(learned.fallback * 4 < plain.fallback, "the joints place most of what fell back to linear");
+    assert!(l < 0.8 * p, "the learned joints ({l:.2} cm) beat linear interpolation in the unsolved frames ({p:.2} cm)");
+    // `rgn-tpr-plus` on a marker take is that path
+    let net = gapless::eval::score(build("rgn-tpr-plus").as_ref(), &take, &truth, &removed).unwrap();
+    assert!(
+        (net.rmse_cm() - l).abs() < 1e-9,
+        "rgn-tpr-plus {} cm, kinematic:joints=rgn-tpr-plus {l} cm",
+        net.rmse_cm()
+    );
+    // a marker take that fits no template: the network says why for both readings
+    let mut unknown = truth.clone();
+    unknown.tracks.iter_mut().enumerate().for_each(|(i, t)| t.name = format!("M{i}"));
+    let why = build("rgn-tpr-plus").unsuited(&unknown).expect("no layout and no template");
+    assert!(why.contains("CMU/HDM05") && why.contains("as a marker take") && why.contains("closest"), "{why}");
+    // a joint fill that does not exist is an error naming the option
+    let e = MethodSpec::parse("kinematic:joints=nope").unwrap().build(&Default::default()).err().unwrap();
+    assert!(e.to_string().contains("joints=nope"), "{e}");
+}

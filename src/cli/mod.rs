@@ -164,8 +164,9 @@ enum Command {
         /// Change (7): missing entries enter as the take's seeded-PCA fill; trains on takes corrupted whole
         #[arg(long)]
         prior_input: bool,
-        /// With --prior-input: give each corrupted take another body (bone lengths) and speed
-        #[arg(long, requires = "prior_input")]
+        /// Other bodies (bone lengths, size) and speeds: with --prior-input each corrupted take gets one;
+        /// otherwise each training take is joined by two such copies
+        #[arg(long)]
         augment_people: bool,
         /// Leave these people (subject folders, comma-separated: cmu/01) out of training too
         #[arg(long, value_delimiter = ',')]

@@ -204,8 +204,14 @@ pub fn load(path: &Path) -> Result<Template, TemplateError> {
     Ok(t)
 }
 
-/// Every shipped template, by name.
-pub fn shipped() -> Result<Vec<Template>, TemplateError> {
+/// Every shipped template, by name (read once: a solve, the kinematic fill
+/// and the editor's sticks each ask for them).
+pub fn shipped() -> Result<&'static [Template], TemplateError> {
+    static SHIPPED: std::sync::OnceLock<Result<Vec<Template>, TemplateError>> = std::sync::OnceLock::new();
+    SHIPPED.get_or_init(read_shipped).as_deref().map_err(Clone::clone)
+}
+
+fn read_shipped() -> Result<Vec<Template>, TemplateError> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(templates_dir())
         .map_err(|e| TemplateError::in_file(&templates_dir(), e.to_string()))?
         .flatten()
@@ -283,7 +289,7 @@ mod tests {
     fn the_shipped_templates_load_and_detect_their_own_markers_with_prefixes() {
         let all = shipped().unwrap();
         assert!(all.len() >= 4);
-        for t in &all {
+        for t in all {
             let labels: Vec<String> = t.markers().iter().map(|m| format!("Subj:{m}")).collect();
             let refs: Vec<&str> = labels.iter().map(|s| s.as_str()).collect();
             let (found, fit) = detect(&all, &refs).unwrap();

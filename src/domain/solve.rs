@@ -345,7 +345,7 @@ pub fn template_for(take: &Take, name: Option<&str>) -> Result<(Template, Fit), 
             }
             Ok((t.clone(), fit))
         }
-        None => markers::detect(&all, &labels).map(|(t, f)| (t.clone(), f)),
+        None => markers::detect(all, &labels).map(|(t, f)| (t.clone(), f)),
     }
 }
 

@@ -6,17 +6,44 @@
 //! meet the samples at its ends, as the PCA fill is. Where the segment
 //! cannot be solved in a frame, the gap falls back to linear interpolation
 //! (held at a track's ends), and the result counts those samples.
+//!
+//! With a joint fill (`kinematic:joints=rgn-tpr-plus`, the learned fill on
+//! marker takes), the joint centres the solve could not place are filled
+//! first, by that method on the solved joint tracks (which have the CMU
+//! layout's names). A marker whose segment is not solved in a frame is then
+//! placed from three of the joints near it: its place in their frame is
+//! calibrated over the frames where it and they are seen, choosing, among
+//! its nearest joints, the three that keep it most still. Per frame, the
+//! solve's estimate is used where it has one, the joints' elsewhere. Short
+//! gaps go to linear interpolation ([`Kinematic::short_gap`]). `rgn-tpr` and
+//! `rgn-tpr-plus` on a marker take are this fill with their network
+//! ([`crate::methods`]).
 
 use super::interp::linear_or_hold;
-use super::{FillError, FillMethod, FillResult, GapFill, Progress};
-use crate::domain::solve::{SolveOptions, solve};
+use super::{Edges, FillError, FillMethod, FillOptions, FillResult, GapFill, Progress};
+use crate::domain::solve::{SolveOptions, from_y_up, joints_only, solve};
 use crate::domain::{Gap, Take, markers};
+use glam::DVec3;
+use std::borrow::Cow;
+use std::sync::Arc;
 
-#[derive(Debug, Clone, Default)]
+#[derive(Clone, Default)]
 pub struct Kinematic {
     /// A template by name (None: detected from the labels).
     pub template: Option<String>,
+    /// The fill of the joint centres the solve could not place, and its name
+    /// (None: such frames fall back to linear interpolation).
+    pub joints: Option<(String, Arc<dyn FillMethod>)>,
+    /// Gaps of up to this many frames at 120 Hz go to linear interpolation
+    /// (held at a track's ends): a skeleton's estimate of a marker is off by
+    /// its calibration, and over a few frames interpolation is closer.
+    pub short_gap: usize,
 }
+
+/// The short-gap threshold with a joint fill: the learned fills' own (16
+/// frames at 120 Hz, 0.13 s), chosen on the training takes
+/// (docs/fill_settings.md).
+pub const JOINTS_SHORT_GAP: usize = 16;
 
 impl FillMethod for Kinematic {
     fn name(&self) -> &'static str {
@@ -38,9 +65,39 @@ impl FillMethod for Kinematic {
         };
         let n = take.frames();
         let mut out = FillResult::default();
+        // the markers' places from the filled joints, where their segment is not solved
+        let from_joints = match (&solved, &self.joints) {
+            (Some(s), Some((name, joint_fill))) => {
+                let report = |x: f32| (progress.report)(0.8 + 0.1 * x);
+                let inner = Progress { report: &report, cancel: progress.cancel };
+                Some(JointFrames::fill(&s.take, take, name, joint_fill.as_ref(), &inner, &mut out.notes)?)
+            }
+            _ => None,
+        };
+        progress.check(0.9)?;
         let mut fell_back = (0usize, 0usize);
+        let mut placed = std::collections::HashMap::new();
+        let short = (self.short_gap as f64 * take.frame_rate / 120.0).round() as usize;
         for g in gaps {
-            let est = solved.as_ref().and_then(|s| s.markers.get(markers::bare(&take.tracks[g.track].name)));
+            if g.len <= short {
+                if let Some(p) = linear_or_hold(take, g) {
+                    out.fills.push(GapFill { gap: *g, positions: p });
+                }
+                continue;
+            }
+            let solved_at = solved.as_ref().and_then(|s| s.markers.get(markers::bare(&take.tracks[g.track].name)));
+            // the joints place the marker where the solve does not (calibrated once per track)
+            let unsolved = solved_at.is_none_or(|e| e[g.start.saturating_sub(1)..(g.end() + 1).min(n)].contains(&None));
+            let joint_at = match &from_joints {
+                Some(j) if unsolved => placed.entry(g.track).or_insert_with(|| j.marker(take, g.track)).as_ref(),
+                _ => None,
+            };
+            // per frame, the solve's estimate where it has one, else the joints'
+            let merged: Option<Cow<[Option<DVec3>]>> = match (solved_at, joint_at) {
+                (Some(a), Some(b)) => Some(Cow::Owned(a.iter().zip(b).map(|(a, b)| a.or(*b)).collect())),
+                (a, b) => a.or(b).map(|e| Cow::Borrowed(e.as_slice())),
+            };
+            let est = merged.as_deref();
             let frames: Option<Vec<glam::DVec3>> =
                 est.and_then(|e| (g.start..g.end()).map(|f| e[f]).collect::<Option<Vec<_>>>());
             let positions = match frames {
@@ -73,11 +130,138 @@ impl FillMethod for Kinematic {
                 .push(format!("kinematic: the skeleton could not be solved ({why}): every gap was filled linearly"));
         } else if fell_back.0 > 0 {
             out.notes.push(format!(
-                "kinematic: {} samples in {} gaps fell back to linear interpolation: their segment could not be solved there",
-                fell_back.1, fell_back.0
+                "kinematic: {} samples in {} gaps fell back to linear interpolation: their segment could not be solved there{}",
+                fell_back.1,
+                fell_back.0,
+                if self.joints.is_some() { ", nor placed from the joints" } else { "" }
             ));
         }
         progress.check(1.0)?;
         Ok(out)
     }
+}
+
+/// The solved joint centres with their gaps filled, in the take's lab
+/// coordinates, and what places a marker from them.
+struct JointFrames {
+    /// `[joint track][frame]`, None where the joint fill left it missing.
+    joints: Vec<Vec<Option<DVec3>>>,
+    /// The solve's own joints (before the fill), for calibration.
+    solved: Vec<Vec<Option<DVec3>>>,
+}
+
+/// Joints tried as a marker's three (its nearest, over the frames it is seen).
+const NEAREST_JOINTS: usize = 4;
+/// Frames a marker's place among its joints is calibrated over, at most.
+const CALIBRATION_FRAMES: usize = 400;
+
+impl JointFrames {
+    /// Fill the gaps of the solved joint tracks with `method`.
+    fn fill(
+        solved: &Take,
+        take: &Take,
+        name: &str,
+        method: &dyn FillMethod,
+        progress: &Progress,
+        notes: &mut Vec<String>,
+    ) -> Result<JointFrames, FillError> {
+        let joints = joints_only(solved);
+        let up = take.up_axis();
+        let lab = |t: &Take| -> Vec<Vec<Option<DVec3>>> {
+            t.tracks
+                .iter()
+                .map(|tr| tr.positions.iter().zip(&tr.valid).map(|(p, v)| v.then(|| from_y_up(*p, up))).collect())
+                .collect()
+        };
+        let before = lab(&joints);
+        let gaps = super::select_gaps(&joints, &FillOptions { edges: Edges::Hold, max_gap: None });
+        let mut filled = joints.clone();
+        if !gaps.is_empty() {
+            if let Some(why) = method.unsuited(&joints) {
+                notes.push(format!("kinematic: {name} cannot fill the solved joints ({why})"));
+            } else {
+                let res = method.fill(&joints, &gaps, progress).map_err(|e| match e {
+                    FillError::Cancelled => FillError::Cancelled,
+                    e => FillError::Failed(format!("kinematic: filling the solved joints with {name}: {e}")),
+                })?;
+                super::apply(&mut filled, &res);
+            }
+        }
+        Ok(JointFrames { joints: lab(&filled), solved: before })
+    }
+
+    /// Where the marker of track `ti` is at each frame, placed from three
+    /// joints; None where a joint is missing, or no three keep it still.
+    fn marker(&self, take: &Take, ti: usize) -> Option<Vec<Option<DVec3>>> {
+        let tr = &take.tracks[ti];
+        let seen: Vec<usize> = (0..tr.positions.len()).filter(|&f| tr.valid[f]).collect();
+        // the joints nearest the marker, where both are seen
+        let mut near: Vec<(f64, usize)> = (0..self.solved.len())
+            .filter_map(|j| {
+                let d: Vec<f64> =
+                    seen.iter().filter_map(|&f| self.solved[j][f].map(|p| p.distance(tr.positions[f]))).collect();
+                (d.len() >= 10).then(|| (d.iter().sum::<f64>() / d.len() as f64, j))
+            })
+            .collect();
+        near.sort_by(|a, b| a.0.total_cmp(&b.0));
+        near.truncate(NEAREST_JOINTS);
+        let mut best: Option<(f64, [usize; 3], DVec3)> = None;
+        for &(_, o) in &near {
+            for &(_, a) in &near {
+                for &(_, b) in &near {
+                    if o == a || o == b || a <= b {
+                        continue;
+                    }
+                    let frames: Vec<usize> = seen
+                        .iter()
+                        .copied()
+                        .filter(|&f| [o, a, b].iter().all(|&j| self.solved[j][f].is_some()))
+                        .collect();
+                    if frames.len() < 10 {
+                        continue;
+                    }
+                    let step = frames.len().div_ceil(CALIBRATION_FRAMES);
+                    let local: Vec<DVec3> = frames
+                        .iter()
+                        .step_by(step)
+                        .filter_map(|&f| {
+                            let m = frame_of(self.solved[o][f]?, self.solved[a][f]?, self.solved[b][f]?)?;
+                            Some(m.transpose() * (tr.positions[f] - self.solved[o][f]?))
+                        })
+                        .collect();
+                    if local.len() < 10 {
+                        continue;
+                    }
+                    let mean = local.iter().sum::<DVec3>() / local.len() as f64;
+                    let spread =
+                        (local.iter().map(|l| l.distance_squared(mean)).sum::<f64>() / local.len() as f64).sqrt();
+                    if best.is_none_or(|(s, _, _)| spread < s) {
+                        best = Some((spread, [o, a, b], mean));
+                    }
+                }
+            }
+        }
+        let (_, [o, a, b], local) = best?;
+        Some(
+            (0..tr.positions.len())
+                .map(|f| {
+                    let (po, pa, pb) = (self.joints[o][f]?, self.joints[a][f]?, self.joints[b][f]?);
+                    Some(po + frame_of(po, pa, pb)? * local)
+                })
+                .collect(),
+        )
+    }
+}
+
+/// The orthonormal frame of three points: x from `o` to `a`, z square to
+/// the plane of the three (None where they are nearly in a line).
+fn frame_of(o: DVec3, a: DVec3, b: DVec3) -> Option<glam::DMat3> {
+    let x = (a - o).normalize_or_zero();
+    let z = x.cross(b - o);
+    // sin of the angle at `o` below 0.05 (3°)
+    if x == DVec3::ZERO || z.length() <= 0.05 * (b - o).length() {
+        return None;
+    }
+    let z = z.normalize();
+    Some(glam::DMat3::from_cols(x, z.cross(x), z))
 }

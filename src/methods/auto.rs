@@ -7,7 +7,8 @@
 //! the lowest RMSE on them fills those gaps (a candidate other than the
 //! default must beat it by a margin: probes are few), and that RMSE is
 //! reported as each gap's expected error. The default is the first
-//! candidate that fits the take: the learned fill where the layout fits,
+//! candidate that fits the take: the learned fill where the layout fits (not
+//! on marker takes, where it goes through a solved skeleton),
 //! else seeded PCA. An edge gap (no sample on one side)
 //! is probed by extending it into the observed samples next to it, so its
 //! probes are edge gaps too. A gap with no stretch to probe (longer than

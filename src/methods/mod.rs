@@ -171,20 +171,46 @@ pub static METHODS: &[MethodInfo] = &[
         name: "kinematic",
         summary: "a marker where the skeleton solved from the other markers puts it (a marker take with a marker-set \
                   template: QTM's kinematic fill)",
-        options: &[OptionDoc { syntax: "template=NAME", what: "the marker-set template (default: detected)" }],
+        options: &[
+            OptionDoc { syntax: "template=NAME", what: "the marker-set template (default: detected)" },
+            OptionDoc {
+                syntax: "joints=METHOD",
+                what: "fill the joint centres the solve cannot place with METHOD (`rgn-tpr-plus`: the learned fill \
+                       on marker takes), and place their markers from them (default: linear interpolation there)",
+            },
+            OptionDoc {
+                syntax: "short=N",
+                what: "gaps of up to N frames (at 120 Hz) go to linear interpolation (default 0; 16 with joints=, \
+                       the learned fills' own)",
+            },
+        ],
         learned: false,
-        build: |o, _, _| Ok(Box::new(fill::kinematic::Kinematic { template: o.text("template") })),
+        build: |o, c, _| {
+            let joints = match o.text("joints") {
+                Some(name) => {
+                    let spec = MethodSpec::parse(&name).map_err(|e| format!("option 'joints={name}': {e}"))?;
+                    let m = spec.build(c).map_err(|e| format!("option 'joints={name}': {e}"))?;
+                    Some((name, std::sync::Arc::from(m)))
+                }
+                None => None,
+            };
+            let short_gap =
+                o.count("short")?.unwrap_or(if joints.is_some() { fill::kinematic::JOINTS_SHORT_GAP } else { 0 });
+            Ok(Box::new(fill::kinematic::Kinematic { template: o.text("template"), joints, short_gap }))
+        },
     },
     MethodInfo {
         name: "rgn-tpr",
-        summary: "the RGN-TPR network (Zheng, Zhuang, Peng 2023) as the paper writes it, weights in assets/rgn_tpr",
+        summary: "the RGN-TPR network (Zheng, Zhuang, Peng 2023) as the paper writes it, weights in assets/rgn_tpr; a \
+                  marker take with a marker-set template through its solved skeleton (as `kinematic:joints=`)",
         options: LEARNED_OPTIONS,
         learned: true,
         build: |o, c, _| learned(o, c, &model::shipped_dir()),
     },
     MethodInfo {
         name: "rgn-tpr-plus",
-        summary: "our variant of the network (docs/ablation.md), weights in assets/rgn_tpr_plus",
+        summary: "our variant of the network (docs/ablation.md), weights in assets/rgn_tpr_plus; a marker take with \
+                  a marker-set template through its solved skeleton (as `kinematic:joints=`)",
         options: LEARNED_OPTIONS,
         learned: true,
         build: |o, c, _| learned(o, c, &model::shipped_plus_dir()),
@@ -198,9 +224,10 @@ pub static METHODS: &[MethodInfo] = &[
     },
     MethodInfo {
         name: "auto",
-        summary: "per gap, the candidate (rgn-tpr-plus where the layout fits, seeded PCA, seeded PCA with bone \
-                  projection where the bones are known, linear, spline) with the lowest error on stretches of the \
-                  same length hidden where the track is observed; that error is the gap's expected error",
+        summary: "per gap, the candidate (rgn-tpr-plus where the layout fits, seeded PCA, \
+                  seeded PCA with bone projection where the bones are known, linear, spline) with the lowest error on \
+                  stretches of the same length hidden where the track is observed; that error is the gap's expected \
+                  error",
         options: AUTO_OPTIONS,
         learned: false,
         build: |o, c, _| {
@@ -222,6 +249,9 @@ pub static METHODS: &[MethodInfo] = &[
                 match spec.build(c) {
                     Ok(m) if name.ends_with("+bones") => {
                         candidates.push((name.clone(), Box::new(NeedsBones(m)) as Box<dyn FillMethod>))
+                    }
+                    Ok(m) if spec.info.learned => {
+                        candidates.push((name.clone(), Box::new(NotOnMarkers(m)) as Box<dyn FillMethod>))
                     }
                     Ok(m) => candidates.push((name.clone(), m)),
                     // weights asked for by name must load; the shipped ones, if corrupt or
@@ -278,6 +308,32 @@ impl FillMethod for NeedsBones {
     }
 }
 
+/// `auto`'s learned candidate, on takes with the network's layout only: its
+/// margin and candidates were chosen on skeleton takes, and on marker takes
+/// (through the solved skeleton) its probes chose worse than seeded PCA
+/// (docs/marker_takes_kinematic.md).
+struct NotOnMarkers(Box<dyn FillMethod>);
+
+impl FillMethod for NotOnMarkers {
+    fn name(&self) -> &'static str {
+        self.0.name()
+    }
+    fn fill(
+        &self,
+        take: &crate::domain::Take,
+        gaps: &[crate::domain::Gap],
+        progress: &fill::Progress,
+    ) -> Result<fill::FillResult, fill::FillError> {
+        self.0.fill(take, gaps, progress)
+    }
+    fn unsuited(&self, take: &crate::domain::Take) -> Option<String> {
+        if take.tracks.iter().any(|t| t.kind.is_marker()) {
+            return Some("auto leaves the learned fill out on marker takes (fill them with it by name)".into());
+        }
+        self.0.unsuited(take)
+    }
+}
+
 fn pca_with(o: &mut Options, mut p: fill::pca::Pca) -> Result<fill::pca::Pca, String> {
     if let Some(n) = o.count("short")? {
         p.short_gap = n;
@@ -297,7 +353,48 @@ fn learned(o: &mut Options, c: &BuildContext, dir: &std::path::Path) -> Result<B
     if let Some(s) = c.smooth {
         m.smooth = s;
     }
-    Ok(Box::new(m))
+    let net = std::sync::Arc::new(m);
+    let markers = fill::kinematic::Kinematic {
+        template: None,
+        joints: Some((net.name().to_string(), net.clone())),
+        short_gap: fill::kinematic::JOINTS_SHORT_GAP,
+    };
+    Ok(Box::new(Learned { net, markers }))
+}
+
+/// A learned fill: the network on a take with its layout (or part of it:
+/// a skeleton solved from markers); on a marker take that fits a marker-set
+/// template, the learned fill on marker takes: the take solved onto its
+/// skeleton, the joint centres the solve cannot place filled by the network,
+/// and the markers placed from the joints (`kinematic:joints=…`).
+struct Learned {
+    net: std::sync::Arc<model::fill::RgnTprFill>,
+    markers: fill::kinematic::Kinematic,
+}
+
+impl FillMethod for Learned {
+    fn name(&self) -> &'static str {
+        self.net.name()
+    }
+    fn fill(
+        &self,
+        take: &crate::domain::Take,
+        gaps: &[crate::domain::Gap],
+        progress: &fill::Progress,
+    ) -> Result<fill::FillResult, fill::FillError> {
+        match self.net.unsuited(take) {
+            None => self.net.fill(take, gaps, progress),
+            Some(_) => self.markers.fill(take, gaps, progress),
+        }
+    }
+    fn unsuited(&self, take: &crate::domain::Take) -> Option<String> {
+        let why = self.net.unsuited(take)?;
+        if !take.tracks.iter().any(|t| t.kind.is_marker()) {
+            return Some(why);
+        }
+        let not_markers = self.markers.unsuited(take)?;
+        Some(format!("{why}; as a marker take, through its solved skeleton: {not_markers}"))
+    }
 }
 
 /// A model folder's fill settings with a method name's overrides.

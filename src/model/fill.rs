@@ -23,6 +23,10 @@ use candle_nn::VarBuilder;
 use glam::DVec3;
 use std::path::Path;
 
+/// The fewest of the layout's tracks a take with part of it needs (a
+/// lower-body marker set solves to 9: the root and four joints a leg).
+pub const MIN_PARTIAL_TRACKS: usize = 9;
+
 pub struct RgnTprFill {
     model: RgnTpr,
     /// The model folder's metadata; `meta.fill` says how the network is used
@@ -54,29 +58,39 @@ impl RgnTprFill {
         RgnTprFill { model, meta, smooth: 5, batch: 32 }
     }
 
-    /// Track index of each model joint, or why the take does not fit. A name
-    /// that occurs more than once (C3D files can repeat a marker set's
-    /// labels) maps its k-th occurrence to the take's k-th track of that name.
-    pub fn joint_map(&self, take: &Take) -> Result<Vec<usize>, ModelError> {
+    /// Track index of each model joint (None: the take lacks it), or why the
+    /// take does not fit. A name that occurs more than once (C3D files can
+    /// repeat a marker set's labels) maps its k-th occurrence to the take's
+    /// k-th track of that name. A take with part of the layout (a skeleton
+    /// solved from a marker set: its joints have the layout's names) fits if
+    /// it has the root and at least [`MIN_PARTIAL_TRACKS`] of the tracks; the
+    /// network sees the others as missing throughout.
+    pub fn joint_map(&self, take: &Take) -> Result<Vec<Option<usize>>, ModelError> {
         let mut used = vec![false; take.tracks.len()];
         let mut map = Vec::with_capacity(self.meta.track_names.len());
         let mut missing: Vec<&String> = Vec::new();
         for n in &self.meta.track_names {
-            match (0..take.tracks.len()).find(|&i| !used[i] && take.tracks[i].name == *n) {
-                Some(i) => {
-                    used[i] = true;
-                    map.push(i);
-                }
-                None => missing.push(n),
+            let found = (0..take.tracks.len()).find(|&i| !used[i] && take.tracks[i].name == *n);
+            if let Some(i) = found {
+                used[i] = true;
+            } else {
+                missing.push(n);
             }
+            map.push(found);
         }
-        if !missing.is_empty() {
+        let present = map.iter().flatten().count();
+        if !missing.is_empty() && (map[0].is_none() || present < MIN_PARTIAL_TRACKS) {
             return Err(ModelError::plain(format!(
-                "the pretrained RGN-TPR weights fit the CMU/HDM05 {}-joint layout; this take lacks {} of its tracks ({}…): \
+                "the pretrained RGN-TPR weights fit the CMU/HDM05 {}-joint layout; this take lacks {} of its tracks ({}…){}: \
                  use --adapt to fine-tune on the take, or a classical method",
                 self.meta.track_names.len(),
                 missing.len(),
-                missing.iter().take(3).map(|s| s.as_str()).collect::<Vec<_>>().join(", ")
+                missing.iter().take(3).map(|s| s.as_str()).collect::<Vec<_>>().join(", "),
+                if present > 0 {
+                    format!(", and part of it fits only with the root and at least {MIN_PARTIAL_TRACKS} of them")
+                } else {
+                    String::new()
+                }
             )));
         }
         Ok(map)
@@ -89,7 +103,7 @@ impl RgnTprFill {
         &self,
         take: &Take,
         prior: Option<&Take>,
-        map: &[usize],
+        map: &[Option<usize>],
         need: &[bool],
         progress: &Progress,
     ) -> Result<Vec<DVec3>, FillError> {
@@ -135,21 +149,23 @@ impl RgnTprFill {
                 };
                 for c in st..st + t {
                     for jj in 0..j {
-                        let ti = map[if flip { mirror[jj] } else { jj }];
-                        let tr = &take.tracks[ti];
-                        if c < len {
-                            let f = phase + c * s;
-                            pts.push(metres(tr.positions[f]));
-                            m.push(if tr.valid[f] { 1f32 } else { 0.0 });
-                            if let Some(p) = prior {
-                                pr.push(metres(p.tracks[ti].positions[f]));
+                        match map[if flip { mirror[jj] } else { jj }].filter(|_| c < len) {
+                            Some(ti) => {
+                                let tr = &take.tracks[ti];
+                                let f = phase + c * s;
+                                pts.push(metres(tr.positions[f]));
+                                m.push(if tr.valid[f] { 1f32 } else { 0.0 });
+                                if let Some(p) = prior {
+                                    pr.push(metres(p.tracks[ti].positions[f]));
+                                }
                             }
-                        } else {
-                            // past the end of a short take: padding, seen as missing
-                            pts.push([0.0; 3]);
-                            m.push(0.0);
-                            if prior.is_some() {
-                                pr.push([0.0; 3]);
+                            // past the end of a short take, or a joint the take lacks: padding, seen as missing
+                            None => {
+                                pts.push([0.0; 3]);
+                                m.push(0.0);
+                                if prior.is_some() {
+                                    pr.push([0.0; 3]);
+                                }
                             }
                         }
                     }
@@ -307,7 +323,7 @@ impl FillMethod for RgnTprFill {
                         None => continue,
                     },
                 }
-            } else if let Some(jj) = map.iter().position(|&t| t == g.track) {
+            } else if let Some(jj) = map.iter().position(|&t| t == Some(g.track)) {
                 let e = |f: usize| est[f * j + jj];
                 let mut p = blend_boundaries(take, g, &e, self.smooth);
                 if let Some(q) = pca.get(&(g.track, g.start)).filter(|_| w_pca > 0.0) {

@@ -41,7 +41,9 @@ pub struct TrainOptions {
     pub split: SplitKind,
     /// Change (7): train on takes corrupted whole, with their seeded-PCA fill as input.
     pub prior_input: bool,
-    /// Give each corrupted take another body and speed first (change 7 only).
+    /// Other bodies and speeds ([`other_person`]): with change (7) each
+    /// corrupted take gets one; otherwise each training take is joined by
+    /// [`PEOPLE_PER_TAKE`] such copies.
     pub augment_people: bool,
     /// People (subject folders, `cmu/01`) left out of training besides the
     /// split's own held-out people, to choose settings on a person the
@@ -83,7 +85,7 @@ pub struct Manifest {
     /// alone (linear interpolation, or with change (7) the seeded-PCA prior).
     #[serde(default)]
     pub interpolation_held_out_loss: Option<f64>,
-    /// Change (7)'s takes were given other bodies and speeds.
+    /// The training takes were given other bodies and speeds (`--augment-people`).
     #[serde(default)]
     pub augment_people: bool,
     pub parameters: usize,
@@ -173,6 +175,8 @@ pub fn split(data: &Path, takes: &[PathBuf], kind: SplitKind) -> Split {
 
 /// Steps between redraws of change (7)'s corrupted takes.
 const PRIOR_REFRESH: usize = 2000;
+/// Copies of each training take with another body and speed, with `--augment-people`.
+pub const PEOPLE_PER_TAKE: usize = 2;
 
 /// Change (7)'s training clips: each take corrupted as a whole by a protocol
 /// drawn from the mix users hit (the `gapless corrupt` protocols, at random
@@ -365,7 +369,14 @@ fn train_into(opts: &TrainOptions) -> Result<Manifest, String> {
         let clips = if cfg.prior_input() {
             prior_clips(takes, rng, augment && opts.augment_people)?
         } else {
-            takes.iter().map(|t| data::clip_from_take(t, 0)).collect()
+            let mut clips = Vec::new();
+            for t in takes {
+                clips.push(data::clip_from_take(t, 0));
+                if augment && opts.augment_people {
+                    clips.extend((0..PEOPLE_PER_TAKE).map(|_| data::clip_from_take(&other_person(t, rng), 0)));
+                }
+            }
+            clips
         };
         Ok(clips.into_iter().filter(|c| c.frames.len() >= cfg.window).collect())
     };
@@ -542,7 +553,7 @@ fn train_into(opts: &TrainOptions) -> Result<Manifest, String> {
         best_step: step,
         final_held_out_loss: last_held,
         interpolation_held_out_loss: interpolation_loss,
-        augment_people: opts.augment_people && cfg.prior_input(),
+        augment_people: opts.augment_people,
         parameters: params,
         config: cfg.clone(),
         canonical_rate: CANONICAL_RATE,
