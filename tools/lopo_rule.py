@@ -3,6 +3,7 @@
 person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py         # the plus network's PCA weight and mirror averaging
     python3 tools/lopo_rule.py auto    # auto's margin
+    python3 tools/lopo_rule.py people  # other bodies and speeds in training (docs/lopo_people_notes.md)
 """
 import sys
 
@@ -56,5 +57,20 @@ def auto():
     print(f'margin {chosen}')
 
 
+def people():
+    """Mean interior-gap RMSE over the six long-gap levels and both people, with and without
+    --augment-people; adopted if at least 3 % lower with it."""
+    means = {}
+    for kind, prefix in [('without', 'assets/lopo/without_'), ('with', 'assets/lopo/people_without_')]:
+        vals = []
+        for person in NETWORKS:
+            t = table(f'docs/lopo_people_{person}.md')
+            vals += [t[lv][f'rgn-tpr@{prefix}{person}:mirror+bones+pca=0.25'] for lv in LONG]
+        means[kind] = sum(vals) / len(vals)
+        print(f'{kind} other bodies: mean RMSE {means[kind]:.4f} cm over {len(vals)} levels')
+    ratio = means['with'] / means['without']
+    print(f'ratio {ratio:.4f}: ' + ('adopted' if ratio <= 0.97 else 'not adopted'))
+
+
 if __name__ == '__main__':
-    auto() if sys.argv[1:] == ['auto'] else settings()
+    {'auto': auto, 'people': people}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
