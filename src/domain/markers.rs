@@ -292,11 +292,11 @@ mod tests {
         for t in all {
             let labels: Vec<String> = t.markers().iter().map(|m| format!("Subj:{m}")).collect();
             let refs: Vec<&str> = labels.iter().map(|s| s.as_str()).collect();
-            let (found, fit) = detect(&all, &refs).unwrap();
+            let (found, fit) = detect(all, &refs).unwrap();
             assert!(fit.missing.is_empty(), "{}: {:?}", t.name, fit.missing);
             assert!(found.name == t.name || fit.unused.is_empty(), "{} detected as {}", t.name, found.name);
         }
-        let e = detect(&all, &["LASI", "RASI", "FOO"]).err().unwrap();
+        let e = detect(all, &["LASI", "RASI", "FOO"]).err().unwrap();
         assert!(e.file.is_none() && e.msg.contains("closest") && e.msg.contains("LKNE"), "{e}");
     }
 }
