@@ -306,16 +306,23 @@ fn keys_run_the_fill_and_accept_it() {
     assert_eq!(h.state().doc.gaps.len(), 34, "the 4 interior gaps were accepted");
 }
 
-#[test]
-fn a_session_stores_edits_not_the_take_and_says_when_the_source_changed() {
+/// The bundled CMU take copied (with its .asf) into a folder of its own,
+/// open in the editor with occlusion:10 gaps simulated on it.
+fn simulated_cmu_copy() -> (tempfile::TempDir, std::path::PathBuf, Harness<'static, GaplessApp>) {
     let d = tempfile::tempdir().unwrap();
     let src = d.path().join("02_01.amc");
     std::fs::copy(gapless::samples::cmu_amc(), &src).unwrap();
     std::fs::copy(gapless::samples::dir().join("02.asf"), d.path().join("02.asf")).unwrap();
     let mut h = open(&src);
     h.run_steps(1);
-    // compare mode survives a session: the simulated gaps and the truth come back
     assert!(run(&mut h, Command::SimulateGaps { protocol: "occlusion:10".into(), seed: 3 }));
+    (d, src, h)
+}
+
+#[test]
+fn a_session_stores_edits_not_the_take_and_says_when_the_source_changed() {
+    // compare mode survives a session: the simulated gaps and the truth come back
+    let (d, src, mut h) = simulated_cmu_copy();
     let gaps = h.state().doc.gaps.clone();
     assert!(run(&mut h, Command::RunFill));
     wait_for_fill(&mut h);
@@ -356,13 +363,7 @@ fn a_session_stores_edits_not_the_take_and_says_when_the_source_changed() {
 /// error) survives a saved session: the accepted fills' choices are in it.
 #[test]
 fn a_session_keeps_what_auto_chose_for_each_accepted_gap() {
-    let d = tempfile::tempdir().unwrap();
-    let src = d.path().join("02_01.amc");
-    std::fs::copy(gapless::samples::cmu_amc(), &src).unwrap();
-    std::fs::copy(gapless::samples::dir().join("02.asf"), d.path().join("02.asf")).unwrap();
-    let mut h = open(&src);
-    h.run_steps(1);
-    assert!(run(&mut h, Command::SimulateGaps { protocol: "occlusion:10".into(), seed: 3 }));
+    let (d, _, mut h) = simulated_cmu_copy();
     h.state_mut().fill_panel.method = "auto:nolearned".into();
     assert!(run(&mut h, Command::RunFill), "{:?}", h.state().error);
     wait_for_fill(&mut h);

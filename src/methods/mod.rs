@@ -246,13 +246,10 @@ pub static METHODS: &[MethodInfo] = &[
                 if spec.info.learned && !learned {
                     continue;
                 }
+                let only = |fill, unless| Box::new(OnlyWhere { fill, unless }) as Box<dyn FillMethod>;
                 match spec.build(c) {
-                    Ok(m) if name.ends_with("+bones") => {
-                        candidates.push((name.clone(), Box::new(NeedsBones(m)) as Box<dyn FillMethod>))
-                    }
-                    Ok(m) if spec.info.learned => {
-                        candidates.push((name.clone(), Box::new(NotOnMarkers(m)) as Box<dyn FillMethod>))
-                    }
+                    Ok(m) if name.ends_with("+bones") => candidates.push((name.clone(), only(m, bones_unknown))),
+                    Ok(m) if spec.info.learned => candidates.push((name.clone(), only(m, marker_take))),
                     Ok(m) => candidates.push((name.clone(), m)),
                     // weights asked for by name must load; the shipped ones, if corrupt or
                     // missing, leave auto to go on without them, saying so
@@ -287,36 +284,33 @@ pub static METHODS: &[MethodInfo] = &[
     },
 ];
 
-/// A bone-projected fill that only counts as a candidate where the take's
-/// bones are known (elsewhere it is the same fill as without them).
-struct NeedsBones(Box<dyn FillMethod>);
-
-impl FillMethod for NeedsBones {
-    fn name(&self) -> &'static str {
-        self.0.name()
-    }
-    fn fill(
-        &self,
-        take: &crate::domain::Take,
-        gaps: &[crate::domain::Gap],
-        progress: &fill::Progress,
-    ) -> Result<fill::FillResult, fill::FillError> {
-        self.0.fill(take, gaps, progress)
-    }
-    fn unsuited(&self, take: &crate::domain::Take) -> Option<String> {
-        fill::bones::bone_parents(take).is_none().then(|| "the take's bones are not known".to_string())
-    }
+/// One of `auto`'s candidates that counts only on some takes: `unless` says
+/// why it does not on the others.
+struct OnlyWhere {
+    fill: Box<dyn FillMethod>,
+    unless: fn(&crate::domain::Take) -> Option<String>,
 }
 
-/// `auto`'s learned candidate, on takes with the network's layout only: its
+/// A bone-projected fill counts where the take's bones are known (elsewhere
+/// it is the same fill as without them).
+fn bones_unknown(take: &crate::domain::Take) -> Option<String> {
+    fill::bones::bone_parents(take).is_none().then(|| "the take's bones are not known".to_string())
+}
+
+/// The learned candidate counts on takes with the network's layout only: its
 /// margin and candidates were chosen on skeleton takes, and on marker takes
 /// (through the solved skeleton) its probes chose worse than seeded PCA
 /// (docs/marker_takes_kinematic.md).
-struct NotOnMarkers(Box<dyn FillMethod>);
+fn marker_take(take: &crate::domain::Take) -> Option<String> {
+    take.tracks
+        .iter()
+        .any(|t| t.kind.is_marker())
+        .then(|| "auto leaves the learned fill out on marker takes (fill them with it by name)".to_string())
+}
 
-impl FillMethod for NotOnMarkers {
+impl FillMethod for OnlyWhere {
     fn name(&self) -> &'static str {
-        self.0.name()
+        self.fill.name()
     }
     fn fill(
         &self,
@@ -324,13 +318,10 @@ impl FillMethod for NotOnMarkers {
         gaps: &[crate::domain::Gap],
         progress: &fill::Progress,
     ) -> Result<fill::FillResult, fill::FillError> {
-        self.0.fill(take, gaps, progress)
+        self.fill.fill(take, gaps, progress)
     }
     fn unsuited(&self, take: &crate::domain::Take) -> Option<String> {
-        if take.tracks.iter().any(|t| t.kind.is_marker()) {
-            return Some("auto leaves the learned fill out on marker takes (fill them with it by name)".into());
-        }
-        self.0.unsuited(take)
+        (self.unless)(take).or_else(|| self.fill.unsuited(take))
     }
 }
 
