@@ -81,6 +81,68 @@ fn written_c3d_opens_in_ezc3d_and_py_c3d_with_the_same_values() {
     }
 }
 
+/// A C3D in cm (or m) keeps each measured sample's residual in mm: py-c3d,
+/// which reads the residual byte in units of |POINT:SCALE| of the file's
+/// unit, gets the same residual as we do. (With a scale of -1 it read 10 ×
+/// ours in a cm file.)
+#[test]
+fn a_c3d_in_centimetres_keeps_its_residuals_in_millimetres() {
+    let Some(py) = common::python_with("a_c3d_in_centimetres_keeps_its_residuals", &["ezc3d", "c3d", "numpy"]) else {
+        return;
+    };
+    let mut a = read(&gapless::samples::c3d());
+    a.provenance.unit = gapless::domain::LengthUnit::Centimetre;
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("cm.c3d");
+    write_take(&out, &a).unwrap();
+    let b = read(&out);
+    let o = std::process::Command::new(&py)
+        .arg(common::repo().join("tests/tools/c3d_crosscheck.py"))
+        .arg("py-c3d")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "py-c3d cannot read our C3D: {}", String::from_utf8_lossy(&o.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(j["units"].as_str().unwrap(), "cm");
+    let theirs: Vec<Vec<f64>> = serde_json::from_value(j["residual"].clone()).unwrap();
+    let mut compared = 0;
+    for (ti, (ta, tb)) in a.tracks.iter().zip(&b.tracks).enumerate() {
+        let (ra, rb) = (ta.residual.as_ref().unwrap(), tb.residual.as_ref().unwrap());
+        for f in (0..a.frames()).filter(|&f| ta.valid[f]) {
+            let written = ra[f].round().clamp(1.0, 255.0);
+            assert_eq!(rb[f], written, "our reader: {} frame {f}", ta.name);
+            let mm = theirs[f][ti] * 10.0;
+            assert!((mm - written as f64).abs() < 1e-3, "py-c3d: {} frame {f}: {mm} mm, ours {written}", ta.name);
+            compared += 1;
+        }
+    }
+    assert!(compared > 10_000, "{compared} residuals compared");
+    // the scale is only the residual's step: both readers get the positions, in cm, as written
+    for reader in ["ezc3d", "py-c3d"] {
+        let o = std::process::Command::new(&py)
+            .arg(common::repo().join("tests/tools/c3d_crosscheck.py"))
+            .arg(reader)
+            .arg(&out)
+            .output()
+            .unwrap();
+        let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let xyz: Vec<Vec<Vec<f64>>> = serde_json::from_value(j["xyz"].clone()).unwrap();
+        for (ti, t) in a.tracks.iter().enumerate() {
+            for f in (0..a.frames()).filter(|&f| t.valid[f]) {
+                for k in 0..3 {
+                    let (cm, ours) = (xyz[f][ti][k], t.positions[f][k] / 10.0);
+                    assert!(
+                        (cm - ours).abs() < 1e-4 * ours.abs().max(1.0),
+                        "{reader} {} {f}: {cm} cm, ours {ours}",
+                        t.name
+                    );
+                }
+            }
+        }
+    }
+}
+
 #[test]
 fn trc_round_trip_keeps_values_and_empty_cells() {
     let dir = tempfile::tempdir().unwrap();

@@ -366,7 +366,8 @@ pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
             if t.valid[f]
                 && let Some(res) = t.residual.as_mut()
             {
-                res[f] = ((word4 & 0xff) as f64 * int_scale) as f32;
+                // in units of |scale| of the file's unit: kept in mm, as the positions are
+                res[f] = ((word4 & 0xff) as f64 * int_scale * factor(t.kind)) as f32;
             }
         }
     }
@@ -528,6 +529,8 @@ pub fn write(take: &Take, warnings: &mut Vec<String>) -> Vec<u8> {
     let header_frames = frames.min(65535);
     let long = frames > 65535;
     // parameter section, then pad to blocks; data start follows it
+    // float data; the scale's size is what one step of a residual is worth: 1 mm in any unit
+    let scale = -(1.0 / unit.to_mm()) as f32;
     let build = |data_start: u16| -> Vec<u8> {
         let mut p = ParamWriter { bytes: vec![0x01, 0x50, 0, INTEL], last_next: 0 };
         p.group(1, "POINT", "3-D point parameters");
@@ -537,7 +540,7 @@ pub fn write(take: &Take, warnings: &mut Vec<String>) -> Vec<u8> {
             p.param(1, "LONG_FRAMES", Value::F32(&[frames as f32], vec![]));
         }
         p.param(1, "DATA_START", Value::I16(&[data_start as i16], vec![]));
-        p.param(1, "SCALE", Value::F32(&[-1.0], vec![]));
+        p.param(1, "SCALE", Value::F32(&[scale], vec![]));
         p.param(1, "RATE", Value::F32(&[rate], vec![]));
         p.param(1, "UNITS", Value::Strings(&[unit.label()]));
         for (k, chunk) in labels.chunks(255).enumerate() {
@@ -599,7 +602,7 @@ pub fn write(take: &Take, warnings: &mut Vec<String>) -> Vec<u8> {
     h[6..8].copy_from_slice(&1u16.to_le_bytes());
     h[8..10].copy_from_slice(&(header_frames.max(1) as u16).to_le_bytes());
     h[10..12].copy_from_slice(&0u16.to_le_bytes());
-    h[12..16].copy_from_slice(&(-1.0f32).to_le_bytes());
+    h[12..16].copy_from_slice(&scale.to_le_bytes());
     h[16..18].copy_from_slice(&(data_start as u16).to_le_bytes());
     h[18..20].copy_from_slice(&0u16.to_le_bytes());
     h[20..24].copy_from_slice(&rate.to_le_bytes());
@@ -613,7 +616,7 @@ pub fn write(take: &Take, warnings: &mut Vec<String>) -> Vec<u8> {
     for f in 0..frames {
         for (j, t) in take.tracks[..n].iter().enumerate() {
             let k = if matches!(t.kind, TrackKind::Output(_)) { 1.0 } else { s };
-            // the fourth word: camera mask (high byte) and residual (low byte, scale -1: mm).
+            // the fourth word: camera mask (high byte) and residual (low byte, in mm: see `scale`).
             // A filled sample is 0, "not a measured point" in the C3D User Guide; a measured one
             // keeps its residual, at least 1, and a camera bit (which cameras saw it is not
             // known here), so that readers that take either byte for the residual (py-c3d the

@@ -34,11 +34,14 @@ def with_py_c3d(path):
         labels = [s.strip() for s in r.point_labels]
         rate = float(r.point_rate)
         units = r.get("POINT:UNITS").string_value.strip()
-        inv, xyz = [], []
+        inv, xyz, res = [], [], []
         for _i, points, _analog in r.read_frames():
             inv.append((points[:, 3] < 0).astype(int).tolist())
             xyz.append(points[:, :3].tolist())
-    return {"labels": labels, "rate": rate, "units": units, "frames": len(inv), "invalid": inv, "xyz": xyz}
+            res.append(points[:, 3].tolist())  # the residual in the file's unit, -1 where invalid
+    out = {"labels": labels, "rate": rate, "units": units, "frames": len(inv), "invalid": inv, "xyz": xyz}
+    out["residual"] = res
+    return out
 
 
 if __name__ == "__main__":
