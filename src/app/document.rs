@@ -72,9 +72,10 @@ pub struct Document {
     pub gaps: Vec<Gap>,
     /// The gaps the take had when opened (or when gaps were simulated).
     pub original_gaps: Vec<Gap>,
-    /// Sticks between a marker take's markers: its marker-set template's
-    /// segments, or pairs that keep their distance ([`marker_links`]).
-    pub links: Vec<(usize, usize)>,
+    /// The sticks the 3-D view draws, found once: a skeleton's bones (track,
+    /// parent track), or between a marker take's markers its marker-set
+    /// template's segments, or pairs that keep their distance ([`marker_links`]).
+    pub sticks: Vec<(usize, usize)>,
     /// A marker take's skeleton as solved from its markers ([`SolvedGhost`]),
     /// once asked for; dropped when the take changes.
     pub solved: Option<SolvedGhost>,
@@ -200,7 +201,10 @@ pub fn content_hash(bytes: &[u8]) -> u64 {
 
 impl Document {
     pub fn open(take: Take) -> Document {
-        let links = if take.skeleton.is_none() { marker_links(&take) } else { vec![] };
+        let sticks = match &take.skeleton {
+            Some(sk) => sk.track_parents().iter().enumerate().filter_map(|(i, p)| p.map(|p| (i, p))).collect(),
+            None => marker_links(&take),
+        };
         // samples the file says a fill made are shown as fills, not as measurements
         let mut original = take.clone();
         for (t, m) in original.tracks.iter_mut().zip(take.filled_mask()) {
@@ -208,7 +212,7 @@ impl Document {
                 *v &= !filled;
             }
         }
-        let mut d = Document { original: Some(original), take: Some(take), links, ..Default::default() };
+        let mut d = Document { original: Some(original), take: Some(take), sticks, ..Default::default() };
         d.refresh();
         d.original_gaps = d.gaps.clone();
         d

@@ -112,7 +112,6 @@ impl Viewport {
         s.add_grid(up, 3000.0, 250.0, [90, 90, 90, 255]);
         let Some(take) = doc.take.as_ref() else { return s };
         let frame = frame.min(take.frames().saturating_sub(1));
-        let parents = take.skeleton.as_ref().map(|sk| sk.track_parents());
         let ghost = match self.ghost {
             GhostMode::Off => None,
             GhostMode::Original => doc.original.as_ref(),
@@ -140,12 +139,9 @@ impl Viewport {
             .collect();
         let ghost_colour = if self.ghost == GhostMode::Truth { TRUTH } else { GHOST };
         // the skeleton's bones, or a marker take's segment sticks
-        let sticks: Vec<(usize, usize)> = match &parents {
-            Some(ps) => ps.iter().enumerate().filter_map(|(i, p)| p.map(|p| (i, p))).collect(),
-            None => doc.links.clone(),
-        };
+        let sticks = &doc.sticks;
         if let Some(g) = ghost {
-            for &(i, p) in &sticks {
+            for &(i, p) in sticks {
                 if g.tracks[i].valid[frame] && g.tracks[p].valid[frame] {
                     s.primitives.push(Primitive::line(
                         v(g.tracks[i].positions[frame]),
@@ -186,8 +182,8 @@ impl Viewport {
                 }
             }
         }
-        let (width, colour) = if parents.is_some() { (2.5, BONE) } else { (1.5, LINK) };
-        for &(i, p) in &sticks {
+        let (width, colour) = if take.skeleton.is_some() { (2.5, BONE) } else { (1.5, LINK) };
+        for &(i, p) in sticks {
             if let (Some((a, _)), Some((b, _))) = (shown[i], shown[p]) {
                 s.primitives.push(Primitive::line(v(a), v(b), width, colour));
             }
