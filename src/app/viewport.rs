@@ -20,6 +20,29 @@ const SOLVED: [u8; 4] = [80, 210, 230, 200];
 /// Sticks between the markers of a marker take's segments.
 const LINK: [u8; 4] = [150, 160, 175, 200];
 
+/// A ghost figure at `frame`: a stick between each pair of `tracks` seen
+/// there, and a point at each position track seen there.
+fn figure(
+    s: &mut Scene,
+    tracks: &[crate::domain::Track],
+    sticks: &[(usize, usize)],
+    frame: usize,
+    (line_width, point_size): (f32, f32),
+    colour: [u8; 4],
+) {
+    let at = |t: &crate::domain::Track| (frame < t.valid.len() && t.valid[frame]).then(|| t.positions[frame]);
+    for &(a, b) in sticks {
+        if let (Some(p), Some(q)) = (at(&tracks[a]), at(&tracks[b])) {
+            s.primitives.push(Primitive::line(v(p), v(q), line_width, colour));
+        }
+    }
+    for t in tracks.iter().filter(|t| !matches!(t.kind, crate::domain::TrackKind::Output(_))) {
+        if let Some(p) = at(t) {
+            s.primitives.push(Primitive::point(v(p), point_size, colour));
+        }
+    }
+}
+
 /// An error line's colour by its length: under 1 cm green, under 3 cm orange, else red.
 fn error_colour(mm: f64) -> [u8; 4] {
     if mm < 10.0 {
@@ -141,32 +164,10 @@ impl Viewport {
         // the skeleton's bones, or a marker take's segment sticks
         let sticks = &doc.sticks;
         if let Some(g) = ghost {
-            for &(i, p) in sticks {
-                if g.tracks[i].valid[frame] && g.tracks[p].valid[frame] {
-                    s.primitives.push(Primitive::line(
-                        v(g.tracks[i].positions[frame]),
-                        v(g.tracks[p].positions[frame]),
-                        2.0,
-                        ghost_colour,
-                    ));
-                }
-            }
-            for t in g.tracks.iter().filter(|t| !matches!(t.kind, crate::domain::TrackKind::Output(_))) {
-                if t.valid[frame] {
-                    s.primitives.push(Primitive::point(v(t.positions[frame]), 7.0, ghost_colour));
-                }
-            }
+            figure(&mut s, &g.tracks, sticks, frame, (2.0, 7.0), ghost_colour);
         }
         if let (GhostMode::Solved, Some(g)) = (self.ghost, doc.solved.as_ref()) {
-            for &(a, b) in &g.bones {
-                let (ja, jb) = (&g.joints[a], &g.joints[b]);
-                if frame < ja.valid.len() && ja.valid[frame] && jb.valid[frame] {
-                    s.primitives.push(Primitive::line(v(ja.positions[frame]), v(jb.positions[frame]), 3.0, SOLVED));
-                }
-            }
-            for j in g.joints.iter().filter(|j| frame < j.valid.len() && j.valid[frame]) {
-                s.primitives.push(Primitive::point(v(j.positions[frame]), 8.0, SOLVED));
-            }
+            figure(&mut s, &g.joints, &g.bones, frame, (3.0, 8.0), SOLVED);
         }
         // compare mode: from each filled sample to where the truth is, coloured by the error
         if self.ghost == GhostMode::Truth
