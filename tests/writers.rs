@@ -130,8 +130,8 @@ fn a_c3d_in_centimetres_keeps_its_residuals_in_millimetres() {
         let xyz: Vec<Vec<Vec<f64>>> = serde_json::from_value(j["xyz"].clone()).unwrap();
         for (ti, t) in a.tracks.iter().enumerate() {
             for f in (0..a.frames()).filter(|&f| t.valid[f]) {
-                for k in 0..3 {
-                    let (cm, ours) = (xyz[f][ti][k], t.positions[f][k] / 10.0);
+                for (k, &cm) in xyz[f][ti].iter().enumerate() {
+                    let ours = t.positions[f][k] / 10.0;
                     assert!(
                         (cm - ours).abs() < 1e-4 * ours.abs().max(1.0),
                         "{reader} {} {f}: {cm} cm, ours {ours}",
