@@ -183,7 +183,11 @@ fn fill_records_that_do_not_fit_the_take_are_ignored_with_a_warning() {
     .unwrap();
     let take = gapless::io::read_take(&bvh, &Default::default()).unwrap();
     assert!(take.provenance.filled.is_empty());
-    assert!(take.provenance.notes.iter().any(|n| n.contains("does not fit this take")), "{:?}", take.provenance.notes);
+    assert!(
+        take.provenance.warnings.iter().any(|n| n.contains("does not fit this take")),
+        "{:?}",
+        take.provenance.warnings
+    );
     let o = common::gapless().arg("info").arg(&bvh).output().unwrap();
     assert!(o.status.success());
     assert!(

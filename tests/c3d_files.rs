@@ -156,7 +156,7 @@ fn analog_size_that_does_not_match_its_parameters_still_loads_the_points() {
     let t = b.read(d.path(), "analog.c3d").unwrap();
     assert_eq!((t.frames(), t.tracks.len()), (50, 3));
     assert_eq!(t.tracks[2].positions[49], glam::DVec3::new(49.0, 2.0, 1.0), "points read at the right stride");
-    assert!(t.provenance.notes.iter().any(|n| n.contains("ANALOG:USED")), "{:?}", t.provenance.notes);
+    assert!(t.provenance.warnings.iter().any(|n| n.contains("ANALOG:USED")), "{:?}", t.provenance.warnings);
 }
 
 #[test]
@@ -166,7 +166,7 @@ fn absent_units_read_as_millimetres_and_say_so() {
     set(&mut b, "POINT", "UNITS", None);
     let t = b.read(d.path(), "nounits.c3d").unwrap();
     assert_eq!(t.provenance.unit, gapless::domain::LengthUnit::Millimetre);
-    assert!(t.provenance.notes.iter().any(|n| n.contains("POINT:UNITS is absent")), "{:?}", t.provenance.notes);
+    assert!(t.provenance.warnings.iter().any(|n| n.contains("POINT:UNITS is absent")), "{:?}", t.provenance.warnings);
     let o = common::gapless().arg("info").arg(d.path().join("nounits.c3d")).output().unwrap();
     assert!(String::from_utf8_lossy(&o.stdout).contains("POINT:UNITS is absent"));
 }
@@ -193,7 +193,7 @@ fn header_and_parameters_that_disagree_follow_the_reference_readers() {
     assert_eq!(t.frames(), 145, "frames from the header's first and last frame");
     assert_eq!(t.tracks[11].name, "point12", "the unlabelled point is named");
     assert_eq!(t.tracks[11].positions[144], glam::DVec3::new(144.0, 11.0, 1.0));
-    let notes = t.provenance.notes.join(" | ");
+    let notes = t.provenance.warnings.join(" | ");
     assert!(notes.contains("11 points") && notes.contains("no label"), "{notes}");
 }
 
@@ -218,7 +218,7 @@ fn a_truncated_file_reads_the_frames_it_holds_and_says_so() {
     std::fs::write(&path, bytes).unwrap();
     let t = read_take(&path, &ReadOptions::default()).unwrap();
     assert_eq!(t.frames(), 29);
-    assert!(t.provenance.notes.iter().any(|n| n.contains("holds 29 of the 40")), "{:?}", t.provenance.notes);
+    assert!(t.provenance.warnings.iter().any(|n| n.contains("holds 29 of the 40")), "{:?}", t.provenance.warnings);
 }
 
 /// A take of `frames` × `points` with values that identify the sample.
@@ -243,6 +243,7 @@ fn synthetic(frames: usize, points: usize) -> gapless::domain::Take {
             format: Format::C3d,
             unit: LengthUnit::Millimetre,
             notes: vec![],
+            warnings: vec![],
             subject: Default::default(),
             filled: vec![],
         },

@@ -465,6 +465,7 @@ mod tests {
                 format: Format::Trc,
                 unit: LengthUnit::Millimetre,
                 notes: vec![],
+                warnings: vec![],
                 subject: Default::default(),
                 filled: vec![],
             },

@@ -448,18 +448,10 @@ fn read_take(path: &Path, read: &ReadArgs) -> Result<Take, CliError> {
     let opts = read.options().map_err(|e| file_err(path, e))?;
     let take = io::read_take(path, &opts)?;
     // what a reader had to decide about a file that disagrees with itself, on every command
-    for n in take.provenance.notes.iter().filter(|n| is_warning(n)) {
-        eprintln!("warning: {}: {n}", path.display());
+    for w in &take.provenance.warnings {
+        eprintln!("warning: {}: {w}", path.display());
     }
     Ok(take)
-}
-
-/// Reader notes that are about a damaged or inconsistent file (the rest,
-/// such as dropped analog channels, `info` lists).
-fn is_warning(note: &str) -> bool {
-    ["holds", "disagree", "says", "no label", "absent", "not a length unit", "does not hold", "damaged", "does not fit"]
-        .iter()
-        .any(|k| note.contains(k))
 }
 
 fn write(path: &Path, take: &Take, solve: &crate::domain::solve::SolveOptions) -> Result<(), CliError> {
@@ -507,6 +499,7 @@ pub fn info_json(take: &Take) -> serde_json::Value {
         "gap_histogram": stats.histogram.iter().map(|(k, v)| json!({"frames": k, "gaps": v})).collect::<Vec<_>>(),
         "missing_per_track": per_track,
         "notes": take.provenance.notes,
+        "warnings": take.provenance.warnings,
         "filled": take.provenance.filled,
     })
 }
@@ -560,6 +553,9 @@ fn info(path: &Path, as_json: bool, read: &ReadArgs) -> Result<(), CliError> {
     }
     for n in &take.provenance.notes {
         say!("note:       {n}");
+    }
+    for w in &take.provenance.warnings {
+        say!("warning:    {w}");
     }
     Ok(())
 }

@@ -606,6 +606,7 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
             format: Format::Bvh,
             unit: LengthUnit::Centimetre,
             notes: vec![format!("solved onto marker set {}", t.name)],
+            warnings: vec![],
             subject: take.provenance.subject.clone(),
             filled: vec![],
         },

@@ -120,6 +120,11 @@ pub struct Provenance {
     pub unit: LengthUnit,
     /// Notes a reader wants to pass on (e.g. "analog channels dropped").
     pub notes: Vec<String>,
+    /// What a reader decided about a file that disagrees with itself or is
+    /// damaged (e.g. "POINT:UNITS is absent: read as mm"): the CLI prints
+    /// them as warnings on every command, `info` lists them with the notes.
+    #[serde(default)]
+    pub warnings: Vec<String>,
     /// Subject measurements the file carries (C3D `PROCESSING`: leg length,
     /// knee and ankle widths, … in mm), for the marker-set solve.
     #[serde(default)]

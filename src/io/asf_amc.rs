@@ -367,6 +367,7 @@ pub fn read(asf_path: &Path, asf_bytes: &[u8], amc_path: &Path, amc_bytes: &[u8]
             format: Format::AsfAmc,
             unit: LengthUnit::AsfLength(asf.length_unit),
             notes: vec![format!("skeleton {}", asf_path.display())],
+            warnings: vec![],
             subject: Default::default(),
             filled: vec![],
         },

@@ -296,6 +296,7 @@ pub fn read(path: &Path, bytes: &[u8], unit: LengthUnit) -> IoResult<Take> {
             format: Format::Bvh,
             unit,
             notes: vec![],
+            warnings: vec![],
             subject: Default::default(),
             filled: vec![],
         },

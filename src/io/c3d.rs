@@ -219,12 +219,13 @@ pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
     let params = parameters(path, &r, pstart, base)?;
     let get = |k: &str| params.get(k);
     let mut notes: Vec<String> = Vec::new();
+    let mut warnings: Vec<String> = Vec::new();
 
     // points: POINT:USED drives the layout, as ezc3d reads it
     let used = get("POINT:USED").and_then(Param::int).map(|u| u as u16 as usize);
     let points = used.unwrap_or(header_points);
     if used.is_some_and(|u| u != header_points) {
-        notes.push(format!("the header says {header_points} points and POINT:USED {points}: read {points}"));
+        warnings.push(format!("the header says {header_points} points and POINT:USED {points}: read {points}"));
     }
     if points == 0 {
         return Err(IoError::new(path, "no 3-D points (POINT:USED is 0): Gapless reads 3-D points only"));
@@ -237,7 +238,7 @@ pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
         }
     }
     if labels.len() < points {
-        notes.push(format!("{} of {points} points have no label (named pointN)", points - labels.len().min(points)));
+        warnings.push(format!("{} of {points} points have no label (named pointN)", points - labels.len().min(points)));
     }
     // scale, rate, units
     let scale = get("POINT:SCALE").and_then(Param::float).unwrap_or(header_scale as f64);
@@ -248,11 +249,11 @@ pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
     }
     let unit = match get("POINT:UNITS").map(Param::strings).and_then(|v| v.into_iter().next()) {
         Some(u) => LengthUnit::parse(&u).unwrap_or_else(|| {
-            notes.push(format!("POINT:UNITS '{u}' is not a length unit: read as mm"));
+            warnings.push(format!("POINT:UNITS '{u}' is not a length unit: read as mm"));
             LengthUnit::Millimetre
         }),
         None => {
-            notes.push("POINT:UNITS is absent: read as mm".into());
+            warnings.push("POINT:UNITS is absent: read as mm".into());
             LengthUnit::Millimetre
         }
     };
@@ -288,7 +289,7 @@ pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
         match from_params {
             Some(a) if fits(a) => a,
             Some(a) if fits(header_count) => {
-                notes.push(format!(
+                warnings.push(format!(
                     "ANALOG:USED × rate ratio gives {a} analog samples per frame, which the data section does not hold: \
                      read with the header's {header_count}"
                 ));
@@ -304,13 +305,13 @@ pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
         // a capture past 65,535 frames that says so nowhere else: read to the end, as ezc3d does
         to_end
     } else if to_end < declared {
-        notes.push(format!("the file holds {to_end} of the {declared} frames it declares: read {to_end}"));
+        warnings.push(format!("the file holds {to_end} of the {declared} frames it declares: read {to_end}"));
         to_end
     } else {
         declared
     };
     if let Some(f) = frames_param.filter(|f| *f != frames && *f != 65535 && frames < 65535) {
-        notes.push(format!("POINT:FRAMES says {f}; the header's first and last frame give {frames}: read {frames}"));
+        warnings.push(format!("POINT:FRAMES says {f}; the header's first and last frame give {frames}: read {frames}"));
     }
     if frames == 0 {
         return Err(IoError::new(path, "zero frames"));
@@ -392,7 +393,7 @@ pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
         vec![]
     } else {
         serde_json::from_str(filled_json.trim()).unwrap_or_else(|_| {
-            notes.push("the GAPLESS group is damaged: which samples were filled is not known".into());
+            warnings.push("the GAPLESS group is damaged: which samples were filled is not known".into());
             vec![]
         })
     };
@@ -404,7 +405,15 @@ pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
         frame_rate: rate,
         tracks,
         skeleton: None,
-        provenance: Provenance { path: path.display().to_string(), format: Format::C3d, unit, notes, subject, filled },
+        provenance: Provenance {
+            path: path.display().to_string(),
+            format: Format::C3d,
+            unit,
+            notes,
+            warnings,
+            subject,
+            filled,
+        },
     })
 }
 

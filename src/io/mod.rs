@@ -101,7 +101,7 @@ pub fn read_take(path: &Path, opts: &ReadOptions) -> IoResult<Take> {
     };
     if !take.provenance.filled.iter().all(fits) {
         take.provenance.filled.clear();
-        take.provenance.notes.push(format!("{records_from} does not fit this take: ignored"));
+        take.provenance.warnings.push(format!("{records_from} does not fit this take: ignored"));
     }
     take.validate().map_err(|m| IoError::new(path, m.0))?;
     Ok(take)
@@ -121,7 +121,7 @@ fn read_sidecar(path: &Path, take: &mut Take) {
     let Ok(text) = std::fs::read_to_string(&side) else { return };
     match serde_json::from_str::<Vec<crate::domain::FillRecord>>(&text) {
         Ok(recs) => take.provenance.filled = recs,
-        Err(e) => take.provenance.notes.push(format!("{} is damaged ({e}): ignored", side.display())),
+        Err(e) => take.provenance.warnings.push(format!("{} is damaged ({e}): ignored", side.display())),
     }
 }
 

@@ -107,6 +107,7 @@ pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
             format: Format::Trc,
             unit,
             notes: vec![],
+            warnings: vec![],
             subject: Default::default(),
             filled: vec![],
         },

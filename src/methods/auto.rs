@@ -308,6 +308,7 @@ mod tests {
                 format: Format::Trc,
                 unit: LengthUnit::Millimetre,
                 notes: vec![],
+                warnings: vec![],
                 subject: Default::default(),
                 filled: vec![],
             },
