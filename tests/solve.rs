@@ -179,6 +179,20 @@ fn the_learned_fill_fills_a_marker_takes_unsolved_joints() {
     unknown.tracks.iter_mut().enumerate().for_each(|(i, t)| t.name = format!("M{i}"));
     let why = build("rgn-tpr-plus").unsuited(&unknown).expect("no layout and no template");
     assert!(why.contains("CMU/HDM05") && why.contains("as a marker take") && why.contains("closest"), "{why}");
+    // auto leaves the learned fill out here (it goes through the solve), and keeps it on a skeleton take
+    let auto = build("auto");
+    let res = gapless::fill::fill_quiet(auto.as_ref(), &take, &gapless::fill::select_gaps(&take, &Default::default()))
+        .unwrap();
+    assert!(res.notes.iter().any(|n| n.contains("rgn-tpr-plus is not a candidate")), "{:?}", res.notes);
+    let mut cmu = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
+    gapless::domain::corrupt::corrupt(&mut cmu, "occlusion:10".parse().unwrap(), 1);
+    let res =
+        gapless::fill::fill_quiet(auto.as_ref(), &cmu, &gapless::fill::select_gaps(&cmu, &Default::default())).unwrap();
+    assert!(!res.notes.iter().any(|n| n.contains("rgn-tpr-plus is not")), "{:?}", res.notes);
+    assert!(
+        res.choices.iter().any(|c| c.method == "rgn-tpr-plus"),
+        "the learned fill fills some of the CMU take's gaps"
+    );
     // a joint fill that does not exist is an error naming the option
     let e = MethodSpec::parse("kinematic:joints=nope").unwrap().build(&Default::default()).err().unwrap();
     assert!(e.to_string().contains("joints=nope"), "{e}");

@@ -28,8 +28,8 @@ impl FillJob {
         smooth: usize,
         repaint: impl Fn() + Send + Sync + 'static,
     ) -> Result<FillJob, crate::methods::MethodError> {
-        let m =
-            crate::methods::MethodSpec::parse(method)?.build(&crate::methods::BuildContext { smooth: Some(smooth) })?;
+        let m = crate::methods::MethodSpec::parse(method)?
+            .build(&crate::methods::BuildContext { smooth: Some(smooth), ..Default::default() })?;
         let progress = Arc::new(AtomicU32::new(0));
         let cancel = Arc::new(AtomicBool::new(false));
         let (tx, rx) = std::sync::mpsc::channel();

@@ -1020,7 +1020,7 @@ fn method_notes(names: &[String]) -> String {
                 match m {
                     Some(m) => format!(
                         "{what}; {} parameters, trained {} steps (batch {}, seed {}) in {:.0} min on one core, \
-                         split by {}; shipped weights from step {}, held-out loss {:.5}{}",
+                         split by {}{}; shipped weights from step {}, held-out loss {:.5}{}",
                         m.parameters,
                         m.steps,
                         m.batch,
@@ -1029,6 +1029,11 @@ fn method_notes(names: &[String]) -> String {
                         match m.split {
                             SplitKind::Takes => "take (one in five held out)",
                             SplitKind::Subjects => "person (CMU 02 and HDM05 dg held out)",
+                        },
+                        if m.augment_people {
+                            ", each take joined by two copies with another body and speed (`--augment-people`)"
+                        } else {
+                            ""
                         },
                         if m.best_step > 0 { m.best_step } else { m.steps },
                         m.held_out_loss,

@@ -56,6 +56,9 @@ pub struct BuildContext {
     /// Boundary-smoothing window of the learned fills (native frames); None
     /// for each method's default.
     pub smooth: Option<usize>,
+    /// A learned fill only where its layout fits, never through a marker
+    /// take's solved skeleton (`auto`'s candidate).
+    pub layout_only: bool,
 }
 
 type Builder = fn(&mut Options, &BuildContext, Option<&std::path::Path>) -> Result<Box<dyn FillMethod>, String>;
@@ -246,10 +249,15 @@ pub static METHODS: &[MethodInfo] = &[
                 if spec.info.learned && !learned {
                     continue;
                 }
-                let only = |fill, unless| Box::new(OnlyWhere { fill, unless }) as Box<dyn FillMethod>;
-                match spec.build(c) {
-                    Ok(m) if name.ends_with("+bones") => candidates.push((name.clone(), only(m, bones_unknown))),
-                    Ok(m) if spec.info.learned => candidates.push((name.clone(), only(m, marker_take))),
+                // the learned candidate where its layout fits only: auto's margin and candidates
+                // were chosen on skeleton takes, and on marker takes (through the solved
+                // skeleton) its probes chose worse than seeded PCA (docs/marker_takes_kinematic.md)
+                let ctx = BuildContext { layout_only: true, ..*c };
+                match spec.build(&ctx) {
+                    Ok(m) if name.ends_with("+bones") => {
+                        let only = OnlyWhere { fill: m, unless: bones_unknown };
+                        candidates.push((name.clone(), Box::new(only) as Box<dyn FillMethod>))
+                    }
                     Ok(m) => candidates.push((name.clone(), m)),
                     // weights asked for by name must load; the shipped ones, if corrupt or
                     // missing, leave auto to go on without them, saying so
@@ -297,17 +305,6 @@ fn bones_unknown(take: &crate::domain::Take) -> Option<String> {
     fill::bones::bone_parents(take).is_none().then(|| "the take's bones are not known".to_string())
 }
 
-/// The learned candidate counts on takes with the network's layout only: its
-/// margin and candidates were chosen on skeleton takes, and on marker takes
-/// (through the solved skeleton) its probes chose worse than seeded PCA
-/// (docs/marker_takes_kinematic.md).
-fn marker_take(take: &crate::domain::Take) -> Option<String> {
-    take.tracks
-        .iter()
-        .any(|t| t.kind.is_marker())
-        .then(|| "auto leaves the learned fill out on marker takes (fill them with it by name)".to_string())
-}
-
 impl FillMethod for OnlyWhere {
     fn name(&self) -> &'static str {
         self.fill.name()
@@ -343,6 +340,9 @@ fn learned(o: &mut Options, c: &BuildContext, dir: &std::path::Path) -> Result<B
     m.meta.fill = learned_settings(o, m.meta.fill.clone())?;
     if let Some(s) = c.smooth {
         m.smooth = s;
+    }
+    if c.layout_only {
+        return Ok(Box::new(m));
     }
     let net = std::sync::Arc::new(m);
     let markers = fill::kinematic::Kinematic {
