@@ -160,6 +160,15 @@ impl Auto {
         let mut sq = vec![vec![0.0f64; k]; gaps.len()];
         let mut count = vec![0usize; gaps.len()];
         let cancel = progress.cancel;
+        // a bone-projected candidate whose base is a candidate too fills the probes as the
+        // base's fill projected: the same fill, without running the base twice
+        let derived: Vec<Option<usize>> = candidates
+            .iter()
+            .map(|(name, _)| {
+                let base = name.strip_suffix("+bones")?;
+                candidates.iter().position(|(other, _)| other == base)
+            })
+            .collect();
         for round in 0..self.rounds {
             progress.check(round as f32 / steps)?;
             let mut probe = take.clone();
@@ -174,7 +183,17 @@ impl Auto {
                 .collect();
             let report = sub(progress, round as f32 / steps, (round + 1) as f32 / steps);
             report(0.0);
-            let results = run_all(candidates, &probe, &vec![to_fill; k], cancel);
+            let own: Vec<Vec<Gap>> =
+                derived.iter().map(|d| if d.is_some() { vec![] } else { to_fill.clone() }).collect();
+            let mut results = run_all(candidates, &probe, &own, cancel);
+            for (c, base) in derived.iter().enumerate() {
+                if let Some(&b) = base.as_ref() {
+                    results[c] = results[b].clone().map(|mut r| {
+                        crate::fill::bones::project_bones(&probe, &mut r.fills, crate::fill::bones::SWEEPS);
+                        r
+                    });
+                }
+            }
             progress.check((round as f32 + 0.99) / steps)?;
             for (c, r) in results.into_iter().enumerate() {
                 let mut filled = probe.clone();
