@@ -181,6 +181,27 @@ fn a_session_file_keeps_previews_and_history() {
     h2.run_steps(1);
     assert_eq!(h2.state().doc.gaps.len(), 38);
     assert_eq!(h2.state().doc.preview.len(), n_preview);
+    // a version-2 session (its edits without choices) still opens: the same bytes less the one
+    // edit's choice count (the last 4 bytes but the redo count), version 2
+    let v3 = std::fs::read(&file).unwrap();
+    assert_eq!(&v3[16..20], &3u32.to_le_bytes());
+    let n = v3.len();
+    assert_eq!(&v3[n - 8..], &[0u8; 8], "no choices in the accept, no redo");
+    let mut v2 = v3[..n - 8].to_vec();
+    v2.extend_from_slice(&[0u8; 4]);
+    v2[16..20].copy_from_slice(&2u32.to_le_bytes());
+    let old = d.path().join("v2.gapless");
+    std::fs::write(&old, &v2).unwrap();
+    let mut h3 = harness(GaplessApp::new(None, None));
+    assert!(run(&mut h3, Command::Open(old)), "{:?}", h3.state().error);
+    assert_eq!(h3.state().doc.gaps.len(), 37);
+    assert_eq!(h3.state().doc.preview.len(), n_preview - 1);
+    // a version this Gapless does not know is refused, naming the versions it reads
+    v2[16..20].copy_from_slice(&9u32.to_le_bytes());
+    let newer = d.path().join("v9.gapless");
+    std::fs::write(&newer, &v2).unwrap();
+    assert!(!run(&mut h3, Command::Open(newer)));
+    assert!(h3.state().error.as_deref().is_some_and(|e| e.contains("versions 2 to 3")), "{:?}", h3.state().error);
     // a broken session file is an error, and the take stays
     std::fs::write(&file, b"{not json").unwrap();
     assert!(!run(&mut h2, Command::Open(file.clone())));

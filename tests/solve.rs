@@ -179,6 +179,17 @@ fn the_learned_fill_fills_a_marker_takes_unsolved_joints() {
     unknown.tracks.iter_mut().enumerate().for_each(|(i, t)| t.name = format!("M{i}"));
     let why = build("rgn-tpr-plus").unsuited(&unknown).expect("no layout and no template");
     assert!(why.contains("CMU/HDM05") && why.contains("as a marker take") && why.contains("closest"), "{why}");
+    // and filling it is that error, not a linear fill under the network's name
+    let mut holed = unknown.clone();
+    gapless::domain::corrupt::corrupt(&mut holed, "occlusion:10".parse().unwrap(), 1);
+    let gaps = gapless::fill::select_gaps(&holed, &Default::default());
+    let e = gapless::fill::fill_quiet(build("rgn-tpr-plus").as_ref(), &holed, &gaps).unwrap_err();
+    assert!(e.to_string().contains("as a marker take"), "{e}");
+    // a skeleton take of another layout is refused for its layout alone
+    let mut other = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
+    other.tracks.iter_mut().for_each(|t| t.name = format!("x{}", t.name));
+    let why = build("rgn-tpr-plus").unsuited(&other).expect("another layout");
+    assert!(why.contains("CMU/HDM05") && !why.contains("marker take"), "{why}");
     // auto leaves the learned fill out here (it goes through the solve), and keeps it on a skeleton take
     let auto = build("auto");
     let res = gapless::fill::fill_quiet(auto.as_ref(), &take, &gapless::fill::select_gaps(&take, &Default::default()))

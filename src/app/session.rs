@@ -6,7 +6,7 @@
 //! and the undo and redo history as after-states (an edit's before-states
 //! are rebuilt by replaying it on the re-read source). A take is stored
 //! whole only when it has no file behind it. Layout: the magic line
-//! `GAPLESS SESSION\n`, a u32 version (2), a u32-length-prefixed JSON header
+//! `GAPLESS SESSION\n`, a u32 version (3; 2 is read too), a u32-length-prefixed JSON header
 //! (source, hash, frames, track names, fill method), then a little-endian
 //! binary body; positions in hundredths of a millimetre, as second
 //! differences along each run (a smooth fill takes about a byte a

@@ -185,13 +185,16 @@ impl JointFrames {
                     e => FillError::Failed(format!("kinematic: filling the solved joints with {name}: {e}")),
                 })?;
                 super::apply(&mut filled, &res);
+                notes.extend(res.notes.into_iter().map(|n| format!("kinematic, the solved joints: {n}")));
             }
         }
         Ok(JointFrames { joints: lab(&filled), solved: before })
     }
 
-    /// Where the marker of track `ti` is at each frame, placed from three
-    /// joints; None where a joint is missing, or no three keep it still.
+    /// Where the marker of track `ti` is at each frame, placed from the three
+    /// joints that keep it most still (no limit on how still); None where
+    /// one of them is missing, or where no three were seen with it in at
+    /// least 10 frames.
     fn marker(&self, take: &Take, ti: usize) -> Option<Vec<Option<DVec3>>> {
         let tr = &take.tracks[ti];
         let seen: Vec<usize> = (0..tr.positions.len()).filter(|&f| tr.valid[f]).collect();

@@ -2,7 +2,7 @@
 //! Guide, c3d.org), and checked in the tests against ezc3d and py-c3d.
 //!
 //! Reading follows the reference readers where a file disagrees with
-//! itself, and says what disagreed in the take's notes (`gapless info`):
+//! itself, and says what disagreed in the take's warnings (`gapless info`):
 //!
 //! - **Points**: `POINT:USED` (as ezc3d) drives the layout, else the
 //!   header's count; labels come from `POINT:LABELS`, `LABELS2`, … (more

@@ -345,10 +345,11 @@ fn learned(o: &mut Options, c: &BuildContext, dir: &std::path::Path) -> Result<B
         return Ok(Box::new(m));
     }
     let net = std::sync::Arc::new(m);
+    // the marker gaps a network would interpolate go to interpolation too (its `short=`)
     let markers = fill::kinematic::Kinematic {
         template: None,
         joints: Some((net.name().to_string(), net.clone())),
-        short_gap: fill::kinematic::JOINTS_SHORT_GAP,
+        short_gap: net.meta.fill.short_gap,
     };
     Ok(Box::new(Learned { net, markers }))
 }
@@ -373,14 +374,18 @@ impl FillMethod for Learned {
         gaps: &[crate::domain::Gap],
         progress: &fill::Progress,
     ) -> Result<fill::FillResult, fill::FillError> {
-        match self.net.unsuited(take) {
-            None => self.net.fill(take, gaps, progress),
-            Some(_) => self.markers.fill(take, gaps, progress),
+        if self.net.unsuited(take).is_none() {
+            return self.net.fill(take, gaps, progress);
         }
+        // neither the layout nor a marker-set template: the network's refusal, not a linear fill
+        if let Some(why) = self.unsuited(take) {
+            return Err(fill::FillError::Failed(why));
+        }
+        self.markers.fill(take, gaps, progress)
     }
     fn unsuited(&self, take: &crate::domain::Take) -> Option<String> {
         let why = self.net.unsuited(take)?;
-        if !take.tracks.iter().any(|t| t.kind.is_marker()) {
+        if take.skeleton.is_some() {
             return Some(why);
         }
         let not_markers = self.markers.unsuited(take)?;
