@@ -70,14 +70,7 @@ fn c3d_values_match_ezc3d_and_py_c3d() {
     for f in files {
         let ours = read(&f);
         for reader in ["ezc3d", "py-c3d"] {
-            let out = std::process::Command::new(&py)
-                .arg(common::repo().join("tests/tools/c3d_crosscheck.py"))
-                .arg(reader)
-                .arg(&f)
-                .output()
-                .unwrap();
-            assert!(out.status.success(), "{reader}: {}", String::from_utf8_lossy(&out.stderr));
-            let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+            let j = common::crosscheck(&py, reader, &f);
             let labels: Vec<String> = serde_json::from_value(j["labels"].clone()).unwrap();
             let names: Vec<String> = ours.tracks.iter().map(|t| t.name.clone()).collect();
             assert_eq!(labels, names, "{reader} {}", f.display());

@@ -52,14 +52,7 @@ fn written_c3d_opens_in_ezc3d_and_py_c3d_with_the_same_values() {
         let out = dir.path().join("x.c3d");
         write_take(&out, &a).unwrap();
         for reader in ["ezc3d", "py-c3d"] {
-            let o = std::process::Command::new(&py)
-                .arg(common::repo().join("tests/tools/c3d_crosscheck.py"))
-                .arg(reader)
-                .arg(&out)
-                .output()
-                .unwrap();
-            assert!(o.status.success(), "{reader} cannot read our C3D: {}", String::from_utf8_lossy(&o.stderr));
-            let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+            let j = common::crosscheck(&py, reader, &out);
             let labels: Vec<String> = serde_json::from_value(j["labels"].clone()).unwrap();
             assert_eq!(labels, a.tracks.iter().map(|t| t.name.clone()).collect::<Vec<_>>(), "{reader}");
             assert_eq!(j["rate"].as_f64().unwrap(), a.frame_rate, "{reader}");
@@ -96,14 +89,7 @@ fn a_c3d_in_centimetres_keeps_its_residuals_in_millimetres() {
     let out = dir.path().join("cm.c3d");
     write_take(&out, &a).unwrap();
     let b = read(&out);
-    let o = std::process::Command::new(&py)
-        .arg(common::repo().join("tests/tools/c3d_crosscheck.py"))
-        .arg("py-c3d")
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "py-c3d cannot read our C3D: {}", String::from_utf8_lossy(&o.stderr));
-    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let j = common::crosscheck(&py, "py-c3d", &out);
     assert_eq!(j["units"].as_str().unwrap(), "cm");
     let theirs: Vec<Vec<f64>> = serde_json::from_value(j["residual"].clone()).unwrap();
     let mut compared = 0;
@@ -120,13 +106,7 @@ fn a_c3d_in_centimetres_keeps_its_residuals_in_millimetres() {
     assert!(compared > 10_000, "{compared} residuals compared");
     // the scale is only the residual's step: both readers get the positions, in cm, as written
     for reader in ["ezc3d", "py-c3d"] {
-        let o = std::process::Command::new(&py)
-            .arg(common::repo().join("tests/tools/c3d_crosscheck.py"))
-            .arg(reader)
-            .arg(&out)
-            .output()
-            .unwrap();
-        let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let j = common::crosscheck(&py, reader, &out);
         let xyz: Vec<Vec<Vec<f64>>> = serde_json::from_value(j["xyz"].clone()).unwrap();
         for (ti, t) in a.tracks.iter().enumerate() {
             for f in (0..a.frames()).filter(|&f| t.valid[f]) {

@@ -1,7 +1,7 @@
 //! Shared helpers for the integration tests.
 #![allow(dead_code)]
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -34,6 +34,21 @@ pub fn files(dir: &std::path::Path, exts: &[&str]) -> Vec<PathBuf> {
     }
     out.sort();
     out
+}
+
+/// What `reader` (ezc3d or py-c3d, through `tests/tools/c3d_crosscheck.py`)
+/// says of the C3D at `path`: labels, rate, units, frames, invalid mask,
+/// positions (and py-c3d's residuals).
+#[allow(dead_code)]
+pub fn crosscheck(python: &str, reader: &str, path: &Path) -> serde_json::Value {
+    let out = std::process::Command::new(python)
+        .arg(repo().join("tests/tools/c3d_crosscheck.py"))
+        .arg(reader)
+        .arg(path)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{reader} cannot read {}: {}", path.display(), String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).unwrap()
 }
 
 /// python3 with the given modules, or None with a printed reason.
