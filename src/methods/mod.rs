@@ -71,7 +71,8 @@ pub struct MethodInfo {
     pub summary: &'static str,
     pub options: &'static [OptionDoc],
     /// A learned fill: it takes the boundary-smoothing window (the editor
-    /// shows its slider) and needs the CMU/HDM05 layout (or part of it), a marker-set template or a fine-tune.
+    /// shows its slider) and needs the CMU/HDM05 layout (or part of it), a
+    /// marker-set template or a fine-tune.
     pub learned: bool,
     build: Builder,
 }
