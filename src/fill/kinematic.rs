@@ -24,7 +24,6 @@ use super::{Edges, FillError, FillMethod, FillOptions, FillResult, GapFill, Prog
 use crate::domain::solve::{SolveOptions, from_y_up, joints_only, solve};
 use crate::domain::{Gap, Take, markers};
 use glam::DVec3;
-use std::borrow::Cow;
 use std::sync::Arc;
 
 #[derive(Clone, Default)]
@@ -93,18 +92,12 @@ impl FillMethod for Kinematic {
                 _ => None,
             };
             // per frame, the solve's estimate where it has one, else the joints'
-            let merged: Option<Cow<[Option<DVec3>]>> = match (solved_at, joint_at) {
-                (Some(a), Some(b)) => Some(Cow::Owned(a.iter().zip(b).map(|(a, b)| a.or(*b)).collect())),
-                (a, b) => a.or(b).map(|e| Cow::Borrowed(e.as_slice())),
-            };
-            let est = merged.as_deref();
-            let frames: Option<Vec<glam::DVec3>> =
-                est.and_then(|e| (g.start..g.end()).map(|f| e[f]).collect::<Option<Vec<_>>>());
+            let at = |f: usize| solved_at.and_then(|e| e[f]).or_else(|| joint_at.and_then(|e| e[f]));
+            let frames: Option<Vec<DVec3>> = (g.start..g.end()).map(at).collect();
             let positions = match frames {
                 Some(mut p) => {
                     // meet the observed samples at the ends, where the skeleton is solved there too
                     let t = &take.tracks[g.track];
-                    let at = |f: usize| est.and_then(|e| e[f]);
                     if g.is_interior(n)
                         && let (Some(a), Some(b)) = (at(g.start - 1), at(g.end()))
                     {

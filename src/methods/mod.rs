@@ -346,7 +346,8 @@ fn learned(o: &mut Options, c: &BuildContext, dir: &std::path::Path) -> Result<B
         return Ok(Box::new(m));
     }
     let net = std::sync::Arc::new(m);
-    // the marker gaps a network would interpolate go to interpolation too (its `short=`)
+    // the marker gaps a network would interpolate go to interpolation too: its `short=`, which the
+    // kinematic fill reads as frames at 120 Hz (the default, 16, is 0.13 s either way at 120 Hz)
     let markers = fill::kinematic::Kinematic {
         template: None,
         joints: Some((net.name().to_string(), net.clone())),
