@@ -4,6 +4,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py         # the plus network's PCA weight and mirror averaging
     python3 tools/lopo_rule.py auto    # auto's margin
     python3 tools/lopo_rule.py people  # other bodies and speeds in training (docs/lopo_people_notes.md)
+    python3 tools/lopo_rule.py probes  # auto's probes cut from the filled take (docs/lopo_auto_probes_notes.md)
 """
 import sys
 
@@ -72,5 +73,16 @@ def people():
     print(f'ratio {ratio:.4f}: ' + ('adopted' if ratio <= 0.97 else 'not adopted'))
 
 
+def probes():
+    """auto with probes cut from the take its default filled, against probes cut from the take
+    with its gaps missing; adopted if its mean ratio to seeded PCA is at most 1.01 x."""
+    col = lambda p: (lambda net: f'auto:learned={net}+{p}')
+    scores = {p: mean_ratio('lopo_auto_probes', col(p), LONG) for p in ['noprefill', 'prefill']}
+    for p, v in scores.items():
+        print(f'{p}: six-level mean ratio {v:.4f}')
+    ratio = scores['prefill'] / scores['noprefill']
+    print(f'ratio {ratio:.4f}: ' + ('prefill adopted' if ratio <= 1.01 else 'noprefill stays'))
+
+
 if __name__ == '__main__':
-    {'auto': auto, 'people': people}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+    {'auto': auto, 'people': people, 'probes': probes}.get(sys.argv[1] if sys.argv[1:] else '', settings)()

@@ -30,6 +30,11 @@ pub struct Auto {
     /// Another candidate must beat the default's probe error by this share
     /// to be chosen over it (probes are few; the default is a safe choice).
     pub margin: f64,
+    /// Probe a copy of the take whose real gaps the default has filled. With
+    /// them still missing, a probe hides as much again as the take lacks, which
+    /// handicaps the fills that learn from the rest of the take (PCA) against
+    /// the local ones (linear, spline) on long gaps in short takes.
+    pub prefill: bool,
     pub seed: u64,
     /// Candidates that could not be used, and why (reported in the notes).
     pub skipped: Vec<String>,
@@ -169,12 +174,46 @@ impl Auto {
                 candidates.iter().position(|(other, _)| other == base)
             })
             .collect();
+        // where asked, the probes are cut from the take with its interior gaps filled by the
+        // default (edge gaps stay missing: their probes extend them, so stay edge gaps)
+        let mut prefill_notes = Vec::new();
+        let prefilled = if self.prefill {
+            let interior: Vec<Gap> = gaps.iter().copied().filter(|g| g.is_interior(take.frames())).collect();
+            match run_all(&candidates[..1], take, &[interior], cancel).pop() {
+                Some(Ok(r)) => {
+                    let mut t = take.clone();
+                    apply(&mut t, &r);
+                    Some(t)
+                }
+                Some(Err(FillError::Cancelled)) => return Err(FillError::Cancelled),
+                Some(Err(e)) => {
+                    prefill_notes.push(format!(
+                        "auto: {} could not fill the take before probing ({e}); probed with its gaps missing",
+                        candidates[0].0
+                    ));
+                    None
+                }
+                None => None,
+            }
+        } else {
+            None
+        };
         for round in 0..self.rounds {
             progress.check(round as f32 / steps)?;
             let mut probe = take.clone();
             let probes = place(take, &mut probe, gaps, &mut rng);
             if probes.is_empty() {
                 break;
+            }
+            // the stretches hidden for this round, hidden in the prefilled take instead
+            if let Some(base) = &prefilled {
+                let mut t = base.clone();
+                for ((hidden, observed), out) in probe.tracks.iter().zip(&take.tracks).zip(&mut t.tracks) {
+                    for f in (0..hidden.valid.len()).filter(|&f| observed.valid[f] && !hidden.valid[f]) {
+                        out.valid[f] = false;
+                    }
+                }
+                probe = t;
             }
             // the probe take's gaps that hold a probe: what the candidates fill
             let to_fill: Vec<Gap> = find_gaps(&probe)
@@ -264,7 +303,7 @@ impl Auto {
         }
         progress.check(self.rounds as f32 / steps)?;
         let finals = run_all(candidates, take, &assigned, cancel);
-        let mut out = FillResult { choices, ..Default::default() };
+        let mut out = FillResult { choices, notes: prefill_notes, ..Default::default() };
         for (c, r) in finals.into_iter().enumerate() {
             match r {
                 Ok(r) => {
@@ -342,6 +381,7 @@ mod tests {
             ],
             rounds: 2,
             margin: 0.0,
+            prefill: false,
             seed: 1,
             skipped: vec![],
         }

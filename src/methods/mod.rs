@@ -103,6 +103,11 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
         what: "share by which a candidate must beat the default (the first that fits) on the probes (default 0.25, \
                chosen on people the learned candidate never saw)",
     },
+    OptionDoc {
+        syntax: "prefill / noprefill",
+        what: "probe a copy of the take whose gaps the default has filled, so a probe sees as much of the take as \
+               its gap does; or probe the take with its gaps still missing",
+    },
     OptionDoc { syntax: "nolearned", what: "leave the learned fill out of the candidates" },
     OptionDoc { syntax: "learned=DIR", what: "the learned candidate from model folder DIR instead of rgn-tpr-plus" },
 ];
@@ -239,6 +244,7 @@ pub static METHODS: &[MethodInfo] = &[
             let margin = o.number("margin")?.unwrap_or(0.25);
             let dir = o.text("learned");
             let learned = !o.switch("nolearned", "withlearned").unwrap_or(false);
+            let prefill = o.switch("prefill", "noprefill").unwrap_or(false);
             let mut candidates = Vec::new();
             let mut skipped = Vec::new();
             for name in AUTO_CANDIDATES {
@@ -268,7 +274,7 @@ pub static METHODS: &[MethodInfo] = &[
                     Err(e) => skipped.push(format!("auto: {name} is not a candidate: {e}")),
                 }
             }
-            Ok(Box::new(auto::Auto { candidates, rounds, margin, seed: 1, skipped }))
+            Ok(Box::new(auto::Auto { candidates, rounds, margin, prefill, seed: 1, skipped }))
         },
     },
     MethodInfo {
