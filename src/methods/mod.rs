@@ -106,7 +106,8 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
     OptionDoc {
         syntax: "prefill / noprefill",
         what: "probe a copy of the take whose gaps the default has filled, so a probe sees as much of the take as \
-               its gap does; or probe the take with its gaps still missing",
+               its gap does; or probe the take with its gaps still missing (default noprefill, chosen on people the \
+               learned candidate never saw: docs/lopo_auto_probes_notes.md)",
     },
     OptionDoc { syntax: "nolearned", what: "leave the learned fill out of the candidates" },
     OptionDoc { syntax: "learned=DIR", what: "the learned candidate from model folder DIR instead of rgn-tpr-plus" },

@@ -1,0 +1,29 @@
+//! `auto`'s probes on the bundled marker walk: with `prefill`, the probes are
+//! cut from a copy whose gaps seeded PCA (the default there) has filled, so
+//! PCA is probed with as much of the take as it has for the real gap.
+
+use gapless::io::{ReadOptions, read_take};
+use gapless::methods::MethodSpec;
+
+#[test]
+fn prefilled_probes_do_not_send_long_marker_gaps_to_interpolation() {
+    let truth = read_take(&gapless::samples::c3d(), &ReadOptions::default()).unwrap();
+    let mut take = truth.clone();
+    // 200-frame whole-segment gaps in a 599-frame take (the sample-26 eval's case for this take)
+    let removed = gapless::domain::corrupt::corrupt(&mut take, "continuous:1500".parse().unwrap(), 8);
+    let build = |name: &str| MethodSpec::parse(name).unwrap().build(&Default::default()).unwrap();
+    let pca = gapless::eval::score(build("pca-seeded").as_ref(), &take, &truth, &removed).unwrap();
+    let auto = build("auto:prefill");
+    let scored = gapless::eval::score(auto.as_ref(), &take, &truth, &removed).unwrap();
+    assert!(
+        scored.rmse_cm() <= 1.1 * pca.rmse_cm(),
+        "auto:prefill {} cm against seeded PCA's {} cm",
+        scored.rmse_cm(),
+        pca.rmse_cm()
+    );
+    let gaps = gapless::fill::select_gaps(&take, &Default::default());
+    let res = gapless::fill::fill_quiet(auto.as_ref(), &take, &gaps).unwrap();
+    for c in res.choices.iter().filter(|c| c.gap.len >= 100 && c.expected_error_cm.is_some()) {
+        assert_eq!(c.method, "pca-seeded", "{c:?}");
+    }
+}
