@@ -54,7 +54,10 @@ fn prefixed_labels_and_other_sets_are_detected_and_unsolvable_segments_reported(
     let s = solve(&t, &SolveOptions::default()).unwrap();
     assert_eq!(s.report.template, "helen-hayes");
     assert!(s.report.unsolvable.iter().any(|x| x.contains("arm")), "{}", s.report);
-    assert!(s.report.overall_full.rms() <= 10.0, "{}", s.report);
+    // the targets; the trunk turns at the lower back, not rigidly fixed to the pelvis
+    // (so fixed, it was 26 mm at worst, on the ASIS markers it shared with the pelvis)
+    assert!(s.report.overall_full.rms() <= 10.0 && s.report.overall_full.max <= 20.0, "{}", s.report);
+    assert!(s.take.track_index("lowerback").is_some());
 }
 
 #[test]
@@ -120,18 +123,15 @@ fn blender_reads_a_solved_marker_take_with_our_joint_positions() {
         return;
     }
     let d = tempfile::tempdir().unwrap();
-    let out = d.path().join("cgm.bvh");
-    let o = common::gapless()
-        .arg("convert")
-        .arg(dir.join("pyCGM2_lower_limb_CGM24_Walking01.c3d"))
-        .arg("-o")
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(String::from_utf8_lossy(&o.stdout).contains("overall: RMS"));
-    let n = read_take(&out, &ReadOptions::default()).unwrap().frames();
-    assert!(common::blender_matches_our_fk(&out, &[0, n / 2, n - 1]) >= 27);
+    // Plug-in Gait's lower body; Helen Hayes with a trunk turning at the lower back and arms
+    for (file, joints) in [("pyCGM2_lower_limb_CGM24_Walking01.c3d", 9), ("TYPE-2a.c3d", 17)] {
+        let out = d.path().join(file).with_extension("bvh");
+        let o = common::gapless().arg("convert").arg(dir.join(file)).arg("-o").arg(&out).output().unwrap();
+        assert!(o.status.success(), "{file}: {}", String::from_utf8_lossy(&o.stderr));
+        assert!(String::from_utf8_lossy(&o.stdout).contains("overall: RMS"));
+        let n = read_take(&out, &ReadOptions::default()).unwrap().frames();
+        assert!(common::blender_matches_our_fk(&out, &[0, n / 2, n - 1]) >= 3 * joints, "{file}");
+    }
 }
 
 /// The learned fill on a marker take: the solved joints have the CMU layout's
