@@ -5,6 +5,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py auto    # auto's margin
     python3 tools/lopo_rule.py people  # other bodies and speeds in training (docs/lopo_people_notes.md)
     python3 tools/lopo_rule.py probes  # auto's probes cut from the filled take (docs/lopo_auto_probes_notes.md)
+    python3 tools/lopo_rule.py rounds  # auto's probes per gap (docs/lopo_auto_rounds_notes.md)
 """
 import sys
 
@@ -84,5 +85,16 @@ def probes():
     print(f'ratio {ratio:.4f}: ' + ('prefill adopted' if ratio <= 1.01 else 'noprefill stays'))
 
 
+def rounds():
+    """auto with four probes per gap against two; adopted if its mean ratio to seeded PCA is at
+    most 0.99 x."""
+    col = lambda r: (lambda net: f'auto:learned={net}+rounds={r}')
+    scores = {r: mean_ratio('lopo_auto_rounds', col(r), LONG) for r in ['2', '4']}
+    for r, v in scores.items():
+        print(f'rounds={r}: six-level mean ratio {v:.4f}')
+    ratio = scores['4'] / scores['2']
+    print(f'ratio {ratio:.4f}: ' + ('rounds=4 adopted' if ratio <= 0.99 else 'rounds=2 stays'))
+
+
 if __name__ == '__main__':
-    {'auto': auto, 'people': people, 'probes': probes}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+    {'auto': auto, 'people': people, 'probes': probes, 'rounds': rounds}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
