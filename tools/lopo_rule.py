@@ -6,6 +6,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py people  # other bodies and speeds in training (docs/lopo_people_notes.md)
     python3 tools/lopo_rule.py probes  # auto's probes cut from the filled take (docs/lopo_auto_probes_notes.md)
     python3 tools/lopo_rule.py rounds  # auto's probes per gap (docs/lopo_auto_rounds_notes.md)
+    python3 tools/lopo_rule.py bones   # auto's whole result projected on the bones (docs/lopo_auto_bones_notes.md)
 """
 import sys
 
@@ -96,5 +97,16 @@ def rounds():
     print(f'ratio {ratio:.4f}: ' + ('rounds=4 adopted' if ratio <= 0.99 else 'rounds=2 stays'))
 
 
+def bones():
+    """auto with its whole result projected on the take's bone lengths, against without;
+    adopted if its mean ratio to seeded PCA is at most 0.99 x."""
+    col = lambda b: (lambda net: f'auto:learned={net}{b}')
+    scores = {b: mean_ratio('lopo_auto_bones', col(b), LONG) for b in ['', '+bones']}
+    for b, v in scores.items():
+        print(f'auto{b}: six-level mean ratio {v:.4f}')
+    ratio = scores['+bones'] / scores['']
+    print(f'ratio {ratio:.4f}: ' + ('projection adopted' if ratio <= 0.99 else 'stays an option'))
+
+
 if __name__ == '__main__':
-    {'auto': auto, 'people': people, 'probes': probes, 'rounds': rounds}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+    {'auto': auto, 'people': people, 'probes': probes, 'rounds': rounds, 'bones': bones}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
