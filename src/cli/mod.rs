@@ -1031,9 +1031,14 @@ fn method_notes(names: &[String]) -> String {
                             SplitKind::Subjects => "person (CMU 02 and HDM05 dg held out)",
                         },
                         if m.augment_people {
-                            ", each take joined by two copies with another body and speed (`--augment-people`)"
+                            let copies = match crate::model::train::PEOPLE_PER_TAKE {
+                                1 => "one copy".to_string(),
+                                2 => "two copies".to_string(),
+                                n => format!("{n} copies"),
+                            };
+                            format!(", each take joined by {copies} with another body and speed (`--augment-people`)")
                         } else {
-                            ""
+                            String::new()
                         },
                         if m.best_step > 0 { m.best_step } else { m.steps },
                         m.held_out_loss,
