@@ -97,7 +97,11 @@ const LEARNED_OPTIONS: &[OptionDoc] = &[
 ];
 
 const AUTO_OPTIONS: &[OptionDoc] = &[
-    OptionDoc { syntax: "rounds=N", what: "probes per gap (default 2)" },
+    OptionDoc {
+        syntax: "rounds=N",
+        what: "probes per gap (default 4, chosen on people the learned candidate never saw: \
+               docs/lopo_auto_rounds_notes.md)",
+    },
     OptionDoc {
         syntax: "margin=M",
         what: "share by which a candidate must beat the default (the first that fits) on the probes (default 0.25, \
@@ -241,7 +245,7 @@ pub static METHODS: &[MethodInfo] = &[
         options: AUTO_OPTIONS,
         learned: false,
         build: |o, c, _| {
-            let rounds = o.count("rounds")?.unwrap_or(2).max(1);
+            let rounds = o.count("rounds")?.unwrap_or(4).max(1);
             let margin = o.number("margin")?.unwrap_or(0.25);
             let dir = o.text("learned");
             let learned = !o.switch("nolearned", "withlearned").unwrap_or(false);
