@@ -14,7 +14,8 @@
 //! probes are edge gaps too. A gap with no stretch to probe (longer than
 //! every observed stretch of its track) gets what did best on gaps of its
 //! length on the other tracks, else the default, and no expected error:
-//! none is made up.
+//! none is made up. Where the take's bones are known, the whole result is
+//! then moved to its bone lengths (docs/lopo_auto_bones_notes.md).
 
 use crate::domain::{Gap, Take, find_gaps};
 use crate::fill::{FillError, FillMethod, FillResult, GapChoice, Progress, apply, fill_quiet};
@@ -35,6 +36,10 @@ pub struct Auto {
     /// handicaps the fills that learn from the rest of the take (PCA) against
     /// the local ones (linear, spline) on long gaps in short takes.
     pub prefill: bool,
+    /// Move the whole result to the take's bone lengths where they are known
+    /// (each candidate fills only its own gaps, so one with projection sees
+    /// the others' gaps as missing, and the others are not projected at all).
+    pub project_bones: bool,
     pub seed: u64,
     /// Candidates that could not be used, and why (reported in the notes).
     pub skipped: Vec<String>,
@@ -144,6 +149,9 @@ impl FillMethod for Auto {
             return Err(FillError::Failed("auto: no candidate method fits this take".into()));
         }
         let mut out = self.choose(&usable, take, gaps, progress)?;
+        if self.project_bones {
+            crate::fill::bones::project_bones(take, &mut out.fills, crate::fill::bones::SWEEPS);
+        }
         out.notes.extend(self.skipped.iter().cloned().chain(notes));
         Ok(out)
     }
@@ -382,6 +390,7 @@ mod tests {
             rounds: 2,
             margin: 0.0,
             prefill: false,
+            project_bones: false,
             seed: 1,
             skipped: vec![],
         }

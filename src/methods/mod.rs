@@ -77,6 +77,15 @@ pub struct MethodInfo {
     build: Builder,
 }
 
+impl MethodInfo {
+    /// Whether the method handles `bones` / `nobones` itself (it lists them
+    /// among its options: the learned fills and `auto` project by default);
+    /// every other method takes `bones` as a post-process.
+    pub fn own_bones(&self) -> bool {
+        self.options.iter().any(|o| o.syntax.contains("bones"))
+    }
+}
+
 const PCA_OPTIONS: &[OptionDoc] = &[
     OptionDoc { syntax: "short=N", what: "gaps of up to N frames (at 120 Hz) go to linear interpolation" },
     OptionDoc { syntax: "continuity / nocontinuity", what: "shift each fill to meet the samples at its ends, or not" },
@@ -112,6 +121,11 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
         what: "probe a copy of the take whose gaps the default has filled, so a probe sees as much of the take as \
                its gap does; or probe the take with its gaps still missing (default noprefill, chosen on people the \
                learned candidate never saw: docs/lopo_auto_probes_notes.md)",
+    },
+    OptionDoc {
+        syntax: "nobones",
+        what: "leave the whole result unprojected (default: every fill moved to the take's bone lengths where they \
+               are known, chosen on people the learned candidate never saw: docs/lopo_auto_bones_notes.md)",
     },
     OptionDoc { syntax: "nolearned", what: "leave the learned fill out of the candidates" },
     OptionDoc { syntax: "learned=DIR", what: "the learned candidate from model folder DIR instead of rgn-tpr-plus" },
@@ -241,7 +255,7 @@ pub static METHODS: &[MethodInfo] = &[
         summary: "per gap, the candidate (rgn-tpr-plus where the layout fits, seeded PCA, \
                   seeded PCA with bone projection where the bones are known, linear, spline) with the lowest error on \
                   stretches of the same length hidden where the track is observed; that error is the gap's expected \
-                  error",
+                  error; the whole result then moved to the take's bone lengths where they are known",
         options: AUTO_OPTIONS,
         learned: false,
         build: |o, c, _| {
@@ -250,6 +264,7 @@ pub static METHODS: &[MethodInfo] = &[
             let dir = o.text("learned");
             let learned = !o.switch("nolearned", "withlearned").unwrap_or(false);
             let prefill = o.switch("prefill", "noprefill").unwrap_or(false);
+            let project_bones = o.switch("bones", "nobones").unwrap_or(true);
             let mut candidates = Vec::new();
             let mut skipped = Vec::new();
             for name in AUTO_CANDIDATES {
@@ -279,7 +294,7 @@ pub static METHODS: &[MethodInfo] = &[
                     Err(e) => skipped.push(format!("auto: {name} is not a candidate: {e}")),
                 }
             }
-            Ok(Box::new(auto::Auto { candidates, rounds, margin, prefill, seed: 1, skipped }))
+            Ok(Box::new(auto::Auto { candidates, rounds, margin, prefill, project_bones, seed: 1, skipped }))
         },
     },
     MethodInfo {
@@ -565,7 +580,7 @@ impl MethodSpec {
     pub fn build(&self, ctx: &BuildContext) -> Result<Box<dyn FillMethod>, MethodError> {
         let mut o = self.options.clone();
         // learned fills take `bones` as one of their settings; every other method as a post-process
-        let bones = if self.info.learned { None } else { o.switch("bones", "nobones") };
+        let bones = if self.info.own_bones() { None } else { o.switch("bones", "nobones") };
         let m = (self.info.build)(&mut o, ctx, self.dir.as_deref())
             .map_err(|e| MethodError::new(&self.name, format!("{}: {e}", self.name)))?;
         if let Some(bad) = o.leftover() {
@@ -573,7 +588,7 @@ impl MethodSpec {
                 "it takes none but bones".to_string()
             } else {
                 let own: Vec<&str> = self.info.options.iter().map(|d| d.syntax).collect();
-                format!("it takes {}{}", own.join(", "), if self.info.learned { "" } else { ", bones" })
+                format!("it takes {}{}", own.join(", "), if self.info.own_bones() { "" } else { ", bones" })
             };
             return Err(MethodError::new(
                 &self.name,
