@@ -75,37 +75,30 @@ def people():
     print(f'ratio {ratio:.4f}: ' + ('adopted' if ratio <= 0.97 else 'not adopted'))
 
 
+def against(report, suffixes, limit, verdicts):
+    """auto with the second option suffix against the first, on `report`'s two people: the second
+    is adopted if its mean ratio to seeded PCA is at most `limit` x the first's."""
+    scores = {x: mean_ratio(report, lambda net, x=x: f'auto:learned={net}{x}', LONG) for x in suffixes}
+    for x, v in scores.items():
+        print(f'auto{x}: six-level mean ratio {v:.4f}')
+    ratio = scores[suffixes[1]] / scores[suffixes[0]]
+    print(f'ratio {ratio:.4f}: ' + (verdicts[0] if ratio <= limit else verdicts[1]))
+
+
 def probes():
-    """auto with probes cut from the take its default filled, against probes cut from the take
-    with its gaps missing; adopted if its mean ratio to seeded PCA is at most 1.01 x."""
-    col = lambda p: (lambda net: f'auto:learned={net}+{p}')
-    scores = {p: mean_ratio('lopo_auto_probes', col(p), LONG) for p in ['noprefill', 'prefill']}
-    for p, v in scores.items():
-        print(f'{p}: six-level mean ratio {v:.4f}')
-    ratio = scores['prefill'] / scores['noprefill']
-    print(f'ratio {ratio:.4f}: ' + ('prefill adopted' if ratio <= 1.01 else 'noprefill stays'))
+    """Probes cut from the take its default filled, against probes cut from the take with its
+    gaps missing; a tie within 1 % goes to prefill."""
+    against('lopo_auto_probes', ['+noprefill', '+prefill'], 1.01, ['prefill adopted', 'noprefill stays'])
 
 
 def rounds():
-    """auto with four probes per gap against two; adopted if its mean ratio to seeded PCA is at
-    most 0.99 x."""
-    col = lambda r: (lambda net: f'auto:learned={net}+rounds={r}')
-    scores = {r: mean_ratio('lopo_auto_rounds', col(r), LONG) for r in ['2', '4']}
-    for r, v in scores.items():
-        print(f'rounds={r}: six-level mean ratio {v:.4f}')
-    ratio = scores['4'] / scores['2']
-    print(f'ratio {ratio:.4f}: ' + ('rounds=4 adopted' if ratio <= 0.99 else 'rounds=2 stays'))
+    """Four probes per gap against two: at twice the time, it must gain 1 %."""
+    against('lopo_auto_rounds', ['+rounds=2', '+rounds=4'], 0.99, ['rounds=4 adopted', 'rounds=2 stays'])
 
 
 def bones():
-    """auto with its whole result projected on the take's bone lengths, against without;
-    adopted if its mean ratio to seeded PCA is at most 0.99 x."""
-    col = lambda b: (lambda net: f'auto:learned={net}{b}')
-    scores = {b: mean_ratio('lopo_auto_bones', col(b), LONG) for b in ['', '+bones']}
-    for b, v in scores.items():
-        print(f'auto{b}: six-level mean ratio {v:.4f}')
-    ratio = scores['+bones'] / scores['']
-    print(f'ratio {ratio:.4f}: ' + ('projection adopted' if ratio <= 0.99 else 'stays an option'))
+    """auto's whole result projected on the take's bone lengths, against without."""
+    against('lopo_auto_bones', ['', '+bones'], 0.99, ['projection adopted', 'stays an option'])
 
 
 if __name__ == '__main__':
