@@ -23,7 +23,9 @@ fn prefilled_probes_do_not_send_long_marker_gaps_to_interpolation() {
     );
     let gaps = gapless::fill::select_gaps(&take, &Default::default());
     let res = gapless::fill::fill_quiet(auto.as_ref(), &take, &gaps).unwrap();
-    for c in res.choices.iter().filter(|c| c.gap.len >= 100 && c.expected_error_cm.is_some()) {
+    let long: Vec<_> = res.choices.iter().filter(|c| c.gap.len >= 100 && c.expected_error_cm.is_some()).collect();
+    assert!(long.len() >= 3, "the long gaps were probed: {:?}", res.choices);
+    for c in long {
         assert_eq!(c.method, "pca-seeded", "{c:?}");
     }
 }

@@ -15,7 +15,9 @@
 //! every observed stretch of its track) gets what did best on gaps of its
 //! length on the other tracks, else the default, and no expected error:
 //! none is made up. Where the take's bones are known, the whole result is
-//! then moved to its bone lengths (docs/lopo_auto_bones_notes.md).
+//! then moved to its bone lengths (docs/lopo_auto_bones_notes.md); the
+//! expected errors are the probes' before that projection, so they are
+//! measured on fills a little further from the truth than the ones kept.
 
 use crate::domain::{Gap, Take, find_gaps};
 use crate::fill::{FillError, FillMethod, FillResult, GapChoice, Progress, apply, fill_quiet};

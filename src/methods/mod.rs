@@ -78,11 +78,12 @@ pub struct MethodInfo {
 }
 
 impl MethodInfo {
-    /// Whether the method handles `bones` / `nobones` itself (it lists them
-    /// among its options: the learned fills and `auto` project by default);
-    /// every other method takes `bones` as a post-process.
+    /// Whether the method handles `bones` / `nobones` itself: the learned
+    /// fills (whose settings hold the projection) and `auto`, which lists
+    /// them among its options and projects by default. Every other method
+    /// takes `bones` as a post-process.
     pub fn own_bones(&self) -> bool {
-        self.options.iter().any(|o| o.syntax.contains("bones"))
+        self.learned || self.options.iter().any(|o| o.syntax.contains("bones"))
     }
 }
 
@@ -255,7 +256,7 @@ pub static METHODS: &[MethodInfo] = &[
         summary: "per gap, the candidate (rgn-tpr-plus where the layout fits, seeded PCA, \
                   seeded PCA with bone projection where the bones are known, linear, spline) with the lowest error on \
                   stretches of the same length hidden where the track is observed; that error is the gap's expected \
-                  error; the whole result then moved to the take's bone lengths where they are known",
+                  error (measured before the whole result is moved to the take's bone lengths, where they are known)",
         options: AUTO_OPTIONS,
         learned: false,
         build: |o, c, _| {
@@ -579,7 +580,7 @@ impl MethodSpec {
     /// The fill this name stands for. Loading a learned fill's weights can fail.
     pub fn build(&self, ctx: &BuildContext) -> Result<Box<dyn FillMethod>, MethodError> {
         let mut o = self.options.clone();
-        // learned fills take `bones` as one of their settings; every other method as a post-process
+        // learned fills and auto take `bones` as one of their settings; every other method as a post-process
         let bones = if self.info.own_bones() { None } else { o.switch("bones", "nobones") };
         let m = (self.info.build)(&mut o, ctx, self.dir.as_deref())
             .map_err(|e| MethodError::new(&self.name, format!("{}: {e}", self.name)))?;
@@ -663,6 +664,28 @@ mod tests {
         let e = by_name("auto:learned=assets/lso/rgn_tpr_plus:margin=0").err().unwrap().to_string();
         assert!(e.contains("learned=") && e.contains("rgn_tpr_plus:margin=0"), "{e}");
         assert!(by_name("auto:learned=assets/lso/rgn_tpr_plus+margin=0").is_ok());
+        // bones: auto and the learned fills take it themselves, the fine-tune not at all
+        assert!(by_name("auto:nobones").is_ok() && by_name("rgn-tpr-plus:nobones").is_ok());
+        let e = by_name("adapt-to-take:nobones").err().unwrap().to_string();
+        assert!(e.contains("unknown option 'nobones'"), "{e}");
+    }
+
+    /// `auto` projects its whole result on a skeleton take's bones, and
+    /// `auto:nobones` leaves it as its candidates filled it.
+    #[test]
+    fn auto_projects_its_result_unless_told_not_to() {
+        let truth = crate::io::read_take(&crate::samples::cmu_amc(), &Default::default()).unwrap();
+        let mut take = truth.clone();
+        let removed = crate::domain::corrupt::corrupt(&mut take, "occlusion:20".parse().unwrap(), 2);
+        let gaps = crate::fill::select_gaps(&take, &Default::default());
+        let bone_error = |options: &str| {
+            let m = by_name(&format!("auto:nolearned+rounds=1{options}")).unwrap();
+            let mut filled = take.clone();
+            crate::fill::apply(&mut filled, &crate::fill::fill_quiet(m.as_ref(), &take, &gaps).unwrap());
+            crate::eval::score_filled(&take, &filled, &truth, &removed).bone_cm()
+        };
+        let (projected, plain) = (bone_error(""), bone_error("+nobones"));
+        assert!(projected < 0.5 * plain, "bone-length deviation {projected} cm projected, {plain} cm not");
     }
 
     /// How a method is added: its own code (here, a fill that holds the
