@@ -215,7 +215,9 @@ impl Auto {
             if probes.is_empty() {
                 break;
             }
-            // the stretches hidden for this round, hidden in the prefilled take instead
+            // the stretches hidden for this round, hidden in the prefilled take instead (a track
+            // hidden with a probe keeps its prefilled samples where its own gaps reach into the
+            // probe: the masks no longer tell those frames from its gaps elsewhere)
             if let Some(base) = &prefilled {
                 let mut t = base.clone();
                 for ((hidden, observed), out) in probe.tracks.iter().zip(&take.tracks).zip(&mut t.tracks) {
@@ -430,6 +432,33 @@ mod tests {
         assert_eq!(r.choices[0].method, "linear", "the default");
         assert!(r.notes.iter().any(|n| n.contains("no stretch")), "{:?}", r.notes);
         assert_eq!(r.fills.len(), 1, "still filled");
+    }
+
+    /// A default that cannot fill (a fill that fails on every call).
+    struct Failing;
+    impl FillMethod for Failing {
+        fn name(&self) -> &'static str {
+            "failing"
+        }
+        fn fill(&self, _: &Take, _: &[Gap], _: &Progress) -> Result<FillResult, FillError> {
+            Err(FillError::Failed("no".into()))
+        }
+    }
+
+    #[test]
+    fn a_default_that_cannot_prefill_leaves_the_probes_bare_and_says_so() {
+        let mut take = wave(600);
+        for f in 200..220 {
+            take.tracks[1].valid[f] = false;
+        }
+        let mut a = auto();
+        a.candidates.insert(0, ("failing".into(), Box::new(Failing)));
+        a.prefill = true;
+        let r = fill_quiet(&a, &take, &find_gaps(&take)).unwrap();
+        assert!(r.notes.iter().any(|n| n.contains("could not fill the take before probing")), "{:?}", r.notes);
+        // the failing default scores as unfilled on the probes, so another candidate fills the gap
+        assert_ne!(r.choices[0].method, "failing");
+        assert_eq!(r.fills.len(), 1);
     }
 
     #[test]
