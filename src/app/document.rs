@@ -131,17 +131,36 @@ impl SolvedGhost {
 
 /// Sticks to draw between a marker take's markers: the segments of its
 /// marker-set template where one fits (each marker to the next in its
-/// segment, the last back to the first), else every pair whose distance
-/// varies by less than 1 cm over the take, at most three per marker
-/// (nearest first): the markers that move as one body.
+/// segment, the last back to the first, and each segment to the one above
+/// it in the template's hierarchy by their closest pair of markers), else
+/// every pair whose distance varies by less than 1 cm over the take, at
+/// most three per marker (nearest first): the markers that move as one body.
 pub fn marker_links(take: &Take) -> Vec<(usize, usize)> {
     let markers: Vec<usize> = (0..take.tracks.len()).filter(|&i| take.tracks[i].kind.is_marker()).collect();
+    let n = take.frames();
+    let step = (n / 300).max(1);
+    // the mean distance of two tracks over the frames both are seen in (None: never together)
+    let mean_distance = |a: usize, b: usize| -> Option<f64> {
+        let d: Vec<f64> = (0..n)
+            .step_by(step)
+            .filter(|&f| take.tracks[a].valid[f] && take.tracks[b].valid[f])
+            .map(|f| take.tracks[a].positions[f].distance(take.tracks[b].positions[f]))
+            .collect();
+        (!d.is_empty()).then(|| d.iter().sum::<f64>() / d.len() as f64)
+    };
     if let Ok((t, _)) = crate::domain::solve::template_for(take, None) {
         let index =
             |name: &str| markers.iter().copied().find(|&i| crate::domain::markers::bare(&take.tracks[i].name) == name);
+        let present = |seg: &str| -> Vec<usize> {
+            t.segments
+                .iter()
+                .filter(|s| s.name == seg)
+                .flat_map(|s| s.markers.iter().filter_map(|m| index(m)))
+                .collect()
+        };
         let mut out = Vec::new();
         for seg in &t.segments {
-            let ids: Vec<usize> = seg.markers.iter().filter_map(|m| index(m)).collect();
+            let ids = present(&seg.name);
             for k in 0..ids.len() {
                 let next = ids[(k + 1) % ids.len()];
                 if ids.len() > 1 && next != ids[k] && !(ids.len() == 2 && k == 1) {
@@ -149,10 +168,23 @@ pub fn marker_links(take: &Take) -> Vec<(usize, usize)> {
                 }
             }
         }
+        // a segment hangs from the segment its joint's parent moves: one stick between them
+        for node in &t.hierarchy {
+            let parent = node.parent.as_ref().and_then(|p| t.hierarchy.iter().find(|x| &x.track == p));
+            let (Some(seg), Some(up)) = (&node.segment, parent.and_then(|p| p.segment.as_ref())) else { continue };
+            let (a, b) = (present(seg), present(up));
+            let closest = a
+                .iter()
+                .flat_map(|&x| b.iter().map(move |&y| (x, y)))
+                .filter(|&(x, y)| x != y)
+                .filter_map(|(x, y)| mean_distance(x, y).map(|d| (x, y, d)))
+                .min_by(|p, q| p.2.total_cmp(&q.2));
+            if let Some((x, y, _)) = closest {
+                out.push((x, y));
+            }
+        }
         return out;
     }
-    let n = take.frames();
-    let step = (n / 300).max(1);
     let mut candidates: Vec<(usize, usize, f64)> = Vec::new();
     for (ai, &a) in markers.iter().enumerate() {
         for &b in &markers[ai + 1..] {
@@ -470,6 +502,29 @@ mod tests {
                 filled: vec![],
             },
         }
+    }
+
+    /// A marker take with a template is drawn as one body: the sticks join
+    /// every segment to the one above it, not only each segment's markers.
+    #[test]
+    fn a_templated_marker_take_is_drawn_as_one_connected_body() {
+        let walk = crate::io::read_take(&crate::samples::c3d(), &Default::default()).unwrap();
+        let links = marker_links(&walk);
+        let mut component: Vec<usize> = (0..walk.tracks.len()).collect();
+        fn root(c: &mut [usize], mut i: usize) -> usize {
+            while c[i] != i {
+                i = c[i];
+            }
+            i
+        }
+        for &(a, b) in &links {
+            let (ra, rb) = (root(&mut component, a), root(&mut component, b));
+            component[ra] = rb;
+        }
+        let linked: std::collections::BTreeSet<usize> = links.iter().flat_map(|&(a, b)| [a, b]).collect();
+        let roots: std::collections::BTreeSet<usize> = linked.iter().map(|&i| root(&mut component, i)).collect();
+        assert!(linked.len() >= 20, "{} markers linked", linked.len());
+        assert_eq!(roots.len(), 1, "{} separate pieces: {links:?}", roots.len());
     }
 
     #[test]
