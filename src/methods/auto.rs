@@ -5,9 +5,10 @@
 //! the gaps of one track and one length class (1, 2–5, 6–10, 11–30, 31–100,
 //! more than 100 frames; interior and edge apart) are pooled; the candidate with
 //! the lowest RMSE on them fills those gaps (a candidate other than the
-//! default must beat it by a margin: probes are few), and that RMSE is
-//! reported as each gap's expected error. The default is the first
-//! candidate that fits the take: the learned fill where the layout fits (not
+//! default must beat it by a margin: probes are few). The mean of that
+//! candidate's per-probe RMSEs is reported as each gap's expected error.
+//! The default is the first candidate that fits the take: the learned fill
+//! where the layout fits (not
 //! on marker takes, where it goes through a solved skeleton),
 //! else seeded PCA. An edge gap (no sample on one side)
 //! is probed by extending it into the observed samples next to it, so its
@@ -98,6 +99,45 @@ fn place(take: &Take, probe: &mut Take, gaps: &[Gap], rng: &mut StdRng) -> Vec<P
     out
 }
 
+/// Every candidate's probe errors, over the probes of one gap or a class of gaps.
+#[derive(Clone)]
+struct Tally {
+    /// Squared error (mm²) per candidate, over every probe sample.
+    sq: Vec<f64>,
+    samples: usize,
+    /// Each probe's own RMSE (mm), summed per candidate.
+    probe_rmse: Vec<f64>,
+    probes: usize,
+}
+
+impl Tally {
+    fn new(k: usize) -> Tally {
+        Tally { sq: vec![0.0; k], samples: 0, probe_rmse: vec![0.0; k], probes: 0 }
+    }
+
+    fn add(&mut self, other: &Tally) {
+        self.sq.iter_mut().zip(&other.sq).for_each(|(a, b)| *a += b);
+        self.probe_rmse.iter_mut().zip(&other.probe_rmse).for_each(|(a, b)| *a += b);
+        self.samples += other.samples;
+        self.probes += other.probes;
+    }
+
+    /// RMSE (cm) over every probe sample: what the choice minimises, as the
+    /// evaluation's RMSE pools every removed sample.
+    fn rmse(&self) -> Vec<f64> {
+        let n = self.samples;
+        self.sq.iter().map(|s| if n > 0 { (s / n as f64).sqrt() / 10.0 } else { f64::NAN }).collect()
+    }
+
+    /// The mean of the probes' own RMSEs (cm): what one gap like them can
+    /// expect. Pooling the samples instead weights the worst probes, and
+    /// overstated a typical gap's error several times over.
+    fn typical(&self) -> Vec<f64> {
+        let n = self.probes;
+        self.probe_rmse.iter().map(|s| if n > 0 { s / n as f64 / 10.0 } else { f64::NAN }).collect()
+    }
+}
+
 /// A progress that maps a method's 0..1 onto `lo..hi` of the outer one.
 fn sub<'a>(progress: &'a Progress<'a>, lo: f32, hi: f32) -> impl Fn(f32) + Sync + 'a {
     move |f: f32| (progress.report)(lo + (hi - lo) * f)
@@ -171,9 +211,8 @@ impl Auto {
         let k = candidates.len();
         let steps = self.rounds as f32 + 1.0;
         let mut rng = StdRng::seed_from_u64(self.seed);
-        // squared error and count per (gap, candidate) over its probes
-        let mut sq = vec![vec![0.0f64; k]; gaps.len()];
-        let mut count = vec![0usize; gaps.len()];
+        // every candidate's errors per gap, over its probes
+        let mut tally = vec![Tally::new(k); gaps.len()];
         let cancel = progress.cancel;
         // a bone-projected candidate whose base is a candidate too fills the probes as the
         // base's fill projected: the same fill, without running the base twice
@@ -256,15 +295,19 @@ impl Auto {
                 }
                 for p in &probes {
                     let (ft, tt) = (&filled.tracks[p.track], &take.tracks[p.track]);
+                    let mut sq = 0.0;
                     for f in p.start..p.start + p.len {
                         // an unfilled probe sample is scored as the worst: it would stay missing
                         let d = if ft.valid[f] { ft.positions[f].distance(tt.positions[f]) } else { f64::INFINITY };
-                        sq[p.owner][c] += d * d;
+                        sq += d * d;
                     }
+                    tally[p.owner].sq[c] += sq;
+                    tally[p.owner].probe_rmse[c] += (sq / p.len as f64).sqrt();
                 }
             }
             for p in &probes {
-                count[p.owner] += p.len;
+                tally[p.owner].samples += p.len;
+                tally[p.owner].probes += 1;
             }
         }
         // choose per track and gap-length class (the gap-length histogram's bins), pooling the
@@ -273,23 +316,16 @@ impl Auto {
             let bin = crate::domain::gaps::HISTOGRAM_BINS.iter().position(|(lo, hi, _)| g.len >= *lo && g.len <= *hi);
             (g.track, bin.unwrap_or(0), g.is_interior(take.frames()))
         };
-        let mut pooled: std::collections::HashMap<_, (Vec<f64>, usize)> = Default::default();
+        let mut pooled: std::collections::HashMap<_, Tally> = Default::default();
         for (i, g) in gaps.iter().enumerate() {
-            let e = pooled.entry(class(g)).or_insert_with(|| (vec![0.0; k], 0));
-            e.0.iter_mut().zip(&sq[i]).for_each(|(a, b)| *a += b);
-            e.1 += count[i];
+            pooled.entry(class(g)).or_insert_with(|| Tally::new(k)).add(&tally[i]);
         }
         // a class of gaps none of which could be probed on its track is chosen for by the
         // same class on the other tracks (without an expected error: none was measured for it)
-        let mut across: std::collections::HashMap<_, (Vec<f64>, usize)> = Default::default();
-        for ((_, bin, interior), (sq, count)) in &pooled {
-            let e = across.entry((*bin, *interior)).or_insert_with(|| (vec![0.0; k], 0));
-            e.0.iter_mut().zip(sq).for_each(|(a, b)| *a += b);
-            e.1 += count;
+        let mut across: std::collections::HashMap<_, Tally> = Default::default();
+        for ((_, bin, interior), t) in &pooled {
+            across.entry((*bin, *interior)).or_insert_with(|| Tally::new(k)).add(t);
         }
-        let rmse = |(sq, count): &(Vec<f64>, usize)| -> Vec<f64> {
-            (0..k).map(|c| if *count > 0 { (sq[c] / *count as f64).sqrt() / 10.0 } else { f64::NAN }).collect()
-        };
         let pick = |errors: &[f64]| {
             let handicap = |c: usize| if c == 0 { errors[c] } else { errors[c] * (1.0 + self.margin) };
             (0..k).filter(|&c| errors[c].is_finite()).min_by(|&a, &b| handicap(a).total_cmp(&handicap(b)))
@@ -299,17 +335,19 @@ impl Auto {
         let mut assigned = vec![Vec::new(); k];
         for g in gaps {
             let key = class(g);
-            let errors = rmse(&pooled[&key]);
+            let errors = pooled[&key].rmse();
             let best = pick(&errors);
-            let c = best.or_else(|| pick(&rmse(&across[&(key.1, key.2)]))).unwrap_or(0);
+            let c = best.or_else(|| pick(&across[&(key.1, key.2)].rmse())).unwrap_or(0);
             assigned[c].push(*g);
+            // chosen on the pooled RMSE; reported as what one such gap can expect
+            let typical = pooled[&key].typical();
             choices.push(GapChoice {
                 gap: *g,
                 method: candidates[c].0.clone(),
-                expected_error_cm: best.map(|b| errors[b]),
+                expected_error_cm: best.map(|b| typical[b]),
                 candidates: (0..k)
                     .filter(|&c| errors[c].is_finite())
-                    .map(|c| (candidates[c].0.clone(), errors[c]))
+                    .map(|c| (candidates[c].0.clone(), typical[c]))
                     .collect(),
             });
         }
