@@ -7,6 +7,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py probes  # auto's probes cut from the filled take (docs/lopo_auto_probes_notes.md)
     python3 tools/lopo_rule.py rounds  # auto's probes per gap (docs/lopo_auto_rounds_notes.md)
     python3 tools/lopo_rule.py bones   # auto's whole result projected on the bones (docs/lopo_auto_bones_notes.md)
+    python3 tools/lopo_rule.py margin2 # auto's margin again, with those (docs/lopo_auto_margin2_notes.md)
 """
 import sys
 
@@ -48,10 +49,10 @@ def settings():
           + ('mirror kept' if m <= 0.98 * n else 'mirror off'))
 
 
-def auto():
+def auto(report='lopo_auto'):
     margins = ['0', '0.1', '0.25']
     col = lambda mg: (lambda net: f'auto:learned={net}+margin={mg}')
-    scores = {mg: mean_ratio('lopo_auto', col(mg), LONG) for mg in margins}
+    scores = {mg: mean_ratio(report, col(mg), LONG) for mg in margins}
     for mg in margins:
         print(f'margin {mg}: six-level mean ratio {scores[mg]:.4f}')
     best = min(margins, key=lambda mg: scores[mg])
@@ -102,4 +103,5 @@ def bones():
 
 
 if __name__ == '__main__':
-    {'auto': auto, 'people': people, 'probes': probes, 'rounds': rounds, 'bones': bones}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+    {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
+     'rounds': rounds, 'bones': bones}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
