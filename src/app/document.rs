@@ -139,15 +139,15 @@ pub fn marker_links(take: &Take) -> Vec<(usize, usize)> {
     let markers: Vec<usize> = (0..take.tracks.len()).filter(|&i| take.tracks[i].kind.is_marker()).collect();
     let n = take.frames();
     let step = (n / 300).max(1);
-    // the mean distance of two tracks over the frames both are seen in (None: never together)
-    let mean_distance = |a: usize, b: usize| -> Option<f64> {
-        let d: Vec<f64> = (0..n)
+    // the distances of two tracks over (a sample of) the frames both are seen in
+    let distances = |a: usize, b: usize| -> Vec<f64> {
+        (0..n)
             .step_by(step)
             .filter(|&f| take.tracks[a].valid[f] && take.tracks[b].valid[f])
             .map(|f| take.tracks[a].positions[f].distance(take.tracks[b].positions[f]))
-            .collect();
-        (!d.is_empty()).then(|| d.iter().sum::<f64>() / d.len() as f64)
+            .collect()
     };
+    let mean = |d: &[f64]| d.iter().sum::<f64>() / d.len() as f64;
     if let Ok((t, _)) = crate::domain::solve::template_for(take, None) {
         let index =
             |name: &str| markers.iter().copied().find(|&i| crate::domain::markers::bare(&take.tracks[i].name) == name);
@@ -177,7 +177,10 @@ pub fn marker_links(take: &Take) -> Vec<(usize, usize)> {
                 .iter()
                 .flat_map(|&x| b.iter().map(move |&y| (x, y)))
                 .filter(|&(x, y)| x != y)
-                .filter_map(|(x, y)| mean_distance(x, y).map(|d| (x, y, d)))
+                .filter_map(|(x, y)| {
+                    let d = distances(x, y);
+                    (!d.is_empty()).then(|| (x, y, mean(&d)))
+                })
                 .min_by(|p, q| p.2.total_cmp(&q.2));
             if let Some((x, y, _)) = closest {
                 out.push((x, y));
@@ -188,18 +191,14 @@ pub fn marker_links(take: &Take) -> Vec<(usize, usize)> {
     let mut candidates: Vec<(usize, usize, f64)> = Vec::new();
     for (ai, &a) in markers.iter().enumerate() {
         for &b in &markers[ai + 1..] {
-            let d: Vec<f64> = (0..n)
-                .step_by(step)
-                .filter(|&f| take.tracks[a].valid[f] && take.tracks[b].valid[f])
-                .map(|f| take.tracks[a].positions[f].distance(take.tracks[b].positions[f]))
-                .collect();
+            let d = distances(a, b);
             if d.len() < 10 {
                 continue;
             }
-            let mean = d.iter().sum::<f64>() / d.len() as f64;
-            let sd = (d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / d.len() as f64).sqrt();
-            if sd < 10.0 && mean < 500.0 {
-                candidates.push((a, b, mean));
+            let m = mean(&d);
+            let sd = (d.iter().map(|x| (x - m).powi(2)).sum::<f64>() / d.len() as f64).sqrt();
+            if sd < 10.0 && m < 500.0 {
+                candidates.push((a, b, m));
             }
         }
     }
