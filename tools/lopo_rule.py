@@ -8,6 +8,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py rounds  # auto's probes per gap (docs/lopo_auto_rounds_notes.md)
     python3 tools/lopo_rule.py bones   # auto's whole result projected on the bones (docs/lopo_auto_bones_notes.md)
     python3 tools/lopo_rule.py margin2 # auto's margin again, with those (docs/lopo_auto_margin2_notes.md)
+    python3 tools/lopo_rule.py mean    # a candidate averaging the learned fill and projected PCA (docs/lopo_auto_mean_notes.md)
 """
 import sys
 
@@ -102,6 +103,11 @@ def bones():
     against('lopo_auto_bones', ['', '+bones'], 0.99, ['projection adopted', 'stays an option'])
 
 
+def mean():
+    """The mean of the learned fill and projected PCA as a candidate, against without."""
+    against('lopo_auto_mean', ['+nomean', '+mean'], 0.99, ['mean candidate adopted', 'stays an option'])
+
+
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
-     'rounds': rounds, 'bones': bones}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'rounds': rounds, 'bones': bones, 'mean': mean}.get(sys.argv[1] if sys.argv[1:] else '', settings)()

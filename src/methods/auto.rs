@@ -19,6 +19,8 @@
 //! then moved to its bone lengths (docs/lopo_auto_bones_notes.md); the
 //! expected errors are the probes' before that projection, so they are
 //! measured on fills a little further from the truth than the ones kept.
+//! A candidate may be the [`Mean`] of two others (`auto:mean`): on the
+//! probes it averages their fills rather than running them again.
 
 use crate::domain::{Gap, Take, find_gaps};
 use crate::fill::{FillError, FillMethod, FillResult, GapChoice, Progress, apply, fill_quiet};
@@ -138,6 +140,75 @@ impl Tally {
     }
 }
 
+/// A candidate filled on the probes from other candidates' fills.
+#[derive(Debug, Clone, Copy)]
+enum Derived {
+    /// The fill of candidate `.0`, moved to the take's bone lengths.
+    Projected(usize),
+    /// The mean of candidates `.0` and `.1`.
+    Mean(usize, usize),
+}
+
+/// Two fills averaged sample by sample: where both fill a gap, each sample
+/// is their mean; a gap only one of them fills keeps its fill.
+pub struct Mean {
+    pub parts: [(String, Box<dyn FillMethod>); 2],
+}
+
+impl Mean {
+    /// The name `auto` gives it: `mean(A,B)`.
+    pub fn name_of(a: &str, b: &str) -> String {
+        format!("mean({a},{b})")
+    }
+
+    /// The two candidates' names in a name made by [`Mean::name_of`].
+    fn parts_of(name: &str) -> Option<(&str, &str)> {
+        name.strip_prefix("mean(")?.strip_suffix(')')?.split_once(',')
+    }
+}
+
+/// `a`'s and `b`'s fills averaged where both fill a gap (see [`Mean`]).
+fn average(a: &FillResult, b: &FillResult) -> FillResult {
+    let theirs: std::collections::HashMap<Gap, &Vec<glam::DVec3>> =
+        b.fills.iter().map(|f| (f.gap, &f.positions)).collect();
+    let mut fills = Vec::with_capacity(a.fills.len().max(b.fills.len()));
+    for f in &a.fills {
+        let positions = match theirs.get(&f.gap) {
+            Some(q) => f.positions.iter().zip(q.iter()).map(|(p, q)| (*p + *q) * 0.5).collect(),
+            None => f.positions.clone(),
+        };
+        fills.push(crate::fill::GapFill { gap: f.gap, positions });
+    }
+    let ours: std::collections::HashSet<Gap> = a.fills.iter().map(|f| f.gap).collect();
+    fills.extend(b.fills.iter().filter(|f| !ours.contains(&f.gap)).cloned());
+    FillResult {
+        fills,
+        fallback_samples: a.fallback_samples.max(b.fallback_samples),
+        notes: a.notes.iter().chain(&b.notes).cloned().collect(),
+        choices: vec![],
+    }
+}
+
+impl FillMethod for Mean {
+    fn name(&self) -> &'static str {
+        "mean"
+    }
+
+    fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError> {
+        let [a, b] = &self.parts;
+        let (ra, rb) = std::thread::scope(|s| {
+            let hb = s.spawn(|| b.1.fill(take, gaps, &Progress { report: &|_| {}, cancel: progress.cancel }));
+            let ra = a.1.fill(take, gaps, progress);
+            (ra, hb.join().unwrap_or_else(|_| Err(FillError::Failed(format!("{} panicked", b.0)))))
+        });
+        Ok(average(&ra?, &rb?))
+    }
+
+    fn unsuited(&self, take: &Take) -> Option<String> {
+        self.parts.iter().find_map(|(name, m)| m.unsuited(take).map(|why| format!("{name}: {why}")))
+    }
+}
+
 /// A progress that maps a method's 0..1 onto `lo..hi` of the outer one.
 fn sub<'a>(progress: &'a Progress<'a>, lo: f32, hi: f32) -> impl Fn(f32) + Sync + 'a {
     move |f: f32| (progress.report)(lo + (hi - lo) * f)
@@ -215,12 +286,16 @@ impl Auto {
         let mut tally = vec![Tally::new(k); gaps.len()];
         let cancel = progress.cancel;
         // a bone-projected candidate whose base is a candidate too fills the probes as the
-        // base's fill projected: the same fill, without running the base twice
-        let derived: Vec<Option<usize>> = candidates
+        // base's fill projected, and a mean of two candidates as their fills averaged: the
+        // same fills, without running the bases twice
+        let find = |base: &str| candidates.iter().position(|(other, _)| other == base);
+        let derived: Vec<Option<Derived>> = candidates
             .iter()
             .map(|(name, _)| {
-                let base = name.strip_suffix("+bones")?;
-                candidates.iter().position(|(other, _)| other == base)
+                if let Some((a, b)) = Mean::parts_of(name) {
+                    return Some(Derived::Mean(find(a)?, find(b)?));
+                }
+                Some(Derived::Projected(find(name.strip_suffix("+bones")?)?))
             })
             .collect();
         // where asked, the probes are cut from the take with its interior gaps filled by the
@@ -276,13 +351,18 @@ impl Auto {
             let own: Vec<Vec<Gap>> =
                 derived.iter().map(|d| if d.is_some() { vec![] } else { to_fill.clone() }).collect();
             let mut results = run_all(candidates, &probe, &own, cancel);
-            for (c, base) in derived.iter().enumerate() {
-                if let Some(&b) = base.as_ref() {
-                    results[c] = results[b].clone().map(|mut r| {
+            for (c, d) in derived.iter().enumerate() {
+                results[c] = match d {
+                    Some(Derived::Projected(b)) => results[*b].clone().map(|mut r| {
                         crate::fill::bones::project_bones(&probe, &mut r.fills, crate::fill::bones::SWEEPS);
                         r
-                    });
-                }
+                    }),
+                    Some(Derived::Mean(a, b)) => match (&results[*a], &results[*b]) {
+                        (Ok(x), Ok(y)) => Ok(average(x, y)),
+                        (Err(e), _) | (_, Err(e)) => Err(e.clone()),
+                    },
+                    None => continue,
+                };
             }
             progress.check((round as f32 + 0.99) / steps)?;
             for (c, r) in results.into_iter().enumerate() {
@@ -497,6 +577,38 @@ mod tests {
         // the failing default scores as unfilled on the probes, so another candidate fills the gap
         assert_ne!(r.choices[0].method, "failing");
         assert_eq!(r.fills.len(), 1);
+    }
+
+    #[test]
+    fn a_mean_candidate_is_the_average_of_its_parts_on_the_probes_and_on_the_take() {
+        let truth = wave(600);
+        let mut take = truth.clone();
+        for f in 200..240 {
+            take.tracks[1].valid[f] = false;
+        }
+        let gaps = find_gaps(&take);
+        let mut a = auto();
+        let parts = [
+            ("linear".to_string(), Box::new(crate::fill::interp::Linear) as Box<dyn FillMethod>),
+            ("spline".to_string(), Box::new(crate::fill::interp::Spline::default()) as Box<dyn FillMethod>),
+        ];
+        // the mean is the default, and no margin lets the others beat it: it fills
+        a.candidates.insert(0, (Mean::name_of("linear", "spline"), Box::new(Mean { parts })));
+        a.margin = f64::INFINITY;
+        let r = fill_quiet(&a, &take, &gaps).unwrap();
+        let ch = &r.choices[0];
+        assert_eq!(ch.method, "mean(linear,spline)");
+        let lin = fill_quiet(&crate::fill::interp::Linear, &take, &gaps).unwrap();
+        let spl = fill_quiet(&crate::fill::interp::Spline::default(), &take, &gaps).unwrap();
+        let expected: Vec<DVec3> =
+            lin.fills[0].positions.iter().zip(&spl.fills[0].positions).map(|(p, q)| (*p + *q) * 0.5).collect();
+        assert_eq!(r.fills[0].positions, expected);
+        assert_ne!(expected, lin.fills[0].positions);
+        // on the probes it scores as its parts' fills averaged: no worse than their mean error
+        // (Minkowski), which a mean of other fills would not promise
+        let score = |name: &str| ch.candidates.iter().find(|c| c.0 == name).unwrap().1;
+        let m = score("mean(linear,spline)");
+        assert!(m <= (score("linear") + score("spline")) / 2.0 + 1e-9, "{:?}", ch.candidates);
     }
 
     #[test]

@@ -128,6 +128,11 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
         what: "leave the whole result unprojected (default: every fill moved to the take's bone lengths where they \
                are known, chosen on people the learned candidate never saw: docs/lopo_auto_bones_notes.md)",
     },
+    OptionDoc {
+        syntax: "mean / nomean",
+        what: "add a candidate that averages the learned fill and seeded PCA with bone projection, where both count \
+               (default nomean; docs/lopo_auto_mean_notes.md says how it is chosen)",
+    },
     OptionDoc { syntax: "nolearned", what: "leave the learned fill out of the candidates" },
     OptionDoc { syntax: "learned=DIR", what: "the learned candidate from model folder DIR instead of rgn-tpr-plus" },
 ];
@@ -266,26 +271,27 @@ pub static METHODS: &[MethodInfo] = &[
             let learned = !o.switch("nolearned", "withlearned").unwrap_or(false);
             let prefill = o.switch("prefill", "noprefill").unwrap_or(false);
             let project_bones = o.switch("bones", "nobones").unwrap_or(true);
+            let mean = o.switch("mean", "nomean").unwrap_or(false);
             let mut candidates = Vec::new();
             let mut skipped = Vec::new();
-            for name in AUTO_CANDIDATES {
-                let name = match (&dir, name) {
-                    (Some(d), "rgn-tpr-plus") => format!("rgn-tpr@{d}"),
-                    _ => name.to_string(),
-                };
-                let spec = MethodSpec::parse(&name).map_err(|e| e.to_string())?;
+            let names = AUTO_CANDIDATES.map(|name| match (&dir, name) {
+                (Some(d), "rgn-tpr-plus") => format!("rgn-tpr@{d}"),
+                _ => name.to_string(),
+            });
+            // the learned candidate where its layout fits only: auto's margin and candidates
+            // were chosen on skeleton takes, and on marker takes (through the solved
+            // skeleton) its probes chose worse than seeded PCA (docs/marker_takes_kinematic.md)
+            let ctx = BuildContext { layout_only: true, ..*c };
+            let build = |name: &str| -> Result<Box<dyn FillMethod>, String> {
+                let m = MethodSpec::parse(name).map_err(|e| e.to_string())?.build(&ctx).map_err(|e| e.to_string())?;
+                Ok(if name.ends_with("+bones") { Box::new(OnlyWhere { fill: m, unless: bones_unknown }) } else { m })
+            };
+            for name in &names {
+                let spec = MethodSpec::parse(name).map_err(|e| e.to_string())?;
                 if spec.info.learned && !learned {
                     continue;
                 }
-                // the learned candidate where its layout fits only: auto's margin and candidates
-                // were chosen on skeleton takes, and on marker takes (through the solved
-                // skeleton) its probes chose worse than seeded PCA (docs/marker_takes_kinematic.md)
-                let ctx = BuildContext { layout_only: true, ..*c };
-                match spec.build(&ctx) {
-                    Ok(m) if name.ends_with("+bones") => {
-                        let only = OnlyWhere { fill: m, unless: bones_unknown };
-                        candidates.push((name.clone(), Box::new(only) as Box<dyn FillMethod>))
-                    }
+                match build(name) {
                     Ok(m) => candidates.push((name.clone(), m)),
                     // weights asked for by name must load; the shipped ones, if corrupt or
                     // missing, leave auto to go on without them, saying so
@@ -294,6 +300,13 @@ pub static METHODS: &[MethodInfo] = &[
                     }
                     Err(e) => skipped.push(format!("auto: {name} is not a candidate: {e}")),
                 }
+            }
+            // the mean of the learned candidate and projected PCA, where both were built (its
+            // own copies, for the final fill; on the probes it averages theirs)
+            let (a, b) = (&names[0], "pca-seeded+bones");
+            if mean && [a.as_str(), b].iter().all(|n| candidates.iter().any(|(c, _)| c == n)) {
+                let parts = [(a.clone(), build(a)?), (b.to_string(), build(b)?)];
+                candidates.push((auto::Mean::name_of(a, b), Box::new(auto::Mean { parts })));
             }
             Ok(Box::new(auto::Auto { candidates, rounds, margin, prefill, project_bones, seed: 1, skipped }))
         },
@@ -686,6 +699,24 @@ mod tests {
         };
         let (projected, plain) = (bone_error(""), bone_error("+nobones"));
         assert!(projected < 0.5 * plain, "bone-length deviation {projected} cm projected, {plain} cm not");
+    }
+
+    /// `auto:mean` probes the mean of the learned fill and projected PCA
+    /// beside them; without it that candidate is not there.
+    #[test]
+    fn auto_mean_adds_the_average_of_the_learned_fill_and_projected_pca() {
+        let mut take = crate::io::read_take(&crate::samples::cmu_amc(), &Default::default()).unwrap();
+        take.tracks[12].valid[150..190].fill(false);
+        let gaps = crate::domain::find_gaps(&take);
+        let probed = |options: &str| {
+            let m = by_name(&format!("auto:rounds=1{options}")).unwrap();
+            let r = crate::fill::fill_quiet(m.as_ref(), &take, &gaps).unwrap();
+            r.choices[0].candidates.iter().map(|c| c.0.clone()).collect::<Vec<_>>()
+        };
+        let mean = "mean(rgn-tpr-plus,pca-seeded+bones)".to_string();
+        let with = probed("+mean");
+        assert!(with.contains(&mean) && with.contains(&"rgn-tpr-plus".to_string()), "{with:?}");
+        assert!(!probed("").contains(&mean));
     }
 
     /// How a method is added: its own code (here, a fill that holds the
