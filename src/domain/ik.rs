@@ -229,6 +229,15 @@ pub fn touched_frames(take: &Take) -> Vec<bool> {
 /// Re-solve the skeleton's channels on the frames the take's positions no
 /// longer match. Untouched frames keep their channels exactly.
 pub fn sync_skeleton(take: &mut Take) -> Result<Option<IkReport>, String> {
+    sync_skeleton_with(take, false)
+}
+
+/// [`sync_skeleton`]; with `free_roots`, every root's translation is solved
+/// with the rotations on all the targets below it, rather than held at the
+/// root's own track. A skeleton solved from markers wants that: its root's
+/// track is a point the markers were reduced to (the pelvis centre), and
+/// holding the chain to it leaves its error to the markers further down.
+pub fn sync_skeleton_with(take: &mut Take, free_roots: bool) -> Result<Option<IkReport>, String> {
     let touched = touched_frames(take);
     if !touched.iter().any(|t| *t) {
         return Ok(None);
@@ -352,7 +361,7 @@ pub fn sync_skeleton(take: &mut Take) -> Result<Option<IkReport>, String> {
         // unfilled edge gap) is placed by its subtree, not left where it started
         let unplaced: Vec<usize> = (0..skel.joints.len())
             .filter(|&j| skel.joints[j].parent.is_none() && skel.joints[j].channels.iter().any(|c| !c.is_rotation()))
-            .filter(|&j| !tracks.get(&TrackSource::Origin(j)).is_some_and(|&t| take.tracks[t].valid[f]))
+            .filter(|&j| free_roots || !tracks.get(&TrackSource::Origin(j)).is_some_and(|&t| take.tracks[t].valid[f]))
             .collect();
         for &j in &unplaced {
             if !solved_joints.contains(&j) {

@@ -23,7 +23,7 @@
 //! The skeleton take is Y-up (BVH's convention): a Z-up capture (C3D, TRC)
 //! is turned by -90° about X.
 
-use super::ik::sync_skeleton;
+use super::ik::sync_skeleton_with;
 use super::markers::{self, Fit, Rule, Template, TemplateError};
 use super::skeleton::{Channel, EulerConvention, Joint, Skeleton, TrackSource};
 use super::{Format, LengthUnit, Provenance, Take, Track, TrackKind};
@@ -611,7 +611,8 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
             filled: vec![],
         },
     };
-    sync_skeleton(&mut out)?;
+    // the root placed by every marker and centre below it, not held at the pelvis centre
+    sync_skeleton_with(&mut out, true)?;
     // the report
     let skel = out.skeleton.as_ref().expect("built");
     let fk = skel.track_positions();

@@ -191,9 +191,11 @@ pub fn export_take_solving(
         let solved = crate::domain::solve::solve(take, opts).map_err(|m| {
             IoError::new(Path::new(&take.provenance.path), format!("cannot write {}: {m}", path.display()))
         })?;
+        // the solve's own motion, whose residuals the report gives: not fitted again to the
+        // joint centres alone, as a filled take's positions are
         let joints = crate::domain::solve::joints_only(&solved.take);
-        let (warnings, ik) = export_take(path, &joints)?;
-        return Ok(ExportReport { warnings, ik, solve: Some(solved.report) });
+        let warnings = write_take(path, &joints)?;
+        return Ok(ExportReport { warnings, ik: None, solve: Some(solved.report) });
     }
     let (warnings, ik) = export_take(path, take)?;
     Ok(ExportReport { warnings, ik, solve: None })
