@@ -21,8 +21,10 @@ fn cgm_walk_solves_within_the_residual_targets_and_near_cgm_24s_joint_centres() 
     assert_eq!(r.template, "plug-in-gait-lower");
     assert!(r.overall_full.count > 1000);
     assert!(r.overall_full.rms() <= 10.0 && r.overall_full.max <= 20.0, "{r}");
-    // point by point against the model outputs (lab coordinates)
+    // point by point against the model outputs (lab coordinates): the centres found, and
+    // where the solved skeleton (the BVH written) puts its joints
     let up = take.up_axis();
+    let fk = s.take.skeleton.as_ref().unwrap().track_positions();
     for (ours, cgm, limit) in [
         ("lhipjoint", "LHJC_CGM_2.4", 20.0),
         ("rhipjoint", "RHJC_CGM_2.4", 20.0),
@@ -31,17 +33,21 @@ fn cgm_walk_solves_within_the_residual_targets_and_near_cgm_24s_joint_centres() 
         ("ltibia", "LAJC_CGM_2.4", 15.0),
         ("rtibia", "RAJC_CGM_2.4", 15.0),
     ] {
-        let a = &s.take.tracks[s.take.track_index(ours).unwrap()];
+        let i = s.take.track_index(ours).unwrap();
+        let a = &s.take.tracks[i];
         let b = &take.tracks[take.track_index(cgm).unwrap()];
-        let (mut sq, mut n) = (0.0, 0);
+        let (mut sq, mut sq_fk, mut n) = (0.0, 0.0, 0);
         for f in 0..take.frames() {
             if a.valid[f] && b.valid[f] {
                 sq += from_y_up(a.positions[f], up).distance_squared(b.positions[f]);
+                sq_fk += from_y_up(fk[i][f], up).distance_squared(b.positions[f]);
                 n += 1;
             }
         }
-        let rms = (sq / n as f64).sqrt();
+        let (rms, rms_fk) = ((sq / n as f64).sqrt(), (sq_fk / n as f64).sqrt());
+        eprintln!("{ours} against {cgm}: RMS {rms:.1} mm found, {rms_fk:.1} mm solved, over {n} frames");
         assert!(n > 400 && rms <= limit, "{ours} against {cgm}: RMS {rms:.1} mm over {n} frames");
+        assert!(rms_fk <= limit, "{ours} (solved) against {cgm}: RMS {rms_fk:.1} mm over {n} frames");
     }
 }
 
