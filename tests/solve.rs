@@ -37,10 +37,10 @@ fn cgm_walk_solves_within_the_residual_targets_and_near_cgm_24s_joint_centres() 
         let a = &s.take.tracks[i];
         let b = &take.tracks[take.track_index(cgm).unwrap()];
         let (mut sq, mut sq_fk, mut n) = (0.0, 0.0, 0);
-        for f in 0..take.frames() {
+        for (f, solved) in fk[i].iter().enumerate() {
             if a.valid[f] && b.valid[f] {
                 sq += from_y_up(a.positions[f], up).distance_squared(b.positions[f]);
-                sq_fk += from_y_up(fk[i][f], up).distance_squared(b.positions[f]);
+                sq_fk += from_y_up(*solved, up).distance_squared(b.positions[f]);
                 n += 1;
             }
         }
@@ -70,8 +70,8 @@ fn the_bvh_written_is_the_solved_motion_whose_residuals_are_reported() {
     for t in &back.tracks {
         let Some(i) = s.take.track_index(&t.name) else { continue };
         joints += 1;
-        for f in 0..back.frames() {
-            worst = worst.max(t.positions[f].distance(fk[i][f]));
+        for (p, q) in t.positions.iter().zip(&fk[i]) {
+            worst = worst.max(p.distance(*q));
         }
     }
     assert_eq!(joints, 9, "Plug-in Gait's lower body");
