@@ -503,6 +503,13 @@ mod tests {
         }
     }
 
+    /// `wave(frames)` with `frames` of `track` missing.
+    fn wave_missing(frames: usize, track: usize, missing: std::ops::Range<usize>) -> Take {
+        let mut take = wave(frames);
+        take.tracks[track].valid[missing].fill(false);
+        take
+    }
+
     fn auto() -> Auto {
         Auto {
             candidates: vec![
@@ -520,12 +527,8 @@ mod tests {
 
     #[test]
     fn picks_the_better_fill_per_gap_and_reports_its_probe_error() {
-        let truth = wave(600);
-        let mut take = truth.clone();
         // a curve: the spline beats the straight line over 20 frames
-        for f in 200..220 {
-            take.tracks[1].valid[f] = false;
-        }
+        let take = wave_missing(600, 1, 200..220);
         let gaps = find_gaps(&take);
         let r = fill_quiet(&auto(), &take, &gaps).unwrap();
         assert_eq!(r.choices.len(), 1);
@@ -539,11 +542,8 @@ mod tests {
 
     #[test]
     fn a_gap_longer_than_every_observed_stretch_has_no_expected_error() {
-        let mut take = wave(100);
         // 80 of 100 frames missing: no observed stretch of 80 frames remains
-        for f in 10..90 {
-            take.tracks[2].valid[f] = false;
-        }
+        let take = wave_missing(100, 2, 10..90);
         let gaps = find_gaps(&take);
         let r = fill_quiet(&auto(), &take, &gaps).unwrap();
         assert_eq!(r.choices[0].expected_error_cm, None);
@@ -565,10 +565,7 @@ mod tests {
 
     #[test]
     fn a_default_that_cannot_prefill_leaves_the_probes_bare_and_says_so() {
-        let mut take = wave(600);
-        for f in 200..220 {
-            take.tracks[1].valid[f] = false;
-        }
+        let take = wave_missing(600, 1, 200..220);
         let mut a = auto();
         a.candidates.insert(0, ("failing".into(), Box::new(Failing)));
         a.prefill = true;
@@ -581,11 +578,7 @@ mod tests {
 
     #[test]
     fn a_mean_candidate_is_the_average_of_its_parts_on_the_probes_and_on_the_take() {
-        let truth = wave(600);
-        let mut take = truth.clone();
-        for f in 200..240 {
-            take.tracks[1].valid[f] = false;
-        }
+        let take = wave_missing(600, 1, 200..240);
         let gaps = find_gaps(&take);
         let mut a = auto();
         let parts = [
@@ -613,11 +606,7 @@ mod tests {
 
     #[test]
     fn edge_gaps_are_probed_as_edge_gaps() {
-        let truth = wave(600);
-        let mut take = truth.clone();
-        for f in 0..15 {
-            take.tracks[0].valid[f] = false;
-        }
+        let take = wave_missing(600, 0, 0..15);
         let gaps = find_gaps(&take);
         let r = fill_quiet(&auto(), &take, &gaps).unwrap();
         // linear holds at an edge; it is scored on its extension, so the error is a real one
