@@ -121,6 +121,23 @@ fn a_static_trial_calibrates_the_take() {
     assert!(s.report.overall_full.rms() <= 15.0, "{}", s.report);
 }
 
+/// Each segment is one rigid body in the skeleton: its joint, its children's joints and
+/// its markers are placed from their mean in the segment's frame, not from one frame's
+/// joint centres. On the cluster walks that keeps the solve within about twice what the
+/// segments' own rigid fits (no joints) leave; placed from one frame it was 5.2 and 6.9 mm
+/// RMS here, 2.6 and 3.6 × those fits.
+#[test]
+fn a_cluster_walks_solve_stays_near_its_segments_own_rigid_fits() {
+    let Some(d) = common::shared_data("a_cluster_walks_solve_stays_near") else { return };
+    for file in ["Walking_Hybrid_1_1.c3d", "Walking_Hybrid_1_2.c3d"] {
+        let walk = read_take(&d.join("c3d/sample26").join(file), &ReadOptions::default()).unwrap();
+        let r = solve(&walk, &SolveOptions::default()).unwrap().report;
+        assert!(r.overall_full.count > 5000 && r.rigid_full.count > 5000, "{file}: {r}");
+        assert!(r.overall_full.rms() <= 5.0, "{file}: {r}");
+        assert!(r.overall_full.rms() <= 2.5 * r.rigid_full.rms(), "{file}: {r}");
+    }
+}
+
 /// Walking_Hybrid_1_2 opens with about 80 frames in which the pelvis cluster is
 /// not solvable but the legs are: the root must follow the legs there, not
 /// stay where the pelvis was first seen (it was 53 cm off the shank markers).

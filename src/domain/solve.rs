@@ -93,6 +93,10 @@ pub struct SolveReport {
     pub overall: Residual,
     /// The same, in frames where every segment has three of its points seen.
     pub overall_full: Residual,
+    /// The same samples against their own segment's rigid fit, no joints: how far the
+    /// markers themselves are from moving rigidly with their clusters (skin, a loose
+    /// marker). A skeleton of rigid segments cannot reach much below it.
+    pub rigid_full: Residual,
     /// Segments never solvable (fewer than three points in every frame).
     pub unsolvable: Vec<String>,
     /// Frames where each output track could not be found (gaps of the skeleton take).
@@ -128,6 +132,12 @@ impl std::fmt::Display for SolveReport {
             self.overall.count,
             self.overall_full.rms(),
             self.overall_full.max
+        )?;
+        write!(
+            f,
+            "\n  the same samples against each segment's own rigid fit (no joints): RMS {:.1}, max {:.1} mm",
+            self.rigid_full.rms(),
+            self.rigid_full.max
         )
     }
 }
@@ -490,6 +500,29 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
             (t.hierarchy.iter().filter(|nd| at(&nd.point, f).is_some()).count(), usize::MAX - f.abs_diff(n / 2))
         })
         .unwrap_or(0);
+    // Each segment is one rigid body: its joint centre, the centres of its children and
+    // its markers, all in its own frame (the mean over the frames its pose is known), posed
+    // by its pose of the rest frame. One frame's centres would carry that frame's joint
+    // play into every frame of the solve.
+    let local_of = |seg: &str, point: &str| -> Option<DVec3> {
+        let (sf, track) = (fits.get(seg)?, points.get(point)?);
+        if let Some(l) = sf.local.get(point) {
+            return Some(*l);
+        }
+        let (sum, k) = (0..n)
+            .filter_map(|f| Some((sf.poses[f]?, track[f]?)))
+            .fold((DVec3::ZERO, 0usize), |(s, k), ((q, tr), p)| (s + q.inverse() * (p - tr), k + 1));
+        (k > 0).then(|| sum / k as f64)
+    };
+    let rest_pose = |seg: &str| -> Option<(DQuat, DVec3)> {
+        let sf = fits.get(seg)?;
+        (0..n).filter(|&f| sf.poses[f].is_some()).min_by_key(|f| f.abs_diff(rest)).and_then(|f| sf.poses[f])
+    };
+    let at_rest = |seg: &str, local: DVec3| rest_pose(seg).map(|(q, tr)| to_y_up(q * local + tr, up));
+    let point_at_rest = |seg: &Option<String>, point: &str| {
+        let seg = seg.as_deref()?;
+        at_rest(seg, local_of(seg, point)?)
+    };
     let mut joints: Vec<Joint> = Vec::new();
     let mut sources: Vec<TrackSource> = Vec::new();
     let mut tracks: Vec<Track> = Vec::new();
@@ -501,15 +534,21 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
             None => DVec3::ZERO,
             Some(p) => {
                 let pp = &t.hierarchy[p].point;
-                let both = |f: usize| Some((at(&nd.point, f)?, at(pp, f)?));
-                let f = (0..n).filter(|&f| both(f).is_some()).min_by_key(|f| f.abs_diff(rest)).ok_or_else(|| {
-                    format!(
-                        "{}: joint {} cannot be placed: {} and {} are never found in the same frame",
-                        take.provenance.path, nd.track, nd.point, pp
-                    )
-                })?;
-                let (a, b) = both(f).expect("found");
-                (to_y_up(a, up) - to_y_up(b, up)) / 10.0
+                let seg = &t.hierarchy[p].segment;
+                if let (Some(a), Some(b)) = (point_at_rest(seg, &nd.point), point_at_rest(seg, pp)) {
+                    (a - b) / 10.0
+                } else {
+                    let both = |f: usize| Some((at(&nd.point, f)?, at(pp, f)?));
+                    let f =
+                        (0..n).filter(|&f| both(f).is_some()).min_by_key(|f| f.abs_diff(rest)).ok_or_else(|| {
+                            format!(
+                                "{}: joint {} cannot be placed: {} and {} are never found in the same frame",
+                                take.provenance.path, nd.track, nd.point, pp
+                            )
+                        })?;
+                    let (a, b) = both(f).expect("found");
+                    (to_y_up(a, up) - to_y_up(b, up)) / 10.0
+                }
             }
         };
         let channels = if parent.is_none() {
@@ -542,11 +581,12 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
         let Some(seg) = &nd.segment else { continue };
         let Some(sf) = fits.get(seg) else { continue };
         let segment = t.segments.iter().find(|s| &s.name == seg).expect("checked");
-        let centre = at(&nd.point, rest).map(|p| to_y_up(p, up));
+        let centre = point_at_rest(&nd.segment, &nd.point).or_else(|| at(&nd.point, rest).map(|p| to_y_up(p, up)));
         for mk in segment.markers.iter().filter(|x| m.has(x)) {
             // the marker where the segment's pose puts it in the rest frame, else where it is seen
-            let pos = sf.local.get(mk).zip(sf.poses[rest]).map(|(l, (q, tr))| q * *l + tr).or_else(|| m.at(mk, rest));
-            let (Some(c), Some(p)) = (centre, pos.map(|p| to_y_up(p, up))) else { continue };
+            let pos =
+                sf.local.get(mk).and_then(|l| at_rest(seg, *l)).or_else(|| m.at(mk, rest).map(|p| to_y_up(p, up)));
+            let (Some(c), Some(p)) = (centre, pos) else { continue };
             joints.push(Joint {
                 name: format!("{}_{mk}", nd.track),
                 parent: Some(ni),
@@ -645,7 +685,8 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
         .collect();
     let mut residuals = Vec::new();
     let mut marker_fk = HashMap::new();
-    let (mut overall, mut overall_full) = (Residual::default(), Residual::default());
+    let (mut overall, mut overall_full, mut rigid_full) =
+        (Residual::default(), Residual::default(), Residual::default());
     for &ti in &marker_tracks {
         let tr = &out.tracks[ti];
         let TrackSource::Origin(mj) = skel.track_sources[ti] else { continue };
@@ -673,6 +714,9 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
             overall.push(d);
             if full[f] {
                 overall_full.push(d);
+                if let Some(rig) = posed.and_then(|(l, poses)| poses[f].map(|(q, t)| to_y_up(q * l + t, up))) {
+                    rigid_full.push(rig.distance(tr.positions[f]));
+                }
             }
         }
         residuals.push((tr.name.clone(), r));
@@ -727,6 +771,7 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
         residuals,
         overall,
         overall_full,
+        rigid_full,
         unsolvable,
         gaps,
     };
