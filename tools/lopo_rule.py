@@ -9,6 +9,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py bones   # auto's whole result projected on the bones (docs/lopo_auto_bones_notes.md)
     python3 tools/lopo_rule.py margin2 # auto's margin again, with those (docs/lopo_auto_margin2_notes.md)
     python3 tools/lopo_rule.py mean    # a candidate averaging the learned fill and projected PCA (docs/lopo_auto_mean_notes.md)
+    python3 tools/lopo_rule.py steps   # 30,000 training steps against 20,000 (docs/lopo_steps_notes.md)
 """
 import sys
 
@@ -108,6 +109,21 @@ def mean():
     against('lopo_auto_mean', ['+nomean', '+mean'], 0.99, ['mean candidate adopted', 'stays an option'])
 
 
+def steps():
+    """The shipped recipe trained 30,000 steps against 20,000: adopted if its mean ratio to seeded
+    PCA over the six long-gap levels and both people is at least 3 % lower."""
+    scores = {}
+    for kind, prefix in [('20000', 'assets/lopo/people_without_'), ('30000', 'assets/lopo/people_30k_without_')]:
+        vals = []
+        for person in NETWORKS:
+            t = table(f'docs/lopo_steps_{person}.md')
+            vals += [t[lv][f'rgn-tpr@{prefix}{person}:mirror+bones+pca=0.25'] / t[lv]['pca-seeded'] for lv in LONG]
+        scores[kind] = sum(vals) / len(vals)
+        print(f'{kind} steps: six-level mean ratio {scores[kind]:.4f} over {len(vals)} levels')
+    ratio = scores['30000'] / scores['20000']
+    print(f'ratio {ratio:.4f}: ' + ('30,000 steps adopted' if ratio <= 0.97 else '20,000 steps stay'))
+
+
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
-     'rounds': rounds, 'bones': bones, 'mean': mean}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'rounds': rounds, 'bones': bones, 'mean': mean, 'steps': steps}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
