@@ -13,9 +13,11 @@
 //!    a centre is its segment's pose applied to that, or the rule itself
 //!    where the pose is unknown. A frame where neither works is a gap of the
 //!    skeleton take, not a guess.
-//! 3. **The skeleton**: one joint per template node at its centre, rest
-//!    offsets from a calibration frame, and each segment's markers as fixed
-//!    points of the joint that moves it. Rotations are solved by the IK
+//! 3. **The skeleton**: one joint per template node at its centre, and each
+//!    segment's markers as fixed points of the joint that moves it. Each
+//!    segment is one rigid body: its joint, its children's joints and its
+//!    markers are placed by their mean in the segment's frame, posed in a
+//!    rest frame near the middle of the take. Rotations are solved by the IK
 //!    ([`super::ik`]): per joint, least squares over the centre below and
 //!    the markers seen, then Levenberg–Marquardt over the chain, so the
 //!    markers pin the twist that centres alone cannot.
