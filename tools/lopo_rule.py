@@ -112,14 +112,11 @@ def mean():
 def steps():
     """The shipped recipe trained 30,000 steps against 20,000: adopted if its mean ratio to seeded
     PCA over the six long-gap levels and both people is at least 3 % lower."""
-    scores = {}
-    for kind, prefix in [('20000', 'assets/lopo/people_without_'), ('30000', 'assets/lopo/people_30k_without_')]:
-        vals = []
-        for person in NETWORKS:
-            t = table(f'docs/lopo_steps_{person}.md')
-            vals += [t[lv][f'rgn-tpr@{prefix}{person}:mirror+bones+pca=0.25'] / t[lv]['pca-seeded'] for lv in LONG]
-        scores[kind] = sum(vals) / len(vals)
-        print(f'{kind} steps: six-level mean ratio {scores[kind]:.4f} over {len(vals)} levels')
+    col = lambda kind: (lambda net: f"rgn-tpr@{net.replace('/without_', kind)}:mirror+bones+pca=0.25")
+    scores = {steps: mean_ratio('lopo_steps', col(kind), LONG)
+              for steps, kind in [('20000', '/people_without_'), ('30000', '/people_30k_without_')]}
+    for steps, v in scores.items():
+        print(f'{steps} steps: six-level mean ratio {v:.4f}')
     ratio = scores['30000'] / scores['20000']
     print(f'ratio {ratio:.4f}: ' + ('30,000 steps adopted' if ratio <= 0.97 else '20,000 steps stay'))
 
