@@ -13,9 +13,8 @@
 //! else seeded PCA. An edge gap (no sample on one side)
 //! is probed by extending it into the observed samples next to it, so its
 //! probes are edge gaps too. A gap with no stretch to probe (longer than
-//! every observed stretch of its track) gets what did best on gaps of its
-//! length on the other tracks, else the default, and no expected error:
-//! none is made up. Where the take's bones are known, the whole result is
+//! every observed stretch of its track) gets the default and no expected
+//! error: none is made up. Where the take's bones are known, the whole result is
 //! then moved to its bone lengths (docs/lopo_auto_bones_notes.md); the
 //! expected errors are the probes' before that projection, so they are
 //! measured on fills a little further from the truth than the ones kept.
@@ -400,12 +399,6 @@ impl Auto {
         for (i, g) in gaps.iter().enumerate() {
             pooled.entry(class(g)).or_insert_with(|| Tally::new(k)).add(&tally[i]);
         }
-        // a class of gaps none of which could be probed on its track is chosen for by the
-        // same class on the other tracks (without an expected error: none was measured for it)
-        let mut across: std::collections::HashMap<_, Tally> = Default::default();
-        for ((_, bin, interior), t) in &pooled {
-            across.entry((*bin, *interior)).or_insert_with(|| Tally::new(k)).add(t);
-        }
         let pick = |errors: &[f64]| {
             let handicap = |c: usize| if c == 0 { errors[c] } else { errors[c] * (1.0 + self.margin) };
             (0..k).filter(|&c| errors[c].is_finite()).min_by(|&a, &b| handicap(a).total_cmp(&handicap(b)))
@@ -417,7 +410,10 @@ impl Auto {
             let key = class(g);
             let errors = pooled[&key].rmse();
             let best = pick(&errors);
-            let c = best.or_else(|| pick(&across[&(key.1, key.2)].rmse())).unwrap_or(0);
+            // a class of gaps none of which could be probed on its track gets the default, with
+            // no expected error: none was measured for it (the issue's rule; borrowing the other
+            // tracks' choice handed such gaps to linear on dense marker takes, 5 x seeded PCA)
+            let c = best.unwrap_or(0);
             assigned[c].push(*g);
             // chosen on the pooled RMSE; reported as what one such gap can expect
             let typical = pooled[&key].typical();
@@ -460,8 +456,7 @@ impl Auto {
         if unprobed > 0 {
             out.notes.push(format!(
                 "auto: {unprobed} gaps had no stretch of their length to probe (longer than every observed stretch \
-                 of their track): filled by what did best on gaps of their length on other tracks, else {}; \
-                 no expected error",
+                 of their track): filled by the default, {}; no expected error",
                 candidates[0].0
             ));
         }
@@ -550,6 +545,23 @@ mod tests {
         assert_eq!(r.choices[0].method, "linear", "the default");
         assert!(r.notes.iter().any(|n| n.contains("no stretch")), "{:?}", r.notes);
         assert_eq!(r.fills.len(), 1, "still filled");
+    }
+
+    #[test]
+    fn an_unprobed_gap_gets_the_default_not_another_tracks_choice() {
+        // track 1's 20-frame gap can be probed, and the spline wins there; track 2's 25-frame
+        // gap (the same length class) cannot: its track is never seen for 27 frames running
+        let mut take = wave_missing(100, 1, 40..60);
+        take.tracks[2].valid[10..35].fill(false);
+        take.tracks[2].valid[38..90].fill(false);
+        let gaps = find_gaps(&take);
+        let r = fill_quiet(&auto(), &take, &gaps).unwrap();
+        let on = |track: usize, start: usize| r.choices.iter().find(|c| c.gap.track == track && c.gap.start == start);
+        let probed = on(1, 40).unwrap();
+        assert_eq!((probed.method.as_str(), probed.expected_error_cm.is_some()), ("spline", true), "{probed:?}");
+        let unprobed = on(2, 10).unwrap();
+        assert_eq!(unprobed.method, "linear", "the default: {unprobed:?}");
+        assert_eq!(unprobed.expected_error_cm, None);
     }
 
     /// A default that cannot fill (a fill that fails on every call).
