@@ -133,6 +133,13 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
         what: "add a candidate that averages the learned fill and seeded PCA with bone projection, where both count \
                (default nomean; docs/lopo_auto_mean_notes.md says how it is chosen)",
     },
+    OptionDoc {
+        syntax: "markers / nomarkers",
+        what: "on a marker take that fits a marker-set template, add the learned fill through its solved skeleton \
+               as a candidate after seeded PCA, which stays the default there; or leave the learned fill out on \
+               marker takes (default markers, chosen on marker files other than the sample-26 captures: \
+               docs/auto_markers_notes.md)",
+    },
     OptionDoc { syntax: "nolearned", what: "leave the learned fill out of the candidates" },
     OptionDoc { syntax: "learned=DIR", what: "the learned candidate from model folder DIR instead of rgn-tpr-plus" },
 ];
@@ -259,7 +266,8 @@ pub static METHODS: &[MethodInfo] = &[
     MethodInfo {
         name: "auto",
         summary: "per gap, the candidate (rgn-tpr-plus where the layout fits, seeded PCA, \
-                  seeded PCA with bone projection where the bones are known, linear, spline) with the lowest error on \
+                  seeded PCA with bone projection where the bones are known, linear, spline; on a marker take with a \
+                  marker-set template, rgn-tpr-plus through its solved skeleton after them) with the lowest error on \
                   stretches of the same length hidden where the track is observed; that error is the gap's expected \
                   error (measured before the whole result is moved to the take's bone lengths, where they are known)",
         options: AUTO_OPTIONS,
@@ -272,15 +280,17 @@ pub static METHODS: &[MethodInfo] = &[
             let prefill = o.switch("prefill", "noprefill").unwrap_or(false);
             let project_bones = o.switch("bones", "nobones").unwrap_or(true);
             let mean = o.switch("mean", "nomean").unwrap_or(false);
+            let on_markers = o.switch("markers", "nomarkers").unwrap_or(true);
             let mut candidates = Vec::new();
             let mut skipped = Vec::new();
             let names = AUTO_CANDIDATES.map(|name| match (&dir, name) {
                 (Some(d), "rgn-tpr-plus") => format!("rgn-tpr@{d}"),
                 _ => name.to_string(),
             });
-            // the learned candidate where its layout fits only: auto's margin and candidates
-            // were chosen on skeleton takes, and on marker takes (through the solved
-            // skeleton) its probes chose worse than seeded PCA (docs/marker_takes_kinematic.md)
+            // the learned candidate as the default where its layout fits only: auto's margin and
+            // candidates were chosen on skeleton takes, and as the default on marker takes (through
+            // the solved skeleton) its probes chose worse than seeded PCA; there it comes after
+            // seeded PCA (`markers`, below)
             let ctx = BuildContext { layout_only: true, ..*c };
             let build = |name: &str| -> Result<Box<dyn FillMethod>, String> {
                 let m = MethodSpec::parse(name).map_err(|e| e.to_string())?.build(&ctx).map_err(|e| e.to_string())?;
@@ -300,6 +310,13 @@ pub static METHODS: &[MethodInfo] = &[
                     }
                     Err(e) => skipped.push(format!("auto: {name} is not a candidate: {e}")),
                 }
+            }
+            // on marker takes, the learned fill through the solved skeleton, after seeded PCA (the
+            // candidates are listed default first, and the layout's learned fill is unsuited there)
+            if on_markers && candidates.iter().any(|(c, _)| c == &names[0]) {
+                let spec = MethodSpec::parse(&names[0]).map_err(|e| e.to_string())?;
+                let m = spec.build(c).map_err(|e| e.to_string())?;
+                candidates.push((names[0].clone(), Box::new(OnlyWhere { fill: m, unless: no_marker_template })));
             }
             // the mean of the learned candidate and projected PCA, where both were built (its
             // own copies, for the final fill; on the probes it averages theirs)
@@ -344,6 +361,12 @@ struct OnlyWhere {
 /// it is the same fill as without them).
 fn bones_unknown(take: &crate::domain::Take) -> Option<String> {
     fill::bones::bone_parents(take).is_none().then(|| "the take's bones are not known".to_string())
+}
+
+/// A fill for marker takes counts where a marker-set template fits (a
+/// skeleton take has its own layout's candidates).
+fn no_marker_template(take: &crate::domain::Take) -> Option<String> {
+    crate::domain::solve::template_for(take, None).err().map(|e| e.to_string())
 }
 
 impl FillMethod for OnlyWhere {
