@@ -241,11 +241,19 @@ fn the_learned_fill_fills_a_marker_takes_unsolved_joints() {
     other.tracks.iter_mut().for_each(|t| t.name = format!("x{}", t.name));
     let why = build("rgn-tpr-plus").unsuited(&other).expect("another layout");
     assert!(why.contains("CMU/HDM05") && !why.contains("marker take"), "{why}");
-    // auto leaves the learned fill out here (it goes through the solve), and keeps it on a skeleton take
+    // auto probes the learned fill here too, through the solve and after seeded PCA (its default
+    // on marker takes); `nomarkers` leaves it out, saying so; and it keeps it on a skeleton take
+    let gaps = gapless::fill::select_gaps(&take, &Default::default());
+    let res = gapless::fill::fill_quiet(build("auto").as_ref(), &take, &gaps).unwrap();
+    assert!(!res.notes.iter().any(|n| n.contains("rgn-tpr-plus is not")), "{:?}", res.notes);
+    let probed = |r: &gapless::fill::FillResult, name: &str| {
+        r.choices.iter().any(|c| c.candidates.iter().any(|(m, _)| m == name))
+    };
+    assert!(probed(&res, "rgn-tpr-plus") && probed(&res, "pca-seeded"), "{:?}", res.choices.first());
+    let without = gapless::fill::fill_quiet(build("auto:nomarkers").as_ref(), &take, &gaps).unwrap();
+    assert!(without.notes.iter().any(|n| n.contains("rgn-tpr-plus is not a candidate")), "{:?}", without.notes);
+    assert!(!probed(&without, "rgn-tpr-plus"));
     let auto = build("auto");
-    let res = gapless::fill::fill_quiet(auto.as_ref(), &take, &gapless::fill::select_gaps(&take, &Default::default()))
-        .unwrap();
-    assert!(res.notes.iter().any(|n| n.contains("rgn-tpr-plus is not a candidate")), "{:?}", res.notes);
     let mut cmu = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
     gapless::domain::corrupt::corrupt(&mut cmu, "occlusion:10".parse().unwrap(), 1);
     let res =

@@ -245,18 +245,26 @@ impl FillMethod for Auto {
 
     fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError> {
         // candidates that cannot fill this take at all are left out, and said so
-        let mut notes = Vec::new();
+        // (a name may stand for two fills, each for its kind of take: the learned fill on its
+        // layout and through a solved skeleton; it is not a candidate only if neither fits)
+        let mut unsuited = Vec::new();
         let usable: Vec<&(String, Box<dyn FillMethod>)> = self
             .candidates
             .iter()
             .filter(|(name, m)| match m.unsuited(take) {
                 Some(why) => {
-                    notes.push(format!("auto: {name} is not a candidate here: {why}"));
+                    unsuited.push((name, why));
                     false
                 }
                 None => true,
             })
             .collect();
+        let mut notes: Vec<String> = unsuited
+            .into_iter()
+            .filter(|(name, _)| !usable.iter().any(|(u, _)| u == *name))
+            .map(|(name, why)| format!("auto: {name} is not a candidate here: {why}"))
+            .collect();
+        notes.dedup();
         if usable.is_empty() {
             return Err(FillError::Failed("auto: no candidate method fits this take".into()));
         }
