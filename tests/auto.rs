@@ -25,7 +25,8 @@ fn prefilled_probes_do_not_send_long_marker_gaps_to_interpolation() {
     let res = gapless::fill::fill_quiet(auto.as_ref(), &take, &gaps).unwrap();
     let long: Vec<_> = res.choices.iter().filter(|c| c.gap.len >= 100 && c.expected_error_cm.is_some()).collect();
     assert!(long.len() >= 3, "the long gaps were probed: {:?}", res.choices);
+    // seeded PCA or the learned path (a candidate on marker takes): not interpolation
     for c in long {
-        assert_eq!(c.method, "pca-seeded", "{c:?}");
+        assert!(["pca-seeded", "rgn-tpr-plus"].contains(&c.method.as_str()), "{c:?}");
     }
 }

@@ -460,6 +460,8 @@ impl Auto {
                 Err(_) => {}
             }
         }
+        // in the take's gap order, whichever candidate filled each (the records a file keeps follow it)
+        out.fills.sort_by_key(|f| (f.gap.track, f.gap.start));
         let unprobed = out.choices.iter().filter(|c| c.expected_error_cm.is_none()).count();
         if unprobed > 0 {
             out.notes.push(format!(
