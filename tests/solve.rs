@@ -241,6 +241,14 @@ fn the_learned_fill_fills_a_marker_takes_unsolved_joints() {
     other.tracks.iter_mut().for_each(|t| t.name = format!("x{}", t.name));
     let why = build("rgn-tpr-plus").unsuited(&other).expect("another layout");
     assert!(why.contains("CMU/HDM05") && !why.contains("marker take"), "{why}");
+    // and auto says so once, for its layout (neither as a marker take nor twice)
+    let mut holed_other = other.clone();
+    gapless::domain::corrupt::corrupt(&mut holed_other, "occlusion:10".parse().unwrap(), 1);
+    let gaps_other = gapless::fill::select_gaps(&holed_other, &Default::default());
+    let res = gapless::fill::fill_quiet(build("auto").as_ref(), &holed_other, &gaps_other).unwrap();
+    let about: Vec<_> = res.notes.iter().filter(|n| n.contains("rgn-tpr-plus is not a candidate")).collect();
+    assert_eq!(about.len(), 1, "{:?}", res.notes);
+    assert!(about[0].contains("CMU/HDM05") && !about[0].contains("marker-set template"), "{}", about[0]);
     // auto probes the learned fill here too, through the solve and after seeded PCA (its default
     // on marker takes); `nomarkers` leaves it out, saying so; and it keeps it on a skeleton take
     let gaps = gapless::fill::select_gaps(&take, &Default::default());

@@ -28,7 +28,10 @@ use rand::{Rng, SeedableRng};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 pub struct Auto {
-    /// (name, method); the first is the default for gaps without probes.
+    /// (name, method); the first that fits is the default for gaps without
+    /// probes. A name may repeat for fills of different kinds of take (the
+    /// learned fill on its layout and through a solved skeleton); on a take
+    /// the first of them that fits is used.
     pub candidates: Vec<(String, Box<dyn FillMethod>)>,
     /// Rounds of probes (each hides one stretch per gap where it fits).
     pub rounds: usize,
@@ -44,6 +47,9 @@ pub struct Auto {
     /// (each candidate fills only its own gaps, so one with projection sees
     /// the others' gaps as missing, and the others are not projected at all).
     pub project_bones: bool,
+    /// Place each interior probe where this round's other probes have hidden
+    /// the least (a dense take's probes otherwise pile up on the same frames).
+    pub spread: bool,
     pub seed: u64,
     /// Candidates that could not be used, and why (reported in the notes).
     pub skipped: Vec<String>,
@@ -64,12 +70,15 @@ struct Probe {
 /// same length with an observed sample either side; edge gaps the stretch
 /// right next to them, which extends them. Tracks missing through the
 /// whole gap are hidden with its probe.
-fn place(take: &Take, probe: &mut Take, gaps: &[Gap], rng: &mut StdRng) -> Vec<Probe> {
+fn place(take: &Take, probe: &mut Take, gaps: &[Gap], rng: &mut StdRng, spread: bool) -> Vec<Probe> {
     let n = take.frames();
     let mut out = Vec::new();
     let mut order: Vec<usize> = (0..gaps.len()).collect();
     // longest first: they have the fewest places to go
     order.sort_by_key(|&i| std::cmp::Reverse(gaps[i].len));
+    // with `spread`, samples hidden so far in this round, summed over the tracks up to each frame
+    let mut hidden = vec![0u64; n];
+    let mut upto = vec![0u64; n + 1];
     for i in order {
         let g = gaps[i];
         let valid = &probe.tracks[g.track].valid;
@@ -81,7 +90,15 @@ fn place(take: &Take, probe: &mut Take, gaps: &[Gap], rng: &mut StdRng) -> Vec<P
             (g.start > g.len && observed(g.start - g.len - 1, g.start)).then(|| g.start - g.len)
         } else {
             // an interior stretch elsewhere, with an observed sample either side
-            let fits: Vec<usize> = (1..n.saturating_sub(g.len)).filter(|&s| observed(s - 1, s + g.len + 1)).collect();
+            let mut fits: Vec<usize> =
+                (1..n.saturating_sub(g.len)).filter(|&s| observed(s - 1, s + g.len + 1)).collect();
+            if spread && fits.len() > 1 {
+                // where this round has hidden the least on the other tracks, so the probes of a
+                // dense take do not pile up on the same frames
+                let cost = |s: usize| upto[s + g.len] - upto[s];
+                let least = fits.iter().map(|&s| cost(s)).min().unwrap_or(0);
+                fits.retain(|&s| cost(s) == least);
+            }
             (!fits.is_empty()).then(|| fits[rng.random_range(0..fits.len())])
         };
         if let Some(s) = start {
@@ -89,9 +106,15 @@ fn place(take: &Take, probe: &mut Take, gaps: &[Gap], rng: &mut StdRng) -> Vec<P
             // vanish together (a forearm's pair) are probed together
             for (o, t) in take.tracks.iter().enumerate() {
                 if o == g.track || t.valid[g.start..g.end()].iter().all(|v| !v) {
-                    for v in &mut probe.tracks[o].valid[s..s + g.len] {
+                    for (f, v) in (s..s + g.len).zip(&mut probe.tracks[o].valid[s..s + g.len]) {
+                        hidden[f] += u64::from(*v);
                         *v = false;
                     }
+                }
+            }
+            if spread {
+                for f in 0..n {
+                    upto[f + 1] = upto[f] + hidden[f];
                 }
             }
             out.push(Probe { owner: i, track: g.track, start: s, len: g.len });
@@ -259,12 +282,18 @@ impl FillMethod for Auto {
                 None => true,
             })
             .collect();
-        let mut notes: Vec<String> = unsuited
-            .into_iter()
-            .filter(|(name, _)| !usable.iter().any(|(u, _)| u == *name))
-            .map(|(name, why)| format!("auto: {name} is not a candidate here: {why}"))
-            .collect();
-        notes.dedup();
+        // one note per name: the first fill's reason (the one for the take's kind)
+        let mut notes: Vec<String> = Vec::new();
+        let mut named: Vec<&String> = usable.iter().map(|(u, _)| u).collect();
+        for (name, why) in unsuited {
+            if !named.contains(&name) {
+                notes.push(format!("auto: {name} is not a candidate here: {why}"));
+                named.push(name);
+            }
+        }
+        // and where both fills of a name fit, the first: candidates are told apart by name
+        let mut seen = std::collections::HashSet::new();
+        let usable: Vec<_> = usable.into_iter().filter(|(name, _)| seen.insert(name.as_str())).collect();
         if usable.is_empty() {
             return Err(FillError::Failed("auto: no candidate method fits this take".into()));
         }
@@ -332,7 +361,7 @@ impl Auto {
         for round in 0..self.rounds {
             progress.check(round as f32 / steps)?;
             let mut probe = take.clone();
-            let probes = place(take, &mut probe, gaps, &mut rng);
+            let probes = place(take, &mut probe, gaps, &mut rng, self.spread);
             if probes.is_empty() {
                 break;
             }
@@ -525,6 +554,7 @@ mod tests {
             margin: 0.0,
             prefill: false,
             project_bones: false,
+            spread: false,
             seed: 1,
             skipped: vec![],
         }

@@ -140,6 +140,11 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
                marker takes (default markers, chosen on marker files other than the sample-26 captures: \
                docs/auto_markers_notes.md)",
     },
+    OptionDoc {
+        syntax: "spread / nospread",
+        what: "place each probe where the other probes of its round have hidden the least, or anywhere its track \
+               is observed (default nospread; docs/lopo_auto_spread_notes.md says how it is chosen)",
+    },
     OptionDoc { syntax: "nolearned", what: "leave the learned fill out of the candidates" },
     OptionDoc { syntax: "learned=DIR", what: "the learned candidate from model folder DIR instead of rgn-tpr-plus" },
 ];
@@ -281,6 +286,7 @@ pub static METHODS: &[MethodInfo] = &[
             let project_bones = o.switch("bones", "nobones").unwrap_or(true);
             let mean = o.switch("mean", "nomean").unwrap_or(false);
             let on_markers = o.switch("markers", "nomarkers").unwrap_or(true);
+            let spread = o.switch("spread", "nospread").unwrap_or(false);
             let mut candidates = Vec::new();
             let mut skipped = Vec::new();
             let names = AUTO_CANDIDATES.map(|name| match (&dir, name) {
@@ -314,9 +320,18 @@ pub static METHODS: &[MethodInfo] = &[
             // on marker takes, the learned fill through the solved skeleton, after seeded PCA (the
             // candidates are listed default first, and the layout's learned fill is unsuited there)
             if on_markers && candidates.iter().any(|(c, _)| c == &names[0]) {
-                let spec = MethodSpec::parse(&names[0]).map_err(|e| e.to_string())?;
-                let m = spec.build(c).map_err(|e| e.to_string())?;
-                candidates.push((names[0].clone(), Box::new(OnlyWhere { fill: m, unless: no_marker_template })));
+                let built = MethodSpec::parse(&names[0])
+                    .map_err(|e| e.to_string())
+                    .and_then(|spec| spec.build(c).map_err(|e| e.to_string()));
+                match built {
+                    Ok(m) => {
+                        candidates.push((names[0].clone(), Box::new(OnlyWhere { fill: m, unless: no_marker_template })))
+                    }
+                    Err(e) if dir.is_some() => {
+                        return Err(format!("learned={}: {e}", dir.as_deref().unwrap_or_default()));
+                    }
+                    Err(e) => skipped.push(format!("auto: {} on marker takes is not a candidate: {e}", names[0])),
+                }
             }
             // the mean of the learned candidate and projected PCA, where both were built (its
             // own copies, for the final fill; on the probes it averages theirs)
@@ -325,7 +340,7 @@ pub static METHODS: &[MethodInfo] = &[
                 let parts = [(a.clone(), build(a)?), (b.to_string(), build(b)?)];
                 candidates.push((auto::Mean::name_of(a, b), Box::new(auto::Mean { parts })));
             }
-            Ok(Box::new(auto::Auto { candidates, rounds, margin, prefill, project_bones, seed: 1, skipped }))
+            Ok(Box::new(auto::Auto { candidates, rounds, margin, prefill, project_bones, spread, seed: 1, skipped }))
         },
     },
     MethodInfo {
