@@ -11,6 +11,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py mean    # a candidate averaging the learned fill and projected PCA (docs/lopo_auto_mean_notes.md)
     python3 tools/lopo_rule.py steps   # 30,000 training steps against 20,000 (docs/lopo_steps_notes.md)
     python3 tools/lopo_rule.py markers # auto with the learned path on marker takes (docs/auto_markers_notes.md)
+    python3 tools/lopo_rule.py spread  # auto's probes placed where the round hid least (docs/lopo_auto_spread_notes.md)
 """
 import sys
 
@@ -122,19 +123,30 @@ def steps():
     print(f'ratio {ratio:.4f}: ' + ('30,000 steps adopted' if ratio <= 0.97 else '20,000 steps stay'))
 
 
+def spread():
+    """Probes placed where their round has hidden least, against anywhere: it must gain 1 %."""
+    col = lambda x: (lambda net: f"auto:learned={net.replace('/without_', '/people_30k_without_')}{x}")
+    scores = {x: mean_ratio('lopo_auto_spread', col(x), LONG) for x in ['+nospread', '+spread']}
+    for x, v in scores.items():
+        print(f'auto{x}: six-level mean ratio {v:.4f}')
+    ratio = scores['+spread'] / scores['+nospread']
+    print(f'ratio {ratio:.4f}: ' + ('spread adopted' if ratio <= 0.99 else 'nospread stays'))
+
+
 def markers():
     """auto with the learned path as a candidate on marker takes, chosen on the three markerset files
     (not on a held-out person: one report, docs/auto_markers_choice.md): adopted if its mean ratio to
     seeded PCA over the six long-gap levels is at least 3 % lower than auto's."""
     t = table('docs/auto_markers_choice.md')
-    scores = {c: sum(t[lv][c] / t[lv]['pca-seeded'] for lv in LONG) / len(LONG) for c in ['auto', 'auto:markers']}
+    cols = ['auto:nomarkers', 'auto']  # auto's default has been markers since the rule adopted it
+    scores = {c: sum(t[lv][c] / t[lv]['pca-seeded'] for lv in LONG) / len(LONG) for c in cols}
     for c, v in scores.items():
         print(f'{c}: six-level mean ratio {v:.4f}')
-    ratio = scores['auto:markers'] / scores['auto']
+    ratio = scores['auto'] / scores['auto:nomarkers']
     print(f'ratio {ratio:.4f}: ' + ('markers adopted as the default' if ratio <= 0.97 else 'nomarkers stays the default'))
 
 
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
      'rounds': rounds, 'bones': bones, 'mean': mean, 'steps': steps,
-     'markers': markers}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'markers': markers, 'spread': spread}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
