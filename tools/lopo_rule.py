@@ -12,6 +12,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py steps   # 30,000 training steps against 20,000 (docs/lopo_steps_notes.md)
     python3 tools/lopo_rule.py markers # auto with the learned path on marker takes (docs/auto_markers_notes.md)
     python3 tools/lopo_rule.py spread  # auto's probes placed where the round hid least (docs/lopo_auto_spread_notes.md)
+    python3 tools/lopo_rule.py margin3 # auto's margin again, with the 30,000-step networks (docs/lopo_auto_margin3_notes.md)
 """
 import sys
 
@@ -133,6 +134,21 @@ def spread():
     print(f'ratio {ratio:.4f}: ' + ('spread adopted' if ratio <= 0.99 else 'nospread stays'))
 
 
+def margin3():
+    """auto's margin with the 30,000-step LOPO networks: 0 and 0.25 from their report, 0.1 from the
+    spread report's nospread column (the same auto)."""
+    net30 = lambda net: net.replace('/without_', '/people_30k_without_')
+    scores = {mg: mean_ratio('lopo_auto_margin3', lambda net, mg=mg: f'auto:learned={net30(net)}+margin={mg}', LONG)
+              for mg in ['0', '0.25']}
+    scores['0.1'] = mean_ratio('lopo_auto_spread', lambda net: f'auto:learned={net30(net)}+nospread', LONG)
+    margins = ['0', '0.1', '0.25']
+    for mg in margins:
+        print(f'margin {mg}: six-level mean ratio {scores[mg]:.4f}')
+    best = min(margins, key=lambda mg: scores[mg])
+    chosen = max((mg for mg in margins if scores[mg] <= 1.01 * scores[best]), key=float)
+    print(f'margin {chosen}')
+
+
 def markers():
     """auto with the learned path as a candidate on marker takes, chosen on the three markerset files
     (not on a held-out person: one report, docs/auto_markers_choice.md): adopted if its mean ratio to
@@ -149,4 +165,5 @@ def markers():
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
      'rounds': rounds, 'bones': bones, 'mean': mean, 'steps': steps,
-     'markers': markers, 'spread': spread}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'markers': markers, 'spread': spread,
+     'margin3': margin3}.get(sys.argv[1] if sys.argv[1:] else '', settings)()

@@ -114,8 +114,8 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
     },
     OptionDoc {
         syntax: "margin=M",
-        what: "share by which a candidate must beat the default (the first that fits) on the probes (default 0.1, \
-               chosen on people the learned candidate never saw: docs/lopo_auto_margin2_notes.md)",
+        what: "share by which a candidate must beat the default (the first that fits) on the probes (default 0.25, \
+               chosen on people the learned candidate never saw: docs/lopo_auto_margin3_notes.md)",
     },
     OptionDoc {
         syntax: "prefill / noprefill",
@@ -279,7 +279,7 @@ pub static METHODS: &[MethodInfo] = &[
         learned: false,
         build: |o, c, _| {
             let rounds = o.count("rounds")?.unwrap_or(4).max(1);
-            let margin = o.number("margin")?.unwrap_or(0.1);
+            let margin = o.number("margin")?.unwrap_or(0.25);
             let dir = o.text("learned");
             let learned = !o.switch("nolearned", "withlearned").unwrap_or(false);
             let prefill = o.switch("prefill", "noprefill").unwrap_or(false);
