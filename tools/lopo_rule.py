@@ -54,16 +54,17 @@ def settings():
           + ('mirror kept' if m <= 0.98 * n else 'mirror off'))
 
 
+def pick_margin(scores):
+    """The margin with the lowest six-level mean ratio; within 1 % of it, the larger margin wins."""
+    for mg, v in scores.items():
+        print(f'margin {mg}: six-level mean ratio {v:.4f}')
+    best = min(scores.values())
+    print(f'margin {max((mg for mg, v in scores.items() if v <= 1.01 * best), key=float)}')
+
+
 def auto(report='lopo_auto'):
-    margins = ['0', '0.1', '0.25']
     col = lambda mg: (lambda net: f'auto:learned={net}+margin={mg}')
-    scores = {mg: mean_ratio(report, col(mg), LONG) for mg in margins}
-    for mg in margins:
-        print(f'margin {mg}: six-level mean ratio {scores[mg]:.4f}')
-    best = min(margins, key=lambda mg: scores[mg])
-    # within 1 % of the best, the larger margin wins
-    chosen = max((mg for mg in margins if scores[mg] <= 1.01 * scores[best]), key=float)
-    print(f'margin {chosen}')
+    pick_margin({mg: mean_ratio(report, col(mg), LONG) for mg in ['0', '0.1', '0.25']})
 
 
 def people():
@@ -138,15 +139,10 @@ def margin3():
     """auto's margin with the 30,000-step LOPO networks: 0 and 0.25 from their report, 0.1 from the
     spread report's nospread column (the same auto)."""
     net30 = lambda net: net.replace('/without_', '/people_30k_without_')
-    scores = {mg: mean_ratio('lopo_auto_margin3', lambda net, mg=mg: f'auto:learned={net30(net)}+margin={mg}', LONG)
-              for mg in ['0', '0.25']}
+    col = lambda mg: (lambda net: f'auto:learned={net30(net)}+margin={mg}')
+    scores = {mg: mean_ratio('lopo_auto_margin3', col(mg), LONG) for mg in ['0', '0.25']}
     scores['0.1'] = mean_ratio('lopo_auto_spread', lambda net: f'auto:learned={net30(net)}+nospread', LONG)
-    margins = ['0', '0.1', '0.25']
-    for mg in margins:
-        print(f'margin {mg}: six-level mean ratio {scores[mg]:.4f}')
-    best = min(margins, key=lambda mg: scores[mg])
-    chosen = max((mg for mg in margins if scores[mg] <= 1.01 * scores[best]), key=float)
-    print(f'margin {chosen}')
+    pick_margin({mg: scores[mg] for mg in ['0', '0.1', '0.25']})
 
 
 def markers():
