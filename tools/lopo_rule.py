@@ -82,10 +82,15 @@ def people():
     print(f'ratio {ratio:.4f}: ' + ('adopted' if ratio <= 0.97 else 'not adopted'))
 
 
-def against(report, suffixes, limit, verdicts):
+def net30(net):
+    """The 30,000-step network (other bodies) trained without the same person."""
+    return net.replace('/without_', '/people_30k_without_')
+
+
+def against(report, suffixes, limit, verdicts, network=lambda net: net):
     """auto with the second option suffix against the first, on `report`'s two people: the second
     is adopted if its mean ratio to seeded PCA is at most `limit` x the first's."""
-    scores = {x: mean_ratio(report, lambda net, x=x: f'auto:learned={net}{x}', LONG) for x in suffixes}
+    scores = {x: mean_ratio(report, lambda net, x=x: f'auto:learned={network(net)}{x}', LONG) for x in suffixes}
     for x, v in scores.items():
         print(f'auto{x}: six-level mean ratio {v:.4f}')
     ratio = scores[suffixes[1]] / scores[suffixes[0]]
@@ -127,18 +132,12 @@ def steps():
 
 def spread():
     """Probes placed where their round has hidden least, against anywhere: it must gain 1 %."""
-    col = lambda x: (lambda net: f"auto:learned={net.replace('/without_', '/people_30k_without_')}{x}")
-    scores = {x: mean_ratio('lopo_auto_spread', col(x), LONG) for x in ['+nospread', '+spread']}
-    for x, v in scores.items():
-        print(f'auto{x}: six-level mean ratio {v:.4f}')
-    ratio = scores['+spread'] / scores['+nospread']
-    print(f'ratio {ratio:.4f}: ' + ('spread adopted' if ratio <= 0.99 else 'nospread stays'))
+    against('lopo_auto_spread', ['+nospread', '+spread'], 0.99, ['spread adopted', 'nospread stays'], net30)
 
 
 def margin3():
     """auto's margin with the 30,000-step LOPO networks: 0 and 0.25 from their report, 0.1 from the
     spread report's nospread column (the same auto)."""
-    net30 = lambda net: net.replace('/without_', '/people_30k_without_')
     col = lambda mg: (lambda net: f'auto:learned={net30(net)}+margin={mg}')
     scores = {mg: mean_ratio('lopo_auto_margin3', col(mg), LONG) for mg in ['0', '0.25']}
     scores['0.1'] = mean_ratio('lopo_auto_spread', lambda net: f'auto:learned={net30(net)}+nospread', LONG)

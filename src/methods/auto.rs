@@ -106,10 +106,13 @@ fn place(take: &Take, probe: &mut Take, gaps: &[Gap], rng: &mut StdRng, spread: 
             // vanish together (a forearm's pair) are probed together
             for (o, t) in take.tracks.iter().enumerate() {
                 if o == g.track || t.valid[g.start..g.end()].iter().all(|v| !v) {
-                    for (f, v) in (s..s + g.len).zip(&mut probe.tracks[o].valid[s..s + g.len]) {
-                        hidden[f] += u64::from(*v);
-                        *v = false;
+                    let stretch = &mut probe.tracks[o].valid[s..s + g.len];
+                    if spread {
+                        for (f, v) in (s..).zip(stretch.iter()) {
+                            hidden[f] += u64::from(*v);
+                        }
                     }
+                    stretch.fill(false);
                 }
             }
             if spread {
