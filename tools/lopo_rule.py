@@ -13,6 +13,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py markers # auto with the learned path on marker takes (docs/auto_markers_notes.md)
     python3 tools/lopo_rule.py spread  # auto's probes placed where the round hid least (docs/lopo_auto_spread_notes.md)
     python3 tools/lopo_rule.py margin3 # auto's margin again, with the 30,000-step networks (docs/lopo_auto_margin3_notes.md)
+    python3 tools/lopo_rule.py copies  # auto's probes dealt over more copies per round (docs/lopo_auto_copies_notes.md)
 """
 import sys
 
@@ -157,8 +158,32 @@ def markers():
     print(f'ratio {ratio:.4f}: ' + ('markers adopted as the default' if ratio <= 0.97 else 'nomarkers stays the default'))
 
 
+def copies():
+    """auto with its gaps dealt over more probe copies per round: the mean over CMU 01, HDM05 bd and the
+    markerset files of each one's six-level mean ratio to seeded PCA; the lowest is adopted if at most
+    0.99 x that of copies=1 (copies=2 also needs the benchmark take inside 3 s: checked by hand, printed)."""
+    settings = ['+copies=1', '+copies=2', '+rounds=2+copies=2']
+    marks = table('docs/lopo_auto_copies_markersets.md')
+    scores = {}
+    for x in settings:
+        people = [sum(table(f'docs/lopo_auto_copies_{p}.md')[lv][f'auto:learned={net30(net)}{x}']
+                      / table(f'docs/lopo_auto_copies_{p}.md')[lv]['pca-seeded'] for lv in LONG) / len(LONG)
+                  for p, net in NETWORKS.items()]
+        m = sum(marks[lv][f'auto:{x[1:]}'] / marks[lv]['pca-seeded'] for lv in LONG) / len(LONG)
+        scores[x] = (people[0] + people[1] + m) / 3
+        print(f'auto{x}: CMU 01 {people[0]:.4f}, HDM05 bd {people[1]:.4f}, markersets {m:.4f}; '
+              f'score {scores[x]:.4f}')
+    best = min(scores, key=scores.get)
+    ratio = scores[best] / scores['+copies=1']
+    if best != '+copies=1' and ratio <= 0.99:
+        print(f'auto{best}: ratio {ratio:.4f}: adopted'
+              + (' if the benchmark take stays within 3 s' if best == '+copies=2' else ''))
+    else:
+        print(f'best auto{best}, ratio {ratio:.4f}: copies=1 stays')
+
+
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
      'rounds': rounds, 'bones': bones, 'mean': mean, 'steps': steps,
      'markers': markers, 'spread': spread,
-     'margin3': margin3}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'margin3': margin3, 'copies': copies}.get(sys.argv[1] if sys.argv[1:] else '', settings)()

@@ -50,6 +50,11 @@ pub struct Auto {
     /// Place each interior probe where this round's other probes have hidden
     /// the least (a dense take's probes otherwise pile up on the same frames).
     pub spread: bool,
+    /// Copies of the take per round: the gaps, longest first, are dealt over
+    /// them in turn, so each copy holds 1/copies of the round's probes (on a
+    /// dense take they otherwise pile up on the same frames). Each copy is one
+    /// more run of every candidate.
+    pub copies: usize,
     pub seed: u64,
     /// Candidates that could not be used, and why (reported in the notes).
     pub skipped: Vec<String>,
@@ -65,21 +70,19 @@ struct Probe {
     len: usize,
 }
 
-/// Hide one stretch per gap of `gaps` in `probe` (a copy of `take`, updated
+/// Hide one stretch per gap `gaps[i]`, `i` in `which` (longest first: they
+/// have the fewest places to go), in `probe` (a copy of `take`, updated
 /// as stretches are hidden): interior gaps get an observed stretch of the
 /// same length with an observed sample either side; edge gaps the stretch
 /// right next to them, which extends them. Tracks missing through the
 /// whole gap are hidden with its probe.
-fn place(take: &Take, probe: &mut Take, gaps: &[Gap], rng: &mut StdRng, spread: bool) -> Vec<Probe> {
+fn place(take: &Take, probe: &mut Take, gaps: &[Gap], which: &[usize], rng: &mut StdRng, spread: bool) -> Vec<Probe> {
     let n = take.frames();
     let mut out = Vec::new();
-    let mut order: Vec<usize> = (0..gaps.len()).collect();
-    // longest first: they have the fewest places to go
-    order.sort_by_key(|&i| std::cmp::Reverse(gaps[i].len));
     // with `spread`, samples hidden so far in this round, summed over the tracks up to each frame
     let mut hidden = vec![0u64; n];
     let mut upto = vec![0u64; n + 1];
-    for i in order {
+    for &i in which {
         let g = gaps[i];
         let valid = &probe.tracks[g.track].valid;
         let observed = |a: usize, b: usize| a < b && b <= n && valid[a..b].iter().all(|v| *v);
@@ -124,6 +127,15 @@ fn place(take: &Take, probe: &mut Take, gaps: &[Gap], rng: &mut StdRng, spread: 
         }
     }
     out
+}
+
+/// The indices of `gaps`, longest first, dealt in turn over `copies` decks
+/// (fewer where there are fewer gaps; one, empty, where there are none).
+fn deal(gaps: &[Gap], copies: usize) -> Vec<Vec<usize>> {
+    let mut order: Vec<usize> = (0..gaps.len()).collect();
+    order.sort_by_key(|&i| std::cmp::Reverse(gaps[i].len));
+    let copies = copies.clamp(1, order.len().max(1));
+    (0..copies).map(|c| order.iter().copied().skip(c).step_by(copies).collect()).collect()
 }
 
 /// Every candidate's probe errors, over the probes of one gap or a class of gaps.
@@ -319,7 +331,9 @@ impl Auto {
         progress: &Progress,
     ) -> Result<FillResult, FillError> {
         let k = candidates.len();
-        let steps = self.rounds as f32 + 1.0;
+        let decks = deal(gaps, self.copies);
+        let rounds = self.rounds * decks.len();
+        let steps = rounds as f32 + 1.0;
         let mut rng = StdRng::seed_from_u64(self.seed);
         // every candidate's errors per gap, over its probes
         let mut tally = vec![Tally::new(k); gaps.len()];
@@ -361,12 +375,13 @@ impl Auto {
         } else {
             None
         };
-        for round in 0..self.rounds {
-            progress.check(round as f32 / steps)?;
+        // every round deals the gaps, longest first, over its copies in turn
+        for (step, deck) in (0..self.rounds).flat_map(|_| decks.iter()).enumerate() {
+            progress.check(step as f32 / steps)?;
             let mut probe = take.clone();
-            let probes = place(take, &mut probe, gaps, &mut rng, self.spread);
+            let probes = place(take, &mut probe, gaps, deck, &mut rng, self.spread);
             if probes.is_empty() {
-                break;
+                continue;
             }
             // the stretches hidden for this round, hidden in the prefilled take instead (a track
             // hidden with a probe keeps its prefilled samples where its own gaps reach into the
@@ -385,7 +400,7 @@ impl Auto {
                 .into_iter()
                 .filter(|g| probes.iter().any(|p| p.track == g.track && p.start >= g.start && p.start < g.end()))
                 .collect();
-            let report = sub(progress, round as f32 / steps, (round + 1) as f32 / steps);
+            let report = sub(progress, step as f32 / steps, (step + 1) as f32 / steps);
             report(0.0);
             let own: Vec<Vec<Gap>> =
                 derived.iter().map(|d| if d.is_some() { vec![] } else { to_fill.clone() }).collect();
@@ -403,7 +418,7 @@ impl Auto {
                     None => continue,
                 };
             }
-            progress.check((round as f32 + 0.99) / steps)?;
+            progress.check((step as f32 + 0.99) / steps)?;
             for (c, r) in results.into_iter().enumerate() {
                 let mut filled = probe.clone();
                 match r {
@@ -467,7 +482,7 @@ impl Auto {
                     .collect(),
             });
         }
-        progress.check(self.rounds as f32 / steps)?;
+        progress.check(rounds as f32 / steps)?;
         let finals = run_all(candidates, take, &assigned, cancel);
         let mut out = FillResult { choices, notes: prefill_notes, ..Default::default() };
         for (c, r) in finals.into_iter().enumerate() {
@@ -558,6 +573,7 @@ mod tests {
             prefill: false,
             project_bones: false,
             spread: false,
+            copies: 1,
             seed: 1,
             skipped: vec![],
         }
@@ -657,6 +673,29 @@ mod tests {
         let score = |name: &str| ch.candidates.iter().find(|c| c.0 == name).unwrap().1;
         let m = score("mean(linear,spline)");
         assert!(m <= (score("linear") + score("spline")) / 2.0 + 1e-9, "{:?}", ch.candidates);
+    }
+
+    #[test]
+    fn copies_deal_the_gaps_longest_first_each_once() {
+        let gap = |track, len| Gap { track, start: 10, len };
+        let gaps = [gap(0, 5), gap(1, 50), gap(2, 20), gap(3, 50), gap(0, 1)];
+        assert_eq!(deal(&gaps, 1), vec![vec![1, 3, 2, 0, 4]]);
+        assert_eq!(deal(&gaps, 2), vec![vec![1, 2, 4], vec![3, 0]]);
+        assert_eq!(deal(&gaps[..1], 3), vec![vec![0]], "no empty copies");
+        assert_eq!(deal(&[], 2), vec![Vec::<usize>::new()]);
+    }
+
+    #[test]
+    fn with_two_copies_every_gap_is_still_probed_every_round() {
+        let mut take = wave_missing(600, 1, 200..220);
+        take.tracks[2].valid[300..330].fill(false);
+        take.tracks[3].valid[100..102].fill(false);
+        let gaps = find_gaps(&take);
+        let mut a = auto();
+        a.copies = 2;
+        let r = fill_quiet(&a, &take, &gaps).unwrap();
+        assert_eq!(r.fills.len(), 3);
+        assert!(r.choices.iter().all(|c| c.expected_error_cm.is_some()), "{:?}", r.choices);
     }
 
     #[test]

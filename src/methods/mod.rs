@@ -145,6 +145,12 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
         what: "place each probe where the other probes of its round have hidden the least, or anywhere its track \
                is observed (default nospread; docs/lopo_auto_spread_notes.md says how it is chosen)",
     },
+    OptionDoc {
+        syntax: "copies=N",
+        what: "probe copies of the take per round, the gaps dealt over them longest first, so each holds 1/N of \
+               the round's probes; each copy is one more run of every candidate (default 1; \
+               docs/lopo_auto_copies_notes.md says how it is chosen)",
+    },
     OptionDoc { syntax: "nolearned", what: "leave the learned fill out of the candidates" },
     OptionDoc { syntax: "learned=DIR", what: "the learned candidate from model folder DIR instead of rgn-tpr-plus" },
 ];
@@ -287,6 +293,7 @@ pub static METHODS: &[MethodInfo] = &[
             let mean = o.switch("mean", "nomean").unwrap_or(false);
             let on_markers = o.switch("markers", "nomarkers").unwrap_or(true);
             let spread = o.switch("spread", "nospread").unwrap_or(false);
+            let copies = o.count("copies")?.unwrap_or(1).max(1);
             let mut candidates = Vec::new();
             let mut skipped = Vec::new();
             let names = AUTO_CANDIDATES.map(|name| match (&dir, name) {
@@ -340,7 +347,17 @@ pub static METHODS: &[MethodInfo] = &[
                 let parts = [(a.clone(), build(a)?), (b.to_string(), build(b)?)];
                 candidates.push((auto::Mean::name_of(a, b), Box::new(auto::Mean { parts })));
             }
-            Ok(Box::new(auto::Auto { candidates, rounds, margin, prefill, project_bones, spread, seed: 1, skipped }))
+            Ok(Box::new(auto::Auto {
+                candidates,
+                rounds,
+                margin,
+                prefill,
+                project_bones,
+                spread,
+                copies,
+                seed: 1,
+                skipped,
+            }))
         },
     },
     MethodInfo {
