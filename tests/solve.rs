@@ -185,11 +185,47 @@ fn blender_reads_a_solved_marker_take_with_our_joint_positions() {
     }
 }
 
+/// `kinematic`'s fallback (seeded PCA, or `fallback=M`): the gaps the skeleton
+/// cannot place are its fills; the ones it places are the same as with linear.
+#[test]
+fn kinematic_gives_the_gaps_it_cannot_place_to_its_fallback() {
+    use gapless::fill::fill_quiet;
+    use gapless::methods::MethodSpec;
+    let truth = read_take(&gapless::samples::c3d(), &ReadOptions::default()).unwrap();
+    let mut take = truth.clone();
+    gapless::domain::corrupt::corrupt(&mut take, "occlusion:10".parse().unwrap(), 1);
+    let gaps = gapless::domain::find_gaps(&take);
+    let build = |name: &str| MethodSpec::parse(name).unwrap().build(&Default::default()).unwrap();
+    let plain = fill_quiet(build("kinematic:fallback=linear").as_ref(), &take, &gaps).unwrap();
+    // seeded PCA is the default fallback
+    let with = fill_quiet(build("kinematic").as_ref(), &take, &gaps).unwrap();
+    let pca = fill_quiet(build("pca-seeded").as_ref(), &take, &gaps).unwrap();
+    assert!(plain.fallback_samples > 0, "some gaps fall back on this take");
+    assert_eq!(plain.fallback_samples, with.fallback_samples, "the same gaps fall back");
+    assert_eq!(plain.fills.len(), with.fills.len());
+    let linear = |g: &gapless::domain::Gap| gapless::fill::interp::linear_or_hold(&take, g);
+    let (mut from_pca, mut kept) = (0, 0);
+    for (a, b) in plain.fills.iter().zip(&with.fills) {
+        assert_eq!(a.gap, b.gap);
+        if Some(&a.positions) == linear(&a.gap).as_ref() && a.positions != b.positions {
+            // fell back: now seeded PCA's fill of that gap
+            let p = pca.fills.iter().find(|f| f.gap == b.gap).expect("PCA fills every gap here");
+            assert_eq!(p.positions, b.positions);
+            from_pca += 1;
+        } else {
+            assert_eq!(a.positions, b.positions, "a gap the skeleton places is unchanged");
+            kept += 1;
+        }
+    }
+    assert!(from_pca > 0 && kept > 0, "{from_pca} from PCA, {kept} kept");
+    assert!(with.notes.iter().any(|n| n.contains("fell back to pca-seeded")), "{:?}", with.notes);
+}
+
 /// The learned fill on a marker take: the solved joints have the CMU layout's
 /// names, so the pretrained network fills the joint centres the solve could
 /// not place, and the markers are placed from them. Under occlusion (where
 /// neighbouring markers go together, so segments go unsolved) that must beat
-/// the plain kinematic fill, which falls back to linear interpolation there.
+/// the kinematic fill with linear interpolation there.
 #[test]
 fn the_learned_fill_fills_a_marker_takes_unsolved_joints() {
     use gapless::methods::MethodSpec;
@@ -208,7 +244,7 @@ fn the_learned_fill_fills_a_marker_takes_unsolved_joints() {
     let mut take = truth.clone();
     let removed = gapless::domain::corrupt::corrupt(&mut take, "occlusion:10".parse().unwrap(), 1);
     let build = |name: &str| MethodSpec::parse(name).unwrap().build(&Default::default()).unwrap();
-    let plain = gapless::eval::score(build("kinematic").as_ref(), &take, &truth, &removed).unwrap();
+    let plain = gapless::eval::score(build("kinematic:fallback=linear").as_ref(), &take, &truth, &removed).unwrap();
     let learned =
         gapless::eval::score(build("kinematic:joints=rgn-tpr-plus").as_ref(), &take, &truth, &removed).unwrap();
     let (p, l) = (plain.rmse_cm(), learned.rmse_cm());

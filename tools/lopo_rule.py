@@ -14,6 +14,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py spread  # auto's probes placed where the round hid least (docs/lopo_auto_spread_notes.md)
     python3 tools/lopo_rule.py margin3 # auto's margin again, with the 30,000-step networks (docs/lopo_auto_margin3_notes.md)
     python3 tools/lopo_rule.py copies  # auto's probes dealt over more copies per round (docs/lopo_auto_copies_notes.md)
+    python3 tools/lopo_rule.py fallback # kinematic's fallback where the skeleton cannot place a marker (docs/kinematic_fallback_notes.md)
 """
 import sys
 
@@ -182,8 +183,20 @@ def copies():
         print(f'best auto{best}, ratio {ratio:.4f}: copies=1 stays')
 
 
+def fallback():
+    """kinematic's gaps the skeleton cannot place given to seeded PCA instead of linear interpolation, on the
+    three markerset files: adopted if its six-level mean ratio to seeded PCA is at least 3 % lower."""
+    t = table('docs/kinematic_fallback_choice.md')
+    cols = ['kinematic', 'kinematic:fallback=pca-seeded']
+    scores = {c: sum(t[lv][c] / t[lv]['pca-seeded'] for lv in LONG) / len(LONG) for c in cols}
+    for c, v in scores.items():
+        print(f'{c}: six-level mean ratio {v:.4f}')
+    ratio = scores[cols[1]] / scores[cols[0]]
+    print(f'ratio {ratio:.4f}: ' + ('fallback=pca-seeded adopted' if ratio <= 0.97 else 'linear stays the fallback'))
+
+
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
      'rounds': rounds, 'bones': bones, 'mean': mean, 'steps': steps,
      'markers': markers, 'spread': spread,
-     'margin3': margin3, 'copies': copies}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'margin3': margin3, 'copies': copies, 'fallback': fallback}.get(sys.argv[1] if sys.argv[1:] else '', settings)()

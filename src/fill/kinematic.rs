@@ -4,8 +4,9 @@
 //! markers that are seen, so a gap is filled from its segment's other
 //! markers and the joints either side. Each interior fill is then shifted to
 //! meet the samples at its ends, as the PCA fill is. Where the segment
-//! cannot be solved in a frame, the gap falls back to linear interpolation
-//! (held at a track's ends), and the result counts those samples.
+//! cannot be solved in a frame, the gap falls back to its fallback fill
+//! ([`Kinematic::fallback`]; linear interpolation, held at a track's ends,
+//! where there is none or it leaves the gap), and the result counts those samples.
 //!
 //! With a joint fill (`kinematic:joints=rgn-tpr-plus`, the learned fill on
 //! marker takes), the joint centres the solve could not place are filled
@@ -37,6 +38,9 @@ pub struct Kinematic {
     /// (held at a track's ends): a skeleton's estimate of a marker is off by
     /// its calibration, and over a few frames interpolation is closer.
     pub short_gap: usize,
+    /// The fill of the gaps the skeleton cannot place, and its name (None:
+    /// linear interpolation, held at a track's ends).
+    pub fallback: Option<(String, Arc<dyn FillMethod>)>,
 }
 
 /// The short-gap threshold with a joint fill: the learned fills' own (16
@@ -55,7 +59,7 @@ impl FillMethod for Kinematic {
 
     fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError> {
         progress.check(0.0)?;
-        // a take whose skeleton cannot be solved at all is filled linearly, and says why
+        // a take whose skeleton cannot be solved at all goes to the fallback, and says why
         let solved = solve(take, &SolveOptions { template: self.template.clone(), static_trial: None });
         progress.check(0.8)?;
         let (solved, why) = match solved {
@@ -74,7 +78,7 @@ impl FillMethod for Kinematic {
             _ => None,
         };
         progress.check(0.9)?;
-        let mut fell_back = (0usize, 0usize);
+        let mut fell_back = Vec::new();
         let mut placed = std::collections::HashMap::new();
         let short = (self.short_gap as f64 * take.frame_rate / 120.0).round() as usize;
         for g in gaps {
@@ -109,21 +113,40 @@ impl FillMethod for Kinematic {
                     p
                 }
                 None => {
-                    let p = linear_or_hold(take, g);
-                    let Some(p) = p else { continue };
-                    fell_back = (fell_back.0 + 1, fell_back.1 + g.len);
-                    p
+                    fell_back.push(*g);
+                    continue;
                 }
             };
             out.fills.push(GapFill { gap: *g, positions });
         }
+        // the gaps the skeleton could not place: the fallback fill, else (or where it leaves one) linear
+        let mut by_fallback = std::collections::HashMap::new();
+        if let (Some((name, f)), false) = (&self.fallback, fell_back.is_empty()) {
+            match f.fill(take, &fell_back, &Progress { report: &|_| {}, cancel: progress.cancel }) {
+                Ok(r) => by_fallback.extend(r.fills.into_iter().map(|x| (x.gap, x.positions))),
+                Err(FillError::Cancelled) => return Err(FillError::Cancelled),
+                Err(e) => out.notes.push(format!("kinematic: the fallback {name} failed ({e}): linear instead")),
+            }
+        }
+        let mut fell_back_samples = 0;
+        let mut fell_back_gaps = 0;
+        for g in &fell_back {
+            let Some(p) = by_fallback.remove(g).or_else(|| linear_or_hold(take, g)) else { continue };
+            fell_back_gaps += 1;
+            fell_back_samples += g.len;
+            out.fills.push(GapFill { gap: *g, positions: p });
+        }
+        out.fills.sort_by_key(|f| (f.gap.track, f.gap.start));
+        let fell_back = (fell_back_gaps, fell_back_samples);
+        let fallback_name = self.fallback.as_ref().map_or("linear interpolation", |(n, _)| n.as_str());
         out.fallback_samples = fell_back.1;
         if let Some(why) = why {
-            out.notes
-                .push(format!("kinematic: the skeleton could not be solved ({why}): every gap was filled linearly"));
+            out.notes.push(format!(
+                "kinematic: the skeleton could not be solved ({why}): every gap went to the fallback, {fallback_name}"
+            ));
         } else if fell_back.0 > 0 {
             out.notes.push(format!(
-                "kinematic: {} samples in {} gaps fell back to linear interpolation: their segment could not be solved there{}",
+                "kinematic: {} samples in {} gaps fell back to {fallback_name}: their segment could not be solved there{}",
                 fell_back.1,
                 fell_back.0,
                 if self.joints.is_some() { ", nor placed from the joints" } else { "" }

@@ -222,7 +222,7 @@ pub static METHODS: &[MethodInfo] = &[
     MethodInfo {
         name: "kinematic",
         summary: "a marker where the skeleton solved from the other markers puts it (a marker take with a marker-set \
-                  template: QTM's kinematic fill)",
+                  template: QTM's kinematic fill); seeded PCA where the skeleton cannot place it",
         options: &[
             OptionDoc { syntax: "template=NAME", what: "the marker-set template (default: detected)" },
             OptionDoc {
@@ -235,20 +235,28 @@ pub static METHODS: &[MethodInfo] = &[
                 what: "gaps of up to N frames (at 120 Hz) go to linear interpolation (default 0; 16 with joints=, \
                        the learned fills' own)",
             },
+            OptionDoc {
+                syntax: "fallback=METHOD",
+                what: "fill the gaps the skeleton cannot place with METHOD, linear interpolation where it leaves one \
+                       (default pca-seeded, chosen on marker files other than the sample-26 captures: \
+                       docs/kinematic_fallback_notes.md; linear with joints=; fallback=linear for linear interpolation)",
+            },
         ],
         learned: false,
         build: |o, c, _| {
-            let joints = match o.text("joints") {
-                Some(name) => {
-                    let spec = MethodSpec::parse(&name).map_err(|e| format!("option 'joints={name}': {e}"))?;
-                    let m = spec.build(c).map_err(|e| format!("option 'joints={name}': {e}"))?;
-                    Some((name, std::sync::Arc::from(m)))
-                }
-                None => None,
+            let inner = |option: &str, name: String| -> Result<(String, std::sync::Arc<dyn FillMethod>), String> {
+                let spec = MethodSpec::parse(&name).map_err(|e| format!("option '{option}={name}': {e}"))?;
+                let m = spec.build(c).map_err(|e| format!("option '{option}={name}': {e}"))?;
+                Ok((name, std::sync::Arc::from(m)))
             };
+            let joints = o.text("joints").map(|name| inner("joints", name)).transpose()?;
             let short_gap =
                 o.count("short")?.unwrap_or(if joints.is_some() { fill::kinematic::JOINTS_SHORT_GAP } else { 0 });
-            Ok(Box::new(fill::kinematic::Kinematic { template: o.text("template"), joints, short_gap }))
+            // seeded PCA by default (docs/kinematic_fallback_notes.md); with joints= (the learned fill on
+            // marker takes) linear, as it was chosen with
+            let fallback = o.text("fallback").or_else(|| joints.is_none().then(|| "pca-seeded".to_string()));
+            let fallback = fallback.map(|name| inner("fallback", name)).transpose()?;
+            Ok(Box::new(fill::kinematic::Kinematic { template: o.text("template"), joints, short_gap, fallback }))
         },
     },
     MethodInfo {
@@ -447,6 +455,7 @@ fn learned(o: &mut Options, c: &BuildContext, dir: &std::path::Path) -> Result<B
         template: None,
         joints: Some((net.name().to_string(), net.clone())),
         short_gap: net.meta.fill.short_gap,
+        fallback: None,
     };
     Ok(Box::new(Learned { net, markers }))
 }
