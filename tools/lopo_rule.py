@@ -15,6 +15,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py margin3 # auto's margin again, with the 30,000-step networks (docs/lopo_auto_margin3_notes.md)
     python3 tools/lopo_rule.py copies  # auto's probes dealt over more copies per round (docs/lopo_auto_copies_notes.md)
     python3 tools/lopo_rule.py fallback # kinematic's fallback where the skeleton cannot place a marker (docs/kinematic_fallback_notes.md)
+    python3 tools/lopo_rule.py learned_fallback # the same for the learned fill on marker takes (docs/learned_markers_fallback_notes.md)
 """
 import sys
 
@@ -183,11 +184,10 @@ def copies():
         print(f'best auto{best}, ratio {ratio:.4f}: copies=1 stays')
 
 
-def fallback():
+def fallback(report='docs/kinematic_fallback_choice.md', cols=('kinematic', 'kinematic:fallback=pca-seeded')):
     """kinematic's gaps the skeleton cannot place given to seeded PCA instead of linear interpolation, on the
     three markerset files: adopted if its six-level mean ratio to seeded PCA is at least 3 % lower."""
-    t = table('docs/kinematic_fallback_choice.md')
-    cols = ['kinematic', 'kinematic:fallback=pca-seeded']
+    t = table(report)
     scores = {c: sum(t[lv][c] / t[lv]['pca-seeded'] for lv in LONG) / len(LONG) for c in cols}
     for c, v in scores.items():
         print(f'{c}: six-level mean ratio {v:.4f}')
@@ -195,8 +195,15 @@ def fallback():
     print(f'ratio {ratio:.4f}: ' + ('fallback=pca-seeded adopted' if ratio <= 0.97 else 'linear stays the fallback'))
 
 
+def learned_fallback():
+    """The same rule for the learned fill on marker takes (docs/learned_markers_fallback_notes.md)."""
+    fallback('docs/learned_markers_fallback_choice.md',
+             ('kinematic:joints=rgn-tpr-plus', 'kinematic:joints=rgn-tpr-plus+fallback=pca-seeded'))
+
+
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
      'rounds': rounds, 'bones': bones, 'mean': mean, 'steps': steps,
      'markers': markers, 'spread': spread,
-     'margin3': margin3, 'copies': copies, 'fallback': fallback}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'margin3': margin3, 'copies': copies, 'fallback': fallback,
+     'learned_fallback': learned_fallback}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
