@@ -185,6 +185,49 @@ fn blender_reads_a_solved_marker_take_with_our_joint_positions() {
     }
 }
 
+/// A segment with two of its markers seen is posed by them and the joint
+/// centre above it, so its hidden markers are still placed, near the truth,
+/// and so are the joint centres fixed in it.
+#[test]
+fn a_segment_with_two_markers_seen_is_posed_with_the_joint_above_it() {
+    let truth = read_take(&gapless::samples::c3d(), &ReadOptions::default()).unwrap();
+    let (template, _) = gapless::domain::solve::template_for(&truth, None).unwrap();
+    let label =
+        |t: &gapless::domain::Take, m: &str| t.tracks.iter().position(|x| gapless::domain::markers::bare(&x.name) == m);
+    // a segment of three or more markers below a joint: all but two hidden for 60 frames
+    let seg = template
+        .segments
+        .iter()
+        .find(|s| s.proximal.is_some() && s.markers.iter().filter(|m| label(&truth, m).is_some()).count() >= 3)
+        .expect("a cluster segment below a joint");
+    let seen: Vec<&String> = seg.markers.iter().filter(|m| label(&truth, m).is_some()).collect();
+    let frames = 100..160;
+    let mut take = truth.clone();
+    for m in &seen[2..] {
+        let i = label(&take, m).unwrap();
+        take.tracks[i].valid[frames.clone()].fill(false);
+    }
+    let s = solve(&take, &SolveOptions::default()).unwrap();
+    for m in &seen[2..] {
+        let t = &truth.tracks[label(&truth, m).unwrap()];
+        let est = &s.markers[m.as_str()];
+        let mut worst = 0.0f64;
+        for f in frames.clone().filter(|&f| t.valid[f]) {
+            let e = est[f].unwrap_or_else(|| panic!("{m} of {} unplaced in frame {f}", seg.name));
+            worst = worst.max(e.distance(t.positions[f]));
+        }
+        assert!(worst < 30.0, "{m} of {}: {worst:.1} mm off at worst", seg.name);
+    }
+    // and the joint centres fixed in it are found in those frames (a functional centre has no
+    // rule of its own to fall back on)
+    let fixed: Vec<&str> = template.points.iter().filter(|p| p.segment == seg.name).map(|p| p.name.as_str()).collect();
+    assert!(!fixed.is_empty(), "{} holds a joint centre", seg.name);
+    for p in fixed {
+        let unfound = frames.clone().filter(|&f| s.points[p][f].is_none()).count();
+        assert_eq!(unfound, 0, "{p} (in {}) unfound in {unfound} of 60 frames", seg.name);
+    }
+}
+
 /// `kinematic`'s fallback (seeded PCA, or `fallback=M`): the gaps the skeleton
 /// cannot place are its fills; the ones it places are the same as with linear.
 #[test]

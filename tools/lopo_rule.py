@@ -16,6 +16,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py copies  # auto's probes dealt over more copies per round (docs/lopo_auto_copies_notes.md)
     python3 tools/lopo_rule.py fallback # kinematic's fallback where the skeleton cannot place a marker (docs/kinematic_fallback_notes.md)
     python3 tools/lopo_rule.py learned_fallback # the same for the learned fill on marker takes (docs/learned_markers_fallback_notes.md)
+    python3 tools/lopo_rule.py proximal # segment poses from two markers and the joint centre above (docs/solve_proximal_notes.md)
 """
 import sys
 
@@ -201,9 +202,22 @@ def learned_fallback():
              ('kinematic:joints=rgn-tpr-plus', 'kinematic:joints=rgn-tpr-plus+fallback=pca-seeded'))
 
 
+def proximal():
+    """The solve's poses from two markers and the joint above, before and after, on the markerset files: adopted
+    if neither kinematic nor rgn-tpr-plus has a higher six-level mean ratio to seeded PCA after it (the
+    solve's tests must pass too)."""
+    before, after = table('docs/solve_proximal_before.md'), table('docs/solve_proximal_after.md')
+    ok = True
+    for c in ['kinematic', 'rgn-tpr-plus']:
+        b, a = (sum(t[lv][c] / t[lv]['pca-seeded'] for lv in LONG) / len(LONG) for t in (before, after))
+        print(f'{c}: six-level mean ratio {b:.4f} before, {a:.4f} after')
+        ok = ok and a <= b
+    print('adopted (if the solve tests pass)' if ok else 'the solve stays as it was')
+
+
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
      'rounds': rounds, 'bones': bones, 'mean': mean, 'steps': steps,
      'markers': markers, 'spread': spread,
      'margin3': margin3, 'copies': copies, 'fallback': fallback,
-     'learned_fallback': learned_fallback}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'learned_fallback': learned_fallback, 'proximal': proximal}.get(sys.argv[1] if sys.argv[1:] else '', settings)()

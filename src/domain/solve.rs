@@ -7,7 +7,11 @@
 //!    segment's own frame from the calibration frames (the first frame where
 //!    all are seen fixes the frame; the others refine the average). In any
 //!    frame with three of them seen, the segment's pose is their
-//!    least-squares rigid fit (Horn's quaternion method).
+//!    least-squares rigid fit (Horn's quaternion method). In a frame with
+//!    two seen, the joint centre above it (placed by the segment above) is
+//!    a third, where the three are not nearly in a line
+//!    (docs/solve_proximal_notes.md); the calibration and the report's
+//!    all-segments frames use only the poses from the segment's own points.
 //! 2. **Joint centres** by the template's rules ([`super::markers::Rule`]) on
 //!    the calibration frames, kept in their segment's frame; in every frame
 //!    a centre is its segment's pose applied to that, or the rule itself
@@ -263,6 +267,51 @@ struct SegmentFit {
     /// Every point fixed in the segment (pose points, joint centres), local.
     local: HashMap<String, DVec3>,
     poses: Vec<Option<(DQuat, DVec3)>>,
+    /// Frames whose pose needed the joint centre above the segment (fewer
+    /// than three of its own points seen): [`pose_with_proximal`].
+    by_joint: Vec<bool>,
+}
+
+impl SegmentFit {
+    /// The pose of frame `f` from the segment's own points (three seen).
+    fn marker_pose(&self, f: usize) -> Option<(DQuat, DVec3)> {
+        self.poses[f].filter(|_| !self.by_joint.get(f).copied().unwrap_or(false))
+    }
+}
+
+/// Whether three points are far enough from a line to fix a pose (mm): the
+/// third at least this far from the line through the other two.
+const MIN_SPREAD_MM: f64 = 10.0;
+
+/// In frames where the segment is not posed, pose it from the points seen
+/// and the joint centre above it (`proximal`, placed by the segment above),
+/// where that makes three points not nearly in a line. The centre's place in
+/// the segment's frame is its mean over the frames where both are known.
+fn pose_with_proximal(sf: &mut SegmentFit, proximal: &str, world: &dyn Fn(usize, &str) -> Option<DVec3>) {
+    if sf.pose_points.iter().any(|(n, _)| n == proximal) {
+        return;
+    }
+    let n = sf.poses.len();
+    let (sum, k) = (0..n)
+        .filter_map(|f| Some((sf.poses[f]?, world(f, proximal)?)))
+        .fold((DVec3::ZERO, 0usize), |(s, k), ((q, t), p)| (s + q.inverse() * (p - t), k + 1));
+    if k == 0 {
+        return;
+    }
+    let centre = sum / k as f64;
+    sf.by_joint = vec![false; n];
+    for f in 0..n {
+        let Some(c) = world(f, proximal).filter(|_| sf.poses[f].is_none()) else { continue };
+        let (mut l, mut w): (Vec<DVec3>, Vec<DVec3>) =
+            sf.pose_points.iter().filter_map(|(nm, lp)| Some((*lp, world(f, nm)?))).unzip();
+        l.push(centre);
+        w.push(c);
+        let spread = |a: DVec3, b: DVec3, c: DVec3| (b - a).cross(c - a).length() / (b - a).length().max(1e-9);
+        if w.len() == 3 && spread(w[0], w[1], w[2]) >= MIN_SPREAD_MM {
+            sf.poses[f] = Some(rigid_fit(&l, &w));
+            sf.by_joint[f] = true;
+        }
+    }
 }
 
 /// Fit the local coordinates of `names` over the frames where all are seen
@@ -388,8 +437,12 @@ fn locate(t: &Template, take: &Take, calib_take: &Take) -> Result<Located, Strin
             let mut sf = match calibrated.and_then(|c| c.get(&seg.name)) {
                 // the static trial's local coordinates, posed in this take
                 Some(c) => {
-                    let mut s =
-                        SegmentFit { pose_points: c.pose_points.clone(), local: c.local.clone(), poses: vec![None; n] };
+                    let mut s = SegmentFit {
+                        pose_points: c.pose_points.clone(),
+                        local: c.local.clone(),
+                        poses: vec![None; n],
+                        ..Default::default()
+                    };
                     for f in 0..n {
                         let (l, w): (Vec<DVec3>, Vec<DVec3>) =
                             s.pose_points.iter().filter_map(|(nm, lp)| Some((*lp, world(f, nm)?))).unzip();
@@ -401,6 +454,10 @@ fn locate(t: &Template, take: &Take, calib_take: &Take) -> Result<Located, Strin
                 }
                 None => fit_segment(&names, n, &world, &calib),
             };
+            // frames with two of its points seen: the joint centre above as a third
+            if let Some(p) = &seg.proximal {
+                pose_with_proximal(&mut sf, p, &world);
+            }
             // the points fixed in this segment, in template order
             for p in t.points.iter().filter(|p| p.segment == seg.name) {
                 let mut track = vec![None; n];
@@ -411,7 +468,8 @@ fn locate(t: &Template, take: &Take, calib_take: &Take) -> Result<Located, Strin
                     let dfit = fit_segment(&dnames, n, &|f, nm| m.at(nm, f), &calib);
                     // a functional centre needs motion: the take's own, even after a static calibration
                     let have = calibrated.and_then(|c| c.get(&seg.name)).and_then(|c| c.local.get(&p.name).copied());
-                    let local = score(&sf.poses, &dfit.poses).map(|(a, _)| a).or(have);
+                    let own: Vec<_> = (0..n).map(|f| sf.marker_pose(f)).collect();
+                    let local = score(&own, &dfit.poses).map(|(a, _)| a).or(have);
                     if let Some(l) = local {
                         sf.local.insert(p.name.clone(), l);
                     }
@@ -428,7 +486,7 @@ fn locate(t: &Template, take: &Take, calib_take: &Take) -> Result<Located, Strin
                         }
                         let r = by_rule(&p.rule, source, &m, f, &prev);
                         track[f] = r;
-                        if let (Some(r), Some((q, tr))) = (r, sf.poses[f]) {
+                        if let (Some(r), Some((q, tr))) = (r, sf.marker_pose(f)) {
                             acc.0 += q.inverse() * (r - tr);
                             acc.1 += 1;
                         }
@@ -512,13 +570,13 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
             return Some(*l);
         }
         let (sum, k) = (0..n)
-            .filter_map(|f| Some((sf.poses[f]?, track[f]?)))
+            .filter_map(|f| Some((sf.marker_pose(f)?, track[f]?)))
             .fold((DVec3::ZERO, 0usize), |(s, k), ((q, tr), p)| (s + q.inverse() * (p - tr), k + 1));
         (k > 0).then(|| sum / k as f64)
     };
     let rest_pose = |seg: &str| -> Option<(DQuat, DVec3)> {
         let sf = fits.get(seg)?;
-        (0..n).filter(|&f| sf.poses[f].is_some()).min_by_key(|f| f.abs_diff(rest)).and_then(|f| sf.poses[f])
+        (0..n).filter(|&f| sf.marker_pose(f).is_some()).min_by_key(|f| f.abs_diff(rest)).and_then(|f| sf.poses[f])
     };
     let at_rest = |seg: &str, local: DVec3| rest_pose(seg).map(|(q, tr)| to_y_up(q * local + tr, up));
     let point_at_rest = |seg: &Option<String>, point: &str| {
@@ -665,7 +723,9 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
         .map(|s| s.name.clone())
         .collect();
     let full: Vec<bool> = (0..n)
-        .map(|f| t.segments.iter().filter(|s| !unsolvable.contains(&s.name)).all(|s| fits[&s.name].poses[f].is_some()))
+        .map(|f| {
+            t.segments.iter().filter(|s| !unsolvable.contains(&s.name)).all(|s| fits[&s.name].marker_pose(f).is_some())
+        })
         .collect();
     // a joint is solved in a frame where its centre and every one above it are found:
     // elsewhere the skeleton is not the data's, and its markers are not scored
@@ -732,7 +792,7 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
             let fit = t.segments.iter().filter(|s| s.markers.contains(name)).find_map(|s| fits.get(&s.name));
             if let Some((sf, l)) = fit.and_then(|sf| Some((sf, sf.local.get(name)?))) {
                 for f in 0..calib_take.frames().min(sf.poses.len()) {
-                    if let (Some((q, tr)), Some(w)) = (sf.poses[f], calm.at(name, f)) {
+                    if let (Some((q, tr)), Some(w)) = (sf.marker_pose(f), calm.at(name, f)) {
                         r.push((q * *l + tr).distance(w));
                     }
                 }
