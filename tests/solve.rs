@@ -119,6 +119,13 @@ fn a_static_trial_calibrates_the_take() {
     let s = solve(&walk, &SolveOptions { template: None, static_trial: Some(stand) }).unwrap();
     assert!(s.report.calibrated_on.contains("static"));
     assert!(s.report.overall_full.rms() <= 15.0, "{}", s.report);
+    // the calibration's residuals are the static trial's markers against its own poses (they
+    // were once the take's poses at the same frame numbers: metres off)
+    let calibrated: Vec<_> = s.report.calibration_residuals.iter().filter(|(_, r)| r.count > 0).collect();
+    assert!(!calibrated.is_empty());
+    for (m, r) in calibrated {
+        assert!(r.rms() <= 10.0, "{m}: calibration RMS {:.1} mm\n{}", r.rms(), s.report);
+    }
 }
 
 /// Each segment is one rigid body in the skeleton: its joint, its children's joints and
@@ -261,7 +268,7 @@ fn kinematic_gives_the_gaps_it_cannot_place_to_its_fallback() {
         }
     }
     assert!(from_pca > 0 && kept > 0, "{from_pca} from PCA, {kept} kept");
-    assert!(with.notes.iter().any(|n| n.contains("fell back to pca-seeded")), "{:?}", with.notes);
+    assert!(with.notes.iter().any(|n| n.contains("gaps to pca-seeded")), "{:?}", with.notes);
 }
 
 /// The learned fill on a marker take: the solved joints have the CMU layout's

@@ -280,7 +280,7 @@ impl SegmentFit {
 }
 
 /// Whether three points are far enough from a line to fix a pose (mm): the
-/// third at least this far from the line through the other two.
+/// triangle's height over its longest side at least this.
 const MIN_SPREAD_MM: f64 = 10.0;
 
 /// In frames where the segment is not posed, pose it from the points seen
@@ -306,7 +306,12 @@ fn pose_with_proximal(sf: &mut SegmentFit, proximal: &str, world: &dyn Fn(usize,
             sf.pose_points.iter().filter_map(|(nm, lp)| Some((*lp, world(f, nm)?))).unzip();
         l.push(centre);
         w.push(c);
-        let spread = |a: DVec3, b: DVec3, c: DVec3| (b - a).cross(c - a).length() / (b - a).length().max(1e-9);
+        // twice the triangle's area over its longest side: its height there, small when any two
+        // points nearly coincide or all three nearly line up
+        let spread = |a: DVec3, b: DVec3, c: DVec3| {
+            let longest = a.distance(b).max(b.distance(c)).max(c.distance(a));
+            (b - a).cross(c - a).length() / longest.max(1e-9)
+        };
         if w.len() == 3 && spread(w[0], w[1], w[2]) >= MIN_SPREAD_MM {
             sf.poses[f] = Some(rigid_fit(&l, &w));
             sf.by_joint[f] = true;
@@ -412,7 +417,10 @@ pub fn template_for(take: &Take, name: Option<&str>) -> Result<(Template, Fit), 
 
 /// Every point's track (lab coordinates), each segment's fit, and the
 /// number of calibration frames.
-type Located = (HashMap<String, Vec<Option<DVec3>>>, HashMap<String, SegmentFit>, usize);
+/// Every point per frame, the segments' fits on the take, the fits on the
+/// static trial (None: calibrated on the take itself) and the calibration frames.
+type Located =
+    (HashMap<String, Vec<Option<DVec3>>>, HashMap<String, SegmentFit>, Option<HashMap<String, SegmentFit>>, usize);
 
 /// Calibrate the template and find every point in every frame of `take`
 /// (lab coordinates). `calib` is the take to calibrate on.
@@ -514,10 +522,10 @@ fn locate(t: &Template, take: &Take, calib_take: &Take) -> Result<Located, Strin
     let (calib_pts, calib_fits) = fit_on(calib_take, None);
     let frames = calib_take.frames();
     if std::ptr::eq(calib_take, take) {
-        return Ok((calib_pts, calib_fits, frames));
+        return Ok((calib_pts, calib_fits, None, frames));
     }
     let (pts, fits) = fit_on(take, Some(&calib_fits));
-    Ok((pts, fits, frames))
+    Ok((pts, fits, Some(calib_fits), frames))
 }
 
 /// Solve a marker take onto its template's skeleton.
@@ -547,7 +555,7 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
             return Err(format!("the static trial lacks markers {} needs: {}", t.name, f.missing.join(", ")));
         }
     }
-    let (points, fits, calib_frames) = locate(&t, take, calib_take)?;
+    let (points, fits, static_fits, calib_frames) = locate(&t, take, calib_take)?;
     let n = take.frames();
     let up = take.up_axis();
     let m = Markers::new(take);
@@ -783,13 +791,15 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
         }
         residuals.push((tr.name.clone(), r));
     }
+    // the calibration's residuals on the frames it used: the static trial's fits there
     let calm = Markers::new(calib_take);
+    let calib_fits = static_fits.as_ref().unwrap_or(&fits);
     let calibration_residuals = marker_tracks
         .iter()
         .map(|&ti| {
             let name = &out.tracks[ti].name;
             let mut r = Residual::default();
-            let fit = t.segments.iter().filter(|s| s.markers.contains(name)).find_map(|s| fits.get(&s.name));
+            let fit = t.segments.iter().filter(|s| s.markers.contains(name)).find_map(|s| calib_fits.get(&s.name));
             if let Some((sf, l)) = fit.and_then(|sf| Some((sf, sf.local.get(name)?))) {
                 for f in 0..calib_take.frames().min(sf.poses.len()) {
                     if let (Some((q, tr)), Some(w)) = (sf.marker_pose(f), calm.at(name, f)) {

@@ -123,34 +123,47 @@ impl FillMethod for Kinematic {
         let mut by_fallback = std::collections::HashMap::new();
         if let (Some((name, f)), false) = (&self.fallback, fell_back.is_empty()) {
             match f.fill(take, &fell_back, &Progress { report: &|_| {}, cancel: progress.cancel }) {
-                Ok(r) => by_fallback.extend(r.fills.into_iter().map(|x| (x.gap, x.positions))),
+                Ok(r) => {
+                    by_fallback.extend(r.fills.into_iter().map(|x| (x.gap, x.positions)));
+                    out.notes.extend(r.notes.into_iter().map(|n| format!("kinematic, the fallback: {n}")));
+                }
                 Err(FillError::Cancelled) => return Err(FillError::Cancelled),
                 Err(e) => out.notes.push(format!("kinematic: the fallback {name} failed ({e}): linear instead")),
             }
         }
-        let mut fell_back_samples = 0;
-        let mut fell_back_gaps = 0;
+        // (gaps, samples) filled by the fallback, and by linear interpolation
+        let (mut to_fallback, mut to_linear) = ((0usize, 0usize), (0usize, 0usize));
         for g in &fell_back {
-            let Some(p) = by_fallback.remove(g).or_else(|| linear_or_hold(take, g)) else { continue };
-            fell_back_gaps += 1;
-            fell_back_samples += g.len;
+            let (p, count) = match by_fallback.remove(g) {
+                Some(p) => (p, &mut to_fallback),
+                None => match linear_or_hold(take, g) {
+                    Some(p) => (p, &mut to_linear),
+                    None => continue,
+                },
+            };
+            *count = (count.0 + 1, count.1 + g.len);
             out.fills.push(GapFill { gap: *g, positions: p });
         }
         out.fills.sort_by_key(|f| (f.gap.track, f.gap.start));
-        let fell_back = (fell_back_gaps, fell_back_samples);
-        let fallback_name = self.fallback.as_ref().map_or("linear interpolation", |(n, _)| n.as_str());
-        out.fallback_samples = fell_back.1;
-        if let Some(why) = why {
-            out.notes.push(format!(
-                "kinematic: the skeleton could not be solved ({why}): every gap went to the fallback, {fallback_name}"
-            ));
-        } else if fell_back.0 > 0 {
-            out.notes.push(format!(
-                "kinematic: {} samples in {} gaps fell back to {fallback_name}: their segment could not be solved there{}",
-                fell_back.1,
-                fell_back.0,
-                if self.joints.is_some() { ", nor placed from the joints" } else { "" }
-            ));
+        out.fallback_samples = to_fallback.1 + to_linear.1;
+        let mut went = Vec::new();
+        if let Some((name, _)) = &self.fallback
+            && to_fallback.0 > 0
+        {
+            went.push(format!("{} samples in {} gaps to {name}", to_fallback.1, to_fallback.0));
+        }
+        if to_linear.0 > 0 {
+            went.push(format!("{} samples in {} gaps to linear interpolation", to_linear.1, to_linear.0));
+        }
+        if !went.is_empty() {
+            let reason = match why {
+                Some(why) => format!("the skeleton could not be solved ({why})"),
+                None if self.joints.is_some() => {
+                    "their segment could not be solved there, nor their marker placed from the joints".into()
+                }
+                None => "their segment could not be solved there".into(),
+            };
+            out.notes.push(format!("kinematic: {} fell back: {reason}", went.join(" and ")));
         }
         progress.check(1.0)?;
         Ok(out)

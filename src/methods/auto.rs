@@ -686,7 +686,7 @@ mod tests {
     }
 
     #[test]
-    fn with_two_copies_every_gap_is_still_probed_every_round() {
+    fn with_two_copies_every_gap_is_still_probed() {
         let mut take = wave_missing(600, 1, 200..220);
         take.tracks[2].valid[300..330].fill(false);
         take.tracks[3].valid[100..102].fill(false);
@@ -696,6 +696,11 @@ mod tests {
         let r = fill_quiet(&a, &take, &gaps).unwrap();
         assert_eq!(r.fills.len(), 3);
         assert!(r.choices.iter().all(|c| c.expected_error_cm.is_some()), "{:?}", r.choices);
+        // in other places than with one copy: the probes differ, so do their errors
+        a.copies = 1;
+        let one = fill_quiet(&a, &take, &gaps).unwrap();
+        let errors = |r: &FillResult| r.choices.iter().map(|c| c.candidates.clone()).collect::<Vec<_>>();
+        assert_ne!(errors(&one), errors(&r));
     }
 
     #[test]
