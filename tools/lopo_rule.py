@@ -17,6 +17,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py fallback # kinematic's fallback where the skeleton cannot place a marker (docs/kinematic_fallback_notes.md)
     python3 tools/lopo_rule.py learned_fallback # the same for the learned fill on marker takes (docs/learned_markers_fallback_notes.md)
     python3 tools/lopo_rule.py proximal # segment poses from two markers and the joint centre above (docs/solve_proximal_notes.md)
+    python3 tools/lopo_rule.py kinematic_short # kinematic's short gaps to linear interpolation (docs/kinematic_short_notes.md)
 """
 import sys
 
@@ -215,9 +216,23 @@ def proximal():
     print('adopted (if the solve tests pass)' if ok else 'the solve stays as it was')
 
 
+def kinematic_short():
+    """kinematic with gaps of up to 16 frames interpolated, on the markerset files: adopted if lower against linear
+    over the random levels, and within 1 % against seeded PCA over the six long-gap levels."""
+    t = table('docs/kinematic_short_choice.md')
+    rand = [lv for lv in t if lv.startswith('random:')]
+    mean = lambda c, base, lvs: sum(t[lv][c] / t[lv][base] for lv in lvs) / len(lvs)
+    r0, r1 = mean('kinematic', 'linear', rand), mean('kinematic:short=16', 'linear', rand)
+    l0, l1 = mean('kinematic', 'pca-seeded', LONG), mean('kinematic:short=16', 'pca-seeded', LONG)
+    print(f'random levels against linear: short=0 {r0:.4f}, short=16 {r1:.4f}')
+    print(f'long-gap levels against seeded PCA: short=0 {l0:.4f}, short=16 {l1:.4f}')
+    print('short=16 adopted' if r1 < r0 and l1 <= 1.01 * l0 else 'short=0 stays')
+
+
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
      'rounds': rounds, 'bones': bones, 'mean': mean, 'steps': steps,
      'markers': markers, 'spread': spread,
      'margin3': margin3, 'copies': copies, 'fallback': fallback,
-     'learned_fallback': learned_fallback, 'proximal': proximal}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'learned_fallback': learned_fallback, 'proximal': proximal,
+     'kinematic_short': kinematic_short}.get(sys.argv[1] if sys.argv[1:] else '', settings)()

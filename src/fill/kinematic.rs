@@ -7,6 +7,8 @@
 //! cannot be solved in a frame, the gap falls back to its fallback fill
 //! ([`Kinematic::fallback`]; linear interpolation, held at a track's ends,
 //! where there is none or it leaves the gap), and the result counts those samples.
+//! Short gaps go to linear interpolation ([`Kinematic::short_gap`]): over a
+//! few frames it is closer than a skeleton off by its calibration.
 //!
 //! With a joint fill (`kinematic:joints=rgn-tpr-plus`, the learned fill on
 //! marker takes), the joint centres the solve could not place are filled
@@ -15,8 +17,7 @@
 //! placed from three of the joints near it: its place in their frame is
 //! calibrated over the frames where it and they are seen, choosing, among
 //! its nearest joints, the three that keep it most still. Per frame, the
-//! solve's estimate is used where it has one, the joints' elsewhere. Short
-//! gaps go to linear interpolation ([`Kinematic::short_gap`]). `rgn-tpr` and
+//! solve's estimate is used where it has one, the joints' elsewhere. `rgn-tpr` and
 //! `rgn-tpr-plus` on a marker take are this fill with their network
 //! ([`crate::methods`]).
 
@@ -43,10 +44,10 @@ pub struct Kinematic {
     pub fallback: Option<(String, Arc<dyn FillMethod>)>,
 }
 
-/// The short-gap threshold with a joint fill: the learned fills' own (16
-/// frames at 120 Hz, 0.13 s), chosen on the training takes
-/// (docs/fill_settings.md).
-pub const JOINTS_SHORT_GAP: usize = 16;
+/// The short-gap threshold: the learned fills' own (16 frames at 120 Hz,
+/// 0.13 s), chosen on the training takes (docs/fill_settings.md), and for
+/// `kinematic` without joints on the markerset files (docs/kinematic_short_notes.md).
+pub const SHORT_GAP: usize = 16;
 
 impl FillMethod for Kinematic {
     fn name(&self) -> &'static str {

@@ -232,8 +232,9 @@ pub static METHODS: &[MethodInfo] = &[
             },
             OptionDoc {
                 syntax: "short=N",
-                what: "gaps of up to N frames (at 120 Hz) go to linear interpolation (default 0; 16 with joints=, \
-                       the learned fills' own)",
+                what: "gaps of up to N frames (at 120 Hz) go to linear interpolation (default 16, the learned fills' \
+                       own, chosen for kinematic on marker files other than the sample-26 captures: \
+                       docs/kinematic_short_notes.md)",
             },
             OptionDoc {
                 syntax: "fallback=METHOD",
@@ -250,8 +251,8 @@ pub static METHODS: &[MethodInfo] = &[
                 Ok((name, std::sync::Arc::from(m)))
             };
             let joints = o.text("joints").map(|name| inner("joints", name)).transpose()?;
-            let short_gap =
-                o.count("short")?.unwrap_or(if joints.is_some() { fill::kinematic::JOINTS_SHORT_GAP } else { 0 });
+            // the learned fills' threshold, with or without joints= (docs/kinematic_short_notes.md)
+            let short_gap = o.count("short")?.unwrap_or(fill::kinematic::SHORT_GAP);
             // seeded PCA by default (docs/kinematic_fallback_notes.md); with joints= (the learned fill on
             // marker takes) linear, as it was chosen with
             let fallback = o.text("fallback").or_else(|| joints.is_none().then(|| "pca-seeded".to_string()));
