@@ -123,7 +123,11 @@ impl FillMethod for Kinematic {
         // the gaps the skeleton could not place: the fallback fill, else (or where it leaves one) linear
         let mut by_fallback = std::collections::HashMap::new();
         if let (Some((name, f)), false) = (&self.fallback, fell_back.is_empty()) {
-            match f.fill(take, &fell_back, &Progress { report: &|_| {}, cancel: progress.cancel }) {
+            let filled = match f.unsuited(take) {
+                Some(why) => Err(FillError::Failed(format!("it does not fit this take: {why}"))),
+                None => f.fill(take, &fell_back, &Progress { report: &|_| {}, cancel: progress.cancel }),
+            };
+            match filled {
                 Ok(r) => {
                     by_fallback.extend(r.fills.into_iter().map(|x| (x.gap, x.positions)));
                     out.notes.extend(r.notes.into_iter().map(|n| format!("kinematic, the fallback: {n}")));
