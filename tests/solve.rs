@@ -347,6 +347,10 @@ fn the_learned_fill_fills_a_marker_takes_unsolved_joints() {
     let without = gapless::fill::fill_quiet(build("auto:nomarkers").as_ref(), &take, &gaps).unwrap();
     assert!(without.notes.iter().any(|n| n.contains("rgn-tpr-plus is not a candidate")), "{:?}", without.notes);
     assert!(!probed(&without, "rgn-tpr-plus"));
+    // `kinematic` is a candidate with `auto:kinematic` only
+    assert!(!probed(&res, "kinematic"));
+    let with_kinematic = gapless::fill::fill_quiet(build("auto:kinematic").as_ref(), &take, &gaps).unwrap();
+    assert!(probed(&with_kinematic, "kinematic"), "{:?}", with_kinematic.choices.first());
     let auto = build("auto");
     let mut cmu = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
     gapless::domain::corrupt::corrupt(&mut cmu, "occlusion:10".parse().unwrap(), 1);

@@ -18,6 +18,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py learned_fallback # the same for the learned fill on marker takes (docs/learned_markers_fallback_notes.md)
     python3 tools/lopo_rule.py proximal # segment poses from two markers and the joint centre above (docs/solve_proximal_notes.md)
     python3 tools/lopo_rule.py kinematic_short # kinematic's short gaps to linear interpolation (docs/kinematic_short_notes.md)
+    python3 tools/lopo_rule.py auto_kinematic # kinematic as an auto candidate on marker takes (docs/auto_kinematic_notes.md)
 """
 import sys
 
@@ -229,10 +230,21 @@ def kinematic_short():
     print('short=16 adopted' if r1 < r0 and l1 <= 1.01 * l0 else 'short=0 stays')
 
 
+def auto_kinematic():
+    """kinematic as an auto candidate on marker takes, on the markerset files: adopted if auto's six-level mean
+    ratio to seeded PCA is at least 3 % lower with it."""
+    t = table('docs/auto_kinematic_choice.md')
+    scores = {c: sum(t[lv][c] / t[lv]['pca-seeded'] for lv in LONG) / len(LONG) for c in ['auto', 'auto:kinematic']}
+    for c, v in scores.items():
+        print(f'{c}: six-level mean ratio {v:.4f}')
+    ratio = scores['auto:kinematic'] / scores['auto']
+    print(f'ratio {ratio:.4f}: ' + ('kinematic adopted as a candidate' if ratio <= 0.97 else 'stays an option'))
+
+
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
      'rounds': rounds, 'bones': bones, 'mean': mean, 'steps': steps,
      'markers': markers, 'spread': spread,
      'margin3': margin3, 'copies': copies, 'fallback': fallback,
      'learned_fallback': learned_fallback, 'proximal': proximal,
-     'kinematic_short': kinematic_short}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'kinematic_short': kinematic_short, 'auto_kinematic': auto_kinematic}.get(sys.argv[1] if sys.argv[1:] else '', settings)()

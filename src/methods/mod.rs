@@ -146,6 +146,11 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
                is observed (default nospread; docs/lopo_auto_spread_notes.md says how it is chosen)",
     },
     OptionDoc {
+        syntax: "kinematic / nokinematic",
+        what: "on a marker take that fits a marker-set template, add `kinematic` as a candidate after the others, or \
+               not (default nokinematic; docs/auto_kinematic_notes.md says how it is chosen)",
+    },
+    OptionDoc {
         syntax: "copies=N",
         what: "probe copies of the take per round, the gaps dealt over them longest first, so each holds 1/N of \
                the round's probes; each copy is one more run of every candidate (default 1; \
@@ -302,6 +307,7 @@ pub static METHODS: &[MethodInfo] = &[
             let mean = o.switch("mean", "nomean").unwrap_or(false);
             let on_markers = o.switch("markers", "nomarkers").unwrap_or(true);
             let spread = o.switch("spread", "nospread").unwrap_or(false);
+            let with_kinematic = o.switch("kinematic", "nokinematic").unwrap_or(false);
             let copies = o.count("copies")?.unwrap_or(1).max(1);
             let mut candidates = Vec::new();
             let mut skipped = Vec::new();
@@ -348,6 +354,10 @@ pub static METHODS: &[MethodInfo] = &[
                     }
                     Err(e) => skipped.push(format!("auto: {} on marker takes is not a candidate: {e}", names[0])),
                 }
+            }
+            // kinematic on marker takes with a template, after the others (docs/auto_kinematic_notes.md)
+            if with_kinematic {
+                candidates.push(("kinematic".to_string(), build("kinematic")?));
             }
             // the mean of the learned candidate and projected PCA, where both were built (its
             // own copies, for the final fill; on the probes it averages theirs)
