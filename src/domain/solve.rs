@@ -283,6 +283,13 @@ impl SegmentFit {
 /// triangle's height over its longest side at least this.
 const MIN_SPREAD_MM: f64 = 10.0;
 
+/// Twice a triangle's area over its longest side: its height there, small
+/// when any two corners nearly coincide or all three nearly line up.
+fn spread(a: DVec3, b: DVec3, c: DVec3) -> f64 {
+    let longest = a.distance(b).max(b.distance(c)).max(c.distance(a));
+    (b - a).cross(c - a).length() / longest.max(1e-9)
+}
+
 /// In frames where the segment is not posed, pose it from the points seen
 /// and the joint centre above it (`proximal`, placed by the segment above),
 /// where that makes three points not nearly in a line. The centre's place in
@@ -306,12 +313,6 @@ fn pose_with_proximal(sf: &mut SegmentFit, proximal: &str, world: &dyn Fn(usize,
             sf.pose_points.iter().filter_map(|(nm, lp)| Some((*lp, world(f, nm)?))).unzip();
         l.push(centre);
         w.push(c);
-        // twice the triangle's area over its longest side: its height there, small when any two
-        // points nearly coincide or all three nearly line up
-        let spread = |a: DVec3, b: DVec3, c: DVec3| {
-            let longest = a.distance(b).max(b.distance(c)).max(c.distance(a));
-            (b - a).cross(c - a).length() / longest.max(1e-9)
-        };
         if w.len() == 3 && spread(w[0], w[1], w[2]) >= MIN_SPREAD_MM {
             sf.poses[f] = Some(rigid_fit(&l, &w));
             sf.by_joint[f] = true;

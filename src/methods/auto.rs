@@ -80,8 +80,8 @@ fn place(take: &Take, probe: &mut Take, gaps: &[Gap], which: &[usize], rng: &mut
     let n = take.frames();
     let mut out = Vec::new();
     // with `spread`, samples hidden so far in this round, summed over the tracks up to each frame
-    let mut hidden = vec![0u64; n];
-    let mut upto = vec![0u64; n + 1];
+    let buffer = |len: usize| if spread { vec![0u64; len] } else { Vec::new() };
+    let (mut hidden, mut upto) = (buffer(n), buffer(n + 1));
     for &i in which {
         let g = gaps[i];
         let valid = &probe.tracks[g.track].valid;
@@ -375,12 +375,18 @@ impl Auto {
         } else {
             None
         };
-        // every round deals the gaps, longest first, over its copies in turn
-        for (step, deck) in (0..self.rounds).flat_map(|_| decks.iter()).enumerate() {
+        // every round deals the gaps, longest first, over its copies in turn; a copy none of whose
+        // gaps could be placed stays so (nothing was hidden, so each was tried on the take itself)
+        let mut exhausted = vec![false; decks.len()];
+        for (step, d) in (0..self.rounds).flat_map(|_| 0..decks.len()).enumerate() {
             progress.check(step as f32 / steps)?;
+            if exhausted[d] {
+                continue;
+            }
             let mut probe = take.clone();
-            let probes = place(take, &mut probe, gaps, deck, &mut rng, self.spread);
+            let probes = place(take, &mut probe, gaps, &decks[d], &mut rng, self.spread);
             if probes.is_empty() {
+                exhausted[d] = true;
                 continue;
             }
             // the stretches hidden for this round, hidden in the prefilled take instead (a track

@@ -251,8 +251,7 @@ pub static METHODS: &[MethodInfo] = &[
         learned: false,
         build: |o, c, _| {
             let inner = |option: &str, name: String| -> Result<(String, std::sync::Arc<dyn FillMethod>), String> {
-                let spec = MethodSpec::parse(&name).map_err(|e| format!("option '{option}={name}': {e}"))?;
-                let m = spec.build(c).map_err(|e| format!("option '{option}={name}': {e}"))?;
+                let m = build_named(&name, c).map_err(|e| format!("option '{option}={name}': {e}"))?;
                 Ok((name, std::sync::Arc::from(m)))
             };
             let joints = o.text("joints").map(|name| inner("joints", name)).transpose()?;
@@ -321,7 +320,7 @@ pub static METHODS: &[MethodInfo] = &[
             // seeded PCA (`markers`, below)
             let ctx = BuildContext { layout_only: true, ..*c };
             let build = |name: &str| -> Result<Box<dyn FillMethod>, String> {
-                let m = MethodSpec::parse(name).map_err(|e| e.to_string())?.build(&ctx).map_err(|e| e.to_string())?;
+                let m = build_named(name, &ctx).map_err(|e| e.to_string())?;
                 Ok(if name.ends_with("+bones") { Box::new(OnlyWhere { fill: m, unless: bones_unknown }) } else { m })
             };
             for name in &names {
@@ -342,10 +341,7 @@ pub static METHODS: &[MethodInfo] = &[
             // on marker takes, the learned fill through the solved skeleton, after seeded PCA (the
             // candidates are listed default first, and the layout's learned fill is unsuited there)
             if on_markers && candidates.iter().any(|(c, _)| c == &names[0]) {
-                let built = MethodSpec::parse(&names[0])
-                    .map_err(|e| e.to_string())
-                    .and_then(|spec| spec.build(c).map_err(|e| e.to_string()));
-                match built {
+                match build_named(&names[0], c).map_err(|e| e.to_string()) {
                     Ok(m) => {
                         candidates.push((names[0].clone(), Box::new(OnlyWhere { fill: m, unless: no_marker_template })))
                     }
@@ -698,7 +694,12 @@ pub fn names() -> impl Iterator<Item = &'static str> {
 
 /// Parse and build a method name with the default context.
 pub fn by_name(name: &str) -> Result<Box<dyn FillMethod>, MethodError> {
-    MethodSpec::parse(name)?.build(&BuildContext::default())
+    build_named(name, &BuildContext::default())
+}
+
+/// The method a name stands for, built in `ctx`.
+fn build_named(name: &str, ctx: &BuildContext) -> Result<Box<dyn FillMethod>, MethodError> {
+    MethodSpec::parse(name)?.build(ctx)
 }
 
 /// The model folder a learned name stands for, and its overrides; None for
