@@ -55,6 +55,10 @@ pub struct Auto {
     /// dense take they otherwise pile up on the same frames). Each copy is one
     /// more run of every candidate.
     pub copies: usize,
+    /// Gaps of up to this many frames at 120 Hz (0: none) are protected for
+    /// linear interpolation rather than the default: the margin favours it
+    /// (the learned fills' and `kinematic`'s own rule for such gaps).
+    pub short: usize,
     pub seed: u64,
     /// Candidates that could not be used, and why (reported in the notes).
     pub skipped: Vec<String>,
@@ -460,8 +464,19 @@ impl Auto {
         for (i, g) in gaps.iter().enumerate() {
             pooled.entry(class(g)).or_insert_with(|| Tally::new(k)).add(&tally[i]);
         }
-        let pick = |errors: &[f64]| {
-            let handicap = |c: usize| if c == 0 { errors[c] } else { errors[c] * (1.0 + self.margin) };
+        // the candidate the margin protects: the default, or for short gaps linear interpolation
+        let short = if take.frame_rate > 0.0 {
+            (self.short as f64 * take.frame_rate / 120.0).round() as usize
+        } else {
+            self.short
+        };
+        let linear = candidates.iter().position(|(name, _)| name == "linear");
+        let protected = |g: &Gap| match linear {
+            Some(l) if g.len <= short => l,
+            _ => 0,
+        };
+        let pick = |errors: &[f64], kept: usize| {
+            let handicap = |c: usize| if c == kept { errors[c] } else { errors[c] * (1.0 + self.margin) };
             (0..k).filter(|&c| errors[c].is_finite()).min_by(|&a, &b| handicap(a).total_cmp(&handicap(b)))
         };
         // then fill each candidate's gaps on the real take
@@ -470,7 +485,7 @@ impl Auto {
         for g in gaps {
             let key = class(g);
             let errors = pooled[&key].rmse();
-            let best = pick(&errors);
+            let best = pick(&errors, protected(g));
             // a class of gaps none of which could be probed on its track gets the default, with
             // no expected error: none was measured for it (the rule; borrowing the other
             // tracks' choice handed such gaps to linear on dense marker takes, 5 x seeded PCA)
@@ -580,6 +595,7 @@ mod tests {
             project_bones: false,
             spread: false,
             copies: 1,
+            short: 0,
             seed: 1,
             skipped: vec![],
         }

@@ -156,6 +156,12 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
                the round's probes; each copy is one more run of every candidate (default 1; \
                docs/lopo_auto_copies_notes.md says how it is chosen)",
     },
+    OptionDoc {
+        syntax: "short=N",
+        what: "gaps of up to N frames at 120 Hz are protected for linear interpolation rather than the default: \
+               another candidate must beat linear by the margin there (default 0, none; \
+               docs/auto_short_notes.md says how it is chosen)",
+    },
     OptionDoc { syntax: "nolearned", what: "leave the learned fill out of the candidates" },
     OptionDoc { syntax: "learned=DIR", what: "the learned candidate from model folder DIR instead of rgn-tpr-plus" },
 ];
@@ -308,6 +314,7 @@ pub static METHODS: &[MethodInfo] = &[
             let spread = o.switch("spread", "nospread").unwrap_or(false);
             let with_kinematic = o.switch("kinematic", "nokinematic").unwrap_or(false);
             let copies = o.count("copies")?.unwrap_or(1).max(1);
+            let short = o.count("short")?.unwrap_or(0);
             let mut candidates = Vec::new();
             let mut skipped = Vec::new();
             let names = AUTO_CANDIDATES.map(|name| match (&dir, name) {
@@ -370,6 +377,7 @@ pub static METHODS: &[MethodInfo] = &[
                 project_bones,
                 spread,
                 copies,
+                short,
                 seed: 1,
                 skipped,
             }))
