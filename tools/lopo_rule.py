@@ -19,6 +19,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py proximal # segment poses from two markers and the joint centre above (docs/solve_proximal_notes.md)
     python3 tools/lopo_rule.py kinematic_short # kinematic's short gaps to linear interpolation (docs/kinematic_short_notes.md)
     python3 tools/lopo_rule.py auto_kinematic # kinematic as an auto candidate on marker takes (docs/auto_kinematic_notes.md)
+    python3 tools/lopo_rule.py auto_short # auto's short gaps protected for linear interpolation (docs/auto_short_notes.md)
 """
 import sys
 
@@ -241,10 +242,36 @@ def auto_kinematic():
     print(f'ratio {ratio:.4f}: ' + ('kinematic adopted as a candidate' if ratio <= 0.97 else 'stays an option'))
 
 
+def auto_short():
+    """auto with gaps of up to 16 frames protected for linear interpolation: adopted if its random score (mean
+    over CMU 01, HDM05 bd and the markerset files of the four-level mean ratio to linear) is lower than auto's
+    as now and its long-gap score (the same of the six-level mean ratio to seeded PCA) at most 1.005 x auto's.
+    auto as now is the copies=1 column of docs/lopo_auto_copies_*.md (same masks, networks and auto)."""
+    random = [f'random:{p}' for p in (10, 20, 30, 40)]
+    sets = [(p, f'auto:learned={net30(net)}+') for p, net in NETWORKS.items()] + [('markersets', 'auto:')]
+    scores = {}
+    for setting in ['now', 'short=16']:
+        per = []
+        for p, col in sets:
+            new = table(f'docs/auto_short_{p}.md')
+            old = table(f'docs/lopo_auto_copies_{p}.md')
+            got = (lambda lv: old[lv][f'{col}copies=1']) if setting == 'now' else (lambda lv: new[lv][f'{col}short=16'])
+            rnd = sum(got(lv) / new[lv]['linear'] for lv in random) / len(random)
+            lng = sum(got(lv) / new[lv]['pca-seeded'] for lv in LONG) / len(LONG)
+            per.append((rnd, lng))
+            print(f'auto {setting}, {p}: random {rnd:.4f} x linear, long gaps {lng:.4f} x seeded PCA')
+        scores[setting] = tuple(sum(x[i] for x in per) / len(per) for i in range(2))
+        print(f'auto {setting}: random score {scores[setting][0]:.4f}, long-gap score {scores[setting][1]:.4f}')
+    (r0, l0), (r1, l1) = scores['now'], scores['short=16']
+    ok = r1 < r0 and l1 <= 1.005 * l0
+    print(f'short=16: random {r1 / r0:.4f} x, long gaps {l1 / l0:.4f} x auto as now: '
+          + ('adopted' if ok else 'stays an option'))
+
+
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
      'rounds': rounds, 'bones': bones, 'mean': mean, 'steps': steps,
      'markers': markers, 'spread': spread,
      'margin3': margin3, 'copies': copies, 'fallback': fallback,
      'learned_fallback': learned_fallback, 'proximal': proximal,
-     'kinematic_short': kinematic_short, 'auto_kinematic': auto_kinematic}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'kinematic_short': kinematic_short, 'auto_kinematic': auto_kinematic, 'auto_short': auto_short}.get(sys.argv[1] if sys.argv[1:] else '', settings)()

@@ -5,7 +5,9 @@
 //! the gaps of one track and one length class (1, 2–5, 6–10, 11–30, 31–100,
 //! more than 100 frames; interior and edge apart) are pooled; the candidate with
 //! the lowest RMSE on them fills those gaps (a candidate other than the
-//! default must beat it by a margin: probes are few). The mean of that
+//! default must beat it by a margin: probes are few; on gaps of up to 16
+//! frames at 120 Hz linear interpolation is protected so instead:
+//! docs/auto_short_notes.md). The mean of that
 //! candidate's per-probe RMSEs is reported as each gap's expected error.
 //! The default is the first candidate that fits the take: the learned fill
 //! where the layout fits, else seeded PCA (on a marker take with a
@@ -599,6 +601,25 @@ mod tests {
             seed: 1,
             skipped: vec![],
         }
+    }
+
+    #[test]
+    fn short_gaps_protect_linear_interpolation_rather_than_the_default() {
+        // spline first (the default), linear second, and a margin no fill can beat: the default
+        // fills a long gap, and linear a short one only when short gaps protect it
+        let mut take = wave_missing(600, 1, 200..240);
+        take.tracks[1].valid[400..404].fill(false);
+        let gaps = find_gaps(&take);
+        let mut a = auto();
+        a.candidates.reverse();
+        a.margin = 1e9;
+        let chosen = |a: &Auto| -> Vec<(usize, String)> {
+            let r = fill_quiet(a, &take, &gaps).unwrap();
+            r.choices.iter().map(|c| (c.gap.len, c.method.clone())).collect()
+        };
+        assert_eq!(chosen(&a), [(40, "spline".to_string()), (4, "spline".to_string())]);
+        a.short = 16;
+        assert_eq!(chosen(&a), [(40, "spline".to_string()), (4, "linear".to_string())]);
     }
 
     #[test]

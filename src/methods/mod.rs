@@ -159,8 +159,9 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
     OptionDoc {
         syntax: "short=N",
         what: "gaps of up to N frames at 120 Hz are protected for linear interpolation rather than the default: \
-               another candidate must beat linear by the margin there (default 0, none; \
-               docs/auto_short_notes.md says how it is chosen)",
+               another candidate must beat linear by the margin there (default 16, the learned fills' threshold, \
+               chosen on people the learned candidate never saw and the markerset files: docs/auto_short_notes.md; \
+               short=0 protects the default on every gap)",
     },
     OptionDoc { syntax: "nolearned", what: "leave the learned fill out of the candidates" },
     OptionDoc { syntax: "learned=DIR", what: "the learned candidate from model folder DIR instead of rgn-tpr-plus" },
@@ -314,7 +315,7 @@ pub static METHODS: &[MethodInfo] = &[
             let spread = o.switch("spread", "nospread").unwrap_or(false);
             let with_kinematic = o.switch("kinematic", "nokinematic").unwrap_or(false);
             let copies = o.count("copies")?.unwrap_or(1).max(1);
-            let short = o.count("short")?.unwrap_or(0);
+            let short = o.count("short")?.unwrap_or(fill::kinematic::SHORT_GAP);
             let mut candidates = Vec::new();
             let mut skipped = Vec::new();
             let names = AUTO_CANDIDATES.map(|name| match (&dir, name) {
