@@ -61,6 +61,10 @@ pub struct Auto {
     /// linear interpolation rather than the default: the margin favours it
     /// (the learned fills' and `kinematic`'s own rule for such gaps).
     pub short: usize,
+    /// A gap fewer than this many of whose probes, over every round, are
+    /// clear of one another counts as unprobed (1: one place is enough).
+    /// Probes that overlap are much the same stretch: one sample of the error.
+    pub places: usize,
     pub seed: u64,
     /// Candidates that could not be used, and why (reported in the notes).
     pub skipped: Vec<String>,
@@ -133,6 +137,23 @@ fn place(take: &Take, probe: &mut Take, gaps: &[Gap], which: &[usize], rng: &mut
         }
     }
     out
+}
+
+/// How many of the probes starting at `starts`, `len` frames each, are
+/// clear of one another (the most that do not overlap): probes that overlap
+/// hide much the same stretch.
+fn places(starts: &[usize], len: usize) -> usize {
+    let mut sorted = starts.to_vec();
+    sorted.sort_unstable();
+    let mut count = 0;
+    let mut free_from = 0;
+    for s in sorted {
+        if count == 0 || s >= free_from {
+            count += 1;
+            free_from = s + len;
+        }
+    }
+    count
 }
 
 /// The indices of `gaps`, longest first, dealt in turn over `copies` decks
@@ -343,6 +364,8 @@ impl Auto {
         let mut rng = StdRng::seed_from_u64(self.seed);
         // every candidate's errors per gap, over its probes
         let mut tally = vec![Tally::new(k); gaps.len()];
+        // where each gap's probes started, for `places`
+        let mut starts: Vec<Vec<usize>> = vec![Vec::new(); gaps.len()];
         let cancel = progress.cancel;
         // a bone-projected candidate whose base is a candidate too fills the probes as the
         // base's fill projected, and a mean of two candidates as their fills averaged: the
@@ -454,6 +477,9 @@ impl Auto {
             for p in &probes {
                 tally[p.owner].samples += p.len;
                 tally[p.owner].probes += 1;
+                if !starts[p.owner].contains(&p.start) {
+                    starts[p.owner].push(p.start);
+                }
             }
         }
         // choose per track and gap-length class (the gap-length histogram's bins), pooling the
@@ -462,6 +488,14 @@ impl Auto {
             let bin = crate::domain::gaps::HISTOGRAM_BINS.iter().position(|(lo, hi, _)| g.len >= *lo && g.len <= *hi);
             (g.track, bin.unwrap_or(0), g.is_interior(take.frames()))
         };
+        // a gap probed at too few places counts as unprobed: its probes are not pooled either
+        let mut few_places = 0;
+        for ((t, st), g) in tally.iter_mut().zip(&starts).zip(gaps) {
+            if !st.is_empty() && places(st, g.len) < self.places {
+                *t = Tally::new(k);
+                few_places += 1;
+            }
+        }
         let mut pooled: std::collections::HashMap<_, Tally> = Default::default();
         for (i, g) in gaps.iter().enumerate() {
             pooled.entry(class(g)).or_insert_with(|| Tally::new(k)).add(&tally[i]);
@@ -534,9 +568,17 @@ impl Auto {
         out.fills.sort_by_key(|f| (f.gap.track, f.gap.start));
         let unprobed = out.choices.iter().filter(|c| c.expected_error_cm.is_none()).count();
         if unprobed > 0 {
+            let why = if few_places > 0 {
+                format!(
+                    "no stretch of their length to probe (longer than every observed stretch of their track), or \
+                     (of {few_places} gaps) fewer than {} places to probe it",
+                    self.places
+                )
+            } else {
+                "no stretch of their length to probe (longer than every observed stretch of their track)".to_string()
+            };
             out.notes.push(format!(
-                "auto: {unprobed} gaps had no stretch of their length to probe (longer than every observed stretch \
-                 of their track): filled by the default, {}; no expected error",
+                "auto: {unprobed} gaps had {why}: filled by the default, {}; no expected error",
                 candidates[0].0
             ));
         }
@@ -598,9 +640,19 @@ mod tests {
             spread: false,
             copies: 1,
             short: 0,
+            places: 1,
             seed: 1,
             skipped: vec![],
         }
+    }
+
+    #[test]
+    fn overlapping_probes_count_as_one_place() {
+        assert_eq!(places(&[430, 429], 171), 1);
+        assert_eq!(places(&[275, 231, 269, 230], 110), 1);
+        assert_eq!(places(&[100, 300, 150], 100), 2);
+        assert_eq!(places(&[0, 10, 20], 10), 3);
+        assert_eq!(places(&[], 10), 0);
     }
 
     #[test]

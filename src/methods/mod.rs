@@ -163,6 +163,12 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
                chosen on people the learned candidate never saw and the markerset files: docs/auto_short_notes.md; \
                short=0 protects the default on every gap)",
     },
+    OptionDoc {
+        syntax: "places=N",
+        what: "a gap fewer than N of whose probes (over all rounds) are clear of one another counts as unprobed: the default \
+               fills it, with no expected error, unless other gaps of its track and length were probed (default 1; \
+               docs/auto_places_notes.md says how it is chosen)",
+    },
     OptionDoc { syntax: "nolearned", what: "leave the learned fill out of the candidates" },
     OptionDoc { syntax: "learned=DIR", what: "the learned candidate from model folder DIR instead of rgn-tpr-plus" },
 ];
@@ -316,6 +322,7 @@ pub static METHODS: &[MethodInfo] = &[
             let with_kinematic = o.switch("kinematic", "nokinematic").unwrap_or(false);
             let copies = o.count("copies")?.unwrap_or(1).max(1);
             let short = o.count("short")?.unwrap_or(fill::kinematic::SHORT_GAP);
+            let places = o.count("places")?.unwrap_or(1).max(1);
             let mut candidates = Vec::new();
             let mut skipped = Vec::new();
             let names = AUTO_CANDIDATES.map(|name| match (&dir, name) {
@@ -379,6 +386,7 @@ pub static METHODS: &[MethodInfo] = &[
                 spread,
                 copies,
                 short,
+                places,
                 seed: 1,
                 skipped,
             }))
