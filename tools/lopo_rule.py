@@ -20,6 +20,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py kinematic_short # kinematic's short gaps to linear interpolation (docs/kinematic_short_notes.md)
     python3 tools/lopo_rule.py auto_kinematic # kinematic as an auto candidate on marker takes (docs/auto_kinematic_notes.md)
     python3 tools/lopo_rule.py auto_short # auto's short gaps protected for linear interpolation (docs/auto_short_notes.md)
+    python3 tools/lopo_rule.py auto_places # auto's gaps probed at one place counted as unprobed (docs/auto_places_notes.md)
 """
 import sys
 
@@ -268,10 +269,35 @@ def auto_short():
           + ('adopted' if ok else 'stays an option'))
 
 
+def auto_places():
+    """auto with a gap probed at one place counted as unprobed: adopted if its long-gap score (mean over CMU 01,
+    HDM05 bd and the markerset files of the six-level mean ratio to seeded PCA) and its random score (the same of
+    the four-level mean ratio to linear) are each at most 1.005 x auto's as now, the short=16 column of
+    docs/auto_short_*.md (same masks, networks and auto; linear from there too)."""
+    random = [f'random:{p}' for p in (10, 20, 30, 40)]
+    sets = [(p, f'auto:learned={net30(net)}+') for p, net in NETWORKS.items()] + [('markersets', 'auto:')]
+    scores = {}
+    for setting in ['short=16', 'places=2']:
+        per = []
+        for p, col in sets:
+            base = table(f'docs/auto_short_{p}.md')
+            src = base if setting == 'short=16' else table(f'docs/auto_places_{p}.md')
+            rnd = sum(src[lv][col + setting] / base[lv]['linear'] for lv in random) / len(random)
+            lng = sum(src[lv][col + setting] / base[lv]['pca-seeded'] for lv in LONG) / len(LONG)
+            per.append((rnd, lng))
+            print(f'auto {setting}, {p}: random {rnd:.4f} x linear, long gaps {lng:.4f} x seeded PCA')
+        scores[setting] = tuple(sum(x[i] for x in per) / len(per) for i in range(2))
+        print(f'auto {setting}: random score {scores[setting][0]:.4f}, long-gap score {scores[setting][1]:.4f}')
+    (r0, l0), (r1, l1) = scores['short=16'], scores['places=2']
+    ok = r1 <= 1.005 * r0 and l1 <= 1.005 * l0
+    print(f'places=2: random {r1 / r0:.4f} x, long gaps {l1 / l0:.4f} x auto as now: '
+          + ('adopted' if ok else 'stays an option'))
+
+
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
      'rounds': rounds, 'bones': bones, 'mean': mean, 'steps': steps,
      'markers': markers, 'spread': spread,
      'margin3': margin3, 'copies': copies, 'fallback': fallback,
      'learned_fallback': learned_fallback, 'proximal': proximal,
-     'kinematic_short': kinematic_short, 'auto_kinematic': auto_kinematic, 'auto_short': auto_short}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'kinematic_short': kinematic_short, 'auto_kinematic': auto_kinematic, 'auto_short': auto_short, 'auto_places': auto_places}.get(sys.argv[1] if sys.argv[1:] else '', settings)()

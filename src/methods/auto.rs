@@ -568,15 +568,11 @@ impl Auto {
         out.fills.sort_by_key(|f| (f.gap.track, f.gap.start));
         let unprobed = out.choices.iter().filter(|c| c.expected_error_cm.is_none()).count();
         if unprobed > 0 {
-            let why = if few_places > 0 {
-                format!(
-                    "no stretch of their length to probe (longer than every observed stretch of their track), or \
-                     (of {few_places} gaps) fewer than {} places to probe it",
-                    self.places
-                )
-            } else {
-                "no stretch of their length to probe (longer than every observed stretch of their track)".to_string()
-            };
+            let mut why =
+                "no stretch of their length to probe (longer than every observed stretch of their track)".to_string();
+            if few_places > 0 {
+                why += &format!(", or their probes at fewer than {} places clear of one another", self.places);
+            }
             out.notes.push(format!(
                 "auto: {unprobed} gaps had {why}: filled by the default, {}; no expected error",
                 candidates[0].0
