@@ -15,8 +15,10 @@
 //! candidate after it: docs/auto_markers_notes.md). An edge gap (no sample on one side)
 //! is probed by extending it into the observed samples next to it, so its
 //! probes are edge gaps too. A gap with no stretch to probe (longer than
-//! every observed stretch of its track) gets the default and no expected
-//! error: none is made up. Where the take's bones are known, the whole result is
+//! every observed stretch of its track), or with `places=N` fewer than N
+//! probes clear of one another (an edge gap's probe is always in one
+//! place), counts as unprobed: unless other gaps of its class were probed,
+//! it gets the default and no expected error: none is made up. Where the take's bones are known, the whole result is
 //! then moved to its bone lengths (docs/lopo_auto_bones_notes.md); the
 //! expected errors are the probes' before that projection, so they are
 //! measured on fills a little further from the truth than the ones kept.
@@ -507,8 +509,9 @@ impl Auto {
             self.short
         };
         let linear = candidates.iter().position(|(name, _)| name == "linear");
-        let protected = |g: &Gap| match linear {
-            Some(l) if g.len <= short => l,
+        // (the default where linear was not scored on the probes: it then protects nothing)
+        let protected = |g: &Gap, errors: &[f64]| match linear {
+            Some(l) if g.len <= short && errors[l].is_finite() => l,
             _ => 0,
         };
         let pick = |errors: &[f64], kept: usize| {
@@ -521,7 +524,7 @@ impl Auto {
         for g in gaps {
             let key = class(g);
             let errors = pooled[&key].rmse();
-            let best = pick(&errors, protected(g));
+            let best = pick(&errors, protected(g, &errors));
             // a class of gaps none of which could be probed on its track gets the default, with
             // no expected error: none was measured for it (the rule; borrowing the other
             // tracks' choice handed such gaps to linear on dense marker takes, 5 x seeded PCA)
@@ -647,6 +650,7 @@ mod tests {
         assert_eq!(places(&[430, 429], 171), 1);
         assert_eq!(places(&[275, 231, 269, 230], 110), 1);
         assert_eq!(places(&[100, 300, 150], 100), 2);
+        assert_eq!(places(&[300, 100], 100), 2);
         assert_eq!(places(&[0, 10, 20], 10), 3);
         assert_eq!(places(&[], 10), 0);
     }
@@ -661,13 +665,20 @@ mod tests {
         let mut a = auto();
         a.candidates.reverse();
         a.margin = 1e9;
-        let chosen = |a: &Auto| -> Vec<(usize, String)> {
-            let r = fill_quiet(a, &take, &gaps).unwrap();
+        let chosen = |a: &Auto, take: &Take| -> Vec<(usize, String)> {
+            let r = fill_quiet(a, take, &gaps).unwrap();
             r.choices.iter().map(|c| (c.gap.len, c.method.clone())).collect()
         };
-        assert_eq!(chosen(&a), [(40, "spline".to_string()), (4, "spline".to_string())]);
+        assert_eq!(chosen(&a, &take), [(40, "spline".to_string()), (4, "spline".to_string())]);
         a.short = 16;
-        assert_eq!(chosen(&a), [(40, "spline".to_string()), (4, "linear".to_string())]);
+        assert_eq!(chosen(&a, &take), [(40, "spline".to_string()), (4, "linear".to_string())]);
+        // the threshold is in frames at 120 Hz: at 60 Hz, short=6 is 3 frames, and the 4-frame gap
+        // is not short
+        take.frame_rate = 60.0;
+        a.short = 6;
+        assert_eq!(chosen(&a, &take), [(40, "spline".to_string()), (4, "spline".to_string())]);
+        a.short = 8;
+        assert_eq!(chosen(&a, &take), [(40, "spline".to_string()), (4, "linear".to_string())]);
     }
 
     #[test]

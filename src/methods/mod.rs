@@ -166,8 +166,9 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
     OptionDoc {
         syntax: "places=N",
         what: "a gap fewer than N of whose probes (over all rounds) are clear of one another counts as unprobed: the default \
-               fills it, with no expected error, unless other gaps of its track and length were probed (default 1; \
-               docs/auto_places_notes.md says how it is chosen)",
+               fills it, with no expected error, unless other gaps of its track and length class were probed; an edge \
+               gap's probe is always in one place, so with N of 2 or more every edge gap counts as unprobed (default 1, \
+               and 0 means 1; docs/auto_places_notes.md says how it is chosen)",
     },
     OptionDoc { syntax: "nolearned", what: "leave the learned fill out of the candidates" },
     OptionDoc { syntax: "learned=DIR", what: "the learned candidate from model folder DIR instead of rgn-tpr-plus" },
