@@ -222,9 +222,11 @@ fn read_shipped() -> Result<Vec<Template>, TemplateError> {
     files.iter().map(|p| load(p)).collect()
 }
 
-/// A label without its subject prefix (`Matt:LASI` → `LASI`).
-pub fn bare(label: &str) -> &str {
-    label.rsplit(':').next().unwrap_or(label).trim()
+/// A label as the templates name it: without its subject prefix, in upper
+/// case (`Matt:LASI` and `Matt:lasi` → `LASI`): labs differ in case, and
+/// no two markers of a set differ only by it.
+pub fn bare(label: &str) -> String {
+    label.rsplit(':').next().unwrap_or(label).trim().to_ascii_uppercase()
 }
 
 /// How a take's labels fit a template.
@@ -241,7 +243,7 @@ pub struct Fit {
 
 /// Fit `labels` (a take's marker tracks) to `t`.
 pub fn fit(t: &Template, labels: &[&str]) -> Fit {
-    let have: std::collections::HashSet<&str> = labels.iter().map(|l| bare(l)).collect();
+    let have: std::collections::HashSet<String> = labels.iter().map(|l| bare(l)).collect();
     let mut missing: Vec<String> = t.required.iter().filter(|m| !have.contains(m.as_str())).cloned().collect();
     for alt in &t.alternatives {
         if !alt.iter().any(|m| have.contains(m.as_str())) {
@@ -249,8 +251,12 @@ pub fn fit(t: &Template, labels: &[&str]) -> Fit {
         }
     }
     let known = t.markers();
-    let mut unused: Vec<String> =
-        labels.iter().map(|l| bare(l)).filter(|l| !known.contains(l)).map(String::from).collect();
+    // named as the take has them, less the prefix
+    let mut unused: Vec<String> = labels
+        .iter()
+        .filter(|l| !known.contains(&bare(l).as_str()))
+        .map(|l| l.rsplit(':').next().unwrap_or(l).trim().to_string())
+        .collect();
     unused.sort();
     unused.dedup();
     let need = (t.required.len() + t.alternatives.len()).max(1);
@@ -296,6 +302,13 @@ mod tests {
             assert!(fit.missing.is_empty(), "{}: {:?}", t.name, fit.missing);
             assert!(found.name == t.name || fit.unused.is_empty(), "{} detected as {}", t.name, found.name);
         }
+        // labels in another case, as some labs write them
+        let t = all.iter().find(|t| t.name == "helen-hayes").unwrap();
+        let labels: Vec<String> = t.markers().iter().map(|m| format!("Pat01:{}", m.to_lowercase())).collect();
+        let refs: Vec<&str> = labels.iter().map(|s| s.as_str()).collect();
+        let (found, fit) = detect(all, &refs).unwrap();
+        assert_eq!(found.name, "helen-hayes");
+        assert!(fit.missing.is_empty() && fit.unused.is_empty(), "{fit:?}");
         let e = detect(all, &["LASI", "RASI", "FOO"]).err().unwrap();
         assert!(e.file.is_none() && e.msg.contains("closest") && e.msg.contains("LKNE"), "{e}");
     }

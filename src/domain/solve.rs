@@ -127,23 +127,30 @@ impl std::fmt::Display for SolveReport {
             writeln!(f, "    {b:<12} {l:7.1}")?;
         }
         writeln!(f, "  marker residuals (mm): calibration RMS / solve RMS / solve max")?;
+        // a residual with no samples (a segment never posed from its own markers) is a dash, not NaN
+        let mm = |v: f64, count: usize| if count > 0 && v.is_finite() { format!("{v:6.1}") } else { "     -".into() };
+        let mut dashes = false;
         for ((m, c), (_, r)) in self.calibration_residuals.iter().zip(&self.residuals) {
-            writeln!(f, "    {m:<12} {:6.1} / {:6.1} / {:6.1}", c.rms(), r.rms(), r.max)?;
+            dashes |= c.count == 0 || r.count == 0;
+            writeln!(f, "    {m:<12} {} / {} / {}", mm(c.rms(), c.count), mm(r.rms(), r.count), mm(r.max, r.count))?;
         }
+        if dashes {
+            writeln!(f, "    (-: no samples: the marker was never seen where its segment could be posed)")?;
+        }
+        let rms_max = |r: &Residual| {
+            if r.count > 0 { format!("RMS {:.1}, max {:.1} mm", r.rms(), r.max) } else { "no samples".to_string() }
+        };
         write!(
             f,
-            "  overall: RMS {:.1} mm, max {:.1} mm over {} marker samples; in frames with every segment solvable: RMS {:.1}, max {:.1} mm",
-            self.overall.rms(),
-            self.overall.max,
+            "  overall: {} over {} marker samples; in frames with every segment solvable: {}",
+            rms_max(&self.overall),
             self.overall.count,
-            self.overall_full.rms(),
-            self.overall_full.max
+            rms_max(&self.overall_full)
         )?;
         write!(
             f,
-            "\n  the same samples against each segment's own rigid fit (no joints): RMS {:.1}, max {:.1} mm",
-            self.rigid_full.rms(),
-            self.rigid_full.max
+            "\n  the same samples against each segment's own rigid fit (no joints): {}",
+            rms_max(&self.rigid_full)
         )
     }
 }
@@ -184,7 +191,7 @@ impl<'a> Markers<'a> {
         let mut index: HashMap<String, usize> = HashMap::new();
         for (i, t) in take.tracks.iter().enumerate().filter(|(_, t)| t.kind.is_marker()) {
             let seen = t.valid.iter().filter(|v| **v).count();
-            let e = index.entry(markers::bare(&t.name).to_string()).or_insert(i);
+            let e = index.entry(markers::bare(&t.name)).or_insert(i);
             if take.tracks[*e].valid.iter().filter(|v| **v).count() < seen {
                 *e = i;
             }

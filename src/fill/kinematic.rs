@@ -89,7 +89,7 @@ impl FillMethod for Kinematic {
                 }
                 continue;
             }
-            let solved_at = solved.as_ref().and_then(|s| s.markers.get(markers::bare(&take.tracks[g.track].name)));
+            let solved_at = solved.as_ref().and_then(|s| s.markers.get(&markers::bare(&take.tracks[g.track].name)));
             // the joints place the marker where the solve does not (calibrated once per track)
             let unsolved = solved_at.is_none_or(|e| e[g.start.saturating_sub(1)..(g.end() + 1).min(n)].contains(&None));
             let joint_at = match &from_joints {
