@@ -14,10 +14,14 @@
 //! marker takes), the joint centres the solve could not place are filled
 //! first, by that method on the solved joint tracks (which have the CMU
 //! layout's names). A marker whose segment is not solved in a frame is then
-//! placed from three of the joints near it: its place in their frame is
-//! calibrated over the frames where it and they are seen, choosing, among
-//! its nearest joints, the three that keep it most still. Per frame, the
-//! solve's estimate is used where it has one, the joints' elsewhere. `rgn-tpr` and
+//! placed from three points near it, among its four nearest joints and
+//! (with [`Kinematic::neighbours`], the default) its four nearest markers:
+//! its place in each triple's frame is calibrated over the frames where it
+//! and they are seen, the triples are ranked by how still they keep it, and
+//! each frame uses the stillest whose points are there (a marker observed
+//! then, a joint as filled). Without `neighbours`, one triple of joints.
+//! Per frame, the solve's estimate is used where it has one, the triples'
+//! elsewhere. `rgn-tpr` and
 //! `rgn-tpr-plus` on a marker take are this fill with their network
 //! ([`crate::methods`]).
 
@@ -42,6 +46,11 @@ pub struct Kinematic {
     /// The fill of the gaps the skeleton cannot place, and its name (None:
     /// linear interpolation, held at a track's ends).
     pub fallback: Option<(String, Arc<dyn FillMethod>)>,
+    /// With joints: place a marker from its nearest markers as well as its
+    /// nearest joints, per frame from the stillest triple that is there
+    /// (chosen on the markerset files: docs/learned_markers_neighbours_notes.md);
+    /// else from one triple of joints.
+    pub neighbours: bool,
 }
 
 /// The short-gap threshold: the learned fills' own (16 frames at 120 Hz,
@@ -93,7 +102,9 @@ impl FillMethod for Kinematic {
             // the joints place the marker where the solve does not (calibrated once per track)
             let unsolved = solved_at.is_none_or(|e| e[g.start.saturating_sub(1)..(g.end() + 1).min(n)].contains(&None));
             let joint_at = match &from_joints {
-                Some(j) if unsolved => placed.entry(g.track).or_insert_with(|| j.marker(take, g.track)).as_ref(),
+                Some(j) if unsolved => {
+                    placed.entry(g.track).or_insert_with(|| j.marker(take, g.track, self.neighbours)).as_ref()
+                }
                 _ => None,
             };
             // per frame, the solve's estimate where it has one, else the joints'
@@ -186,6 +197,8 @@ struct JointFrames {
 
 /// Joints tried as a marker's three (its nearest, over the frames it is seen).
 const NEAREST_JOINTS: usize = 4;
+/// Markers tried with them, with `neighbours` (its nearest, over the frames it is seen).
+const NEAREST_MARKERS: usize = 4;
 /// Frames a marker's place among its joints is calibrated over, at most.
 const CALIBRATION_FRAMES: usize = 400;
 
@@ -228,31 +241,46 @@ impl JointFrames {
     /// Where the marker of track `ti` is at each frame, placed from the three
     /// joints that keep it most still (no limit on how still); None where
     /// one of them is missing, or where no three were seen with it in at
-    /// least 10 frames.
-    fn marker(&self, take: &Take, ti: usize) -> Option<Vec<Option<DVec3>>> {
+    /// least 10 frames. With `neighbours`, its nearest markers are points
+    /// too, every triple is ranked by how still it keeps the marker, and each
+    /// frame uses the stillest triple whose points are there.
+    fn marker(&self, take: &Take, ti: usize, neighbours: bool) -> Option<Vec<Option<DVec3>>> {
         let tr = &take.tracks[ti];
-        let seen: Vec<usize> = (0..tr.positions.len()).filter(|&f| tr.valid[f]).collect();
-        // the joints nearest the marker, where both are seen
-        let mut near: Vec<(f64, usize)> = (0..self.solved.len())
-            .filter_map(|j| {
-                let d: Vec<f64> =
-                    seen.iter().filter_map(|&f| self.solved[j][f].map(|p| p.distance(tr.positions[f]))).collect();
-                (d.len() >= 10).then(|| (d.iter().sum::<f64>() / d.len() as f64, j))
-            })
-            .collect();
-        near.sort_by(|a, b| a.0.total_cmp(&b.0));
-        near.truncate(NEAREST_JOINTS);
-        let mut best: Option<(f64, [usize; 3], DVec3)> = None;
-        for &(_, o) in &near {
-            for &(_, a) in &near {
-                for &(_, b) in &near {
-                    if o == a || o == b || a <= b {
+        let n = tr.positions.len();
+        let seen: Vec<usize> = (0..n).filter(|&f| tr.valid[f]).collect();
+        // the points near the marker, where both are seen: for calibration (the solve's own
+        // joints, observed markers) and for placing (the filled joints, observed markers)
+        let nearest = |count: usize, sources: &mut dyn Iterator<Item = Point>| -> Vec<Point> {
+            let mut near: Vec<(f64, Point)> = sources
+                .filter_map(|p| {
+                    let d: Vec<f64> = seen
+                        .iter()
+                        .filter_map(|&f| self.calib(take, p, f).map(|q| q.distance(tr.positions[f])))
+                        .collect();
+                    (d.len() >= 10).then(|| (d.iter().sum::<f64>() / d.len() as f64, p))
+                })
+                .collect();
+            near.sort_by(|a, b| a.0.total_cmp(&b.0));
+            near.into_iter().take(count).map(|(_, p)| p).collect()
+        };
+        let mut points = nearest(NEAREST_JOINTS, &mut (0..self.solved.len()).map(Point::Joint));
+        if neighbours {
+            let others =
+                (0..take.tracks.len()).filter(|&m| m != ti && take.tracks[m].kind.is_marker()).map(Point::Marker);
+            points.extend(nearest(NEAREST_MARKERS, &mut others.into_iter()));
+        }
+        // every triple (o, a, b) with a and b unordered, its spread and the marker's place in its frame
+        let mut triples: Vec<(f64, [Point; 3], DVec3)> = Vec::new();
+        for &o in &points {
+            for &a in &points {
+                for &b in &points {
+                    if o == a || o == b || a.order() <= b.order() {
                         continue;
                     }
                     let frames: Vec<usize> = seen
                         .iter()
                         .copied()
-                        .filter(|&f| [o, a, b].iter().all(|&j| self.solved[j][f].is_some()))
+                        .filter(|&f| [o, a, b].iter().all(|&p| self.calib(take, p, f).is_some()))
                         .collect();
                     if frames.len() < 10 {
                         continue;
@@ -262,8 +290,9 @@ impl JointFrames {
                         .iter()
                         .step_by(step)
                         .filter_map(|&f| {
-                            let m = frame_of(self.solved[o][f]?, self.solved[a][f]?, self.solved[b][f]?)?;
-                            Some(m.transpose() * (tr.positions[f] - self.solved[o][f]?))
+                            let (po, pa, pb) =
+                                (self.calib(take, o, f)?, self.calib(take, a, f)?, self.calib(take, b, f)?);
+                            Some(frame_of(po, pa, pb)?.transpose() * (tr.positions[f] - po))
                         })
                         .collect();
                     if local.len() < 10 {
@@ -272,21 +301,63 @@ impl JointFrames {
                     let mean = local.iter().sum::<DVec3>() / local.len() as f64;
                     let spread =
                         (local.iter().map(|l| l.distance_squared(mean)).sum::<f64>() / local.len() as f64).sqrt();
-                    if best.is_none_or(|(s, _, _)| spread < s) {
-                        best = Some((spread, [o, a, b], mean));
-                    }
+                    triples.push((spread, [o, a, b], mean));
                 }
             }
         }
-        let (_, [o, a, b], local) = best?;
+        // stillest first (a stable sort: the first of equals, as the search above met them)
+        triples.sort_by(|x, y| x.0.total_cmp(&y.0));
+        if !neighbours {
+            triples.truncate(1);
+        }
+        if triples.is_empty() {
+            return None;
+        }
         Some(
-            (0..tr.positions.len())
+            (0..n)
                 .map(|f| {
-                    let (po, pa, pb) = (self.joints[o][f]?, self.joints[a][f]?, self.joints[b][f]?);
-                    Some(po + frame_of(po, pa, pb)? * local)
+                    triples.iter().find_map(|(_, [o, a, b], local)| {
+                        let (po, pa, pb) =
+                            (self.place(take, *o, f)?, self.place(take, *a, f)?, self.place(take, *b, f)?);
+                        Some(po + frame_of(po, pa, pb)? * *local)
+                    })
                 })
                 .collect(),
         )
+    }
+
+    /// A point where it is calibrated from: a joint as the solve found it, a marker where observed.
+    fn calib(&self, take: &Take, p: Point, f: usize) -> Option<DVec3> {
+        match p {
+            Point::Joint(j) => self.solved[j][f],
+            Point::Marker(m) => take.tracks[m].valid[f].then(|| take.tracks[m].positions[f]),
+        }
+    }
+
+    /// A point where a marker is placed from: a joint as filled, a marker where observed.
+    fn place(&self, take: &Take, p: Point, f: usize) -> Option<DVec3> {
+        match p {
+            Point::Joint(j) => self.joints[j][f],
+            Point::Marker(_) => self.calib(take, p, f),
+        }
+    }
+}
+
+/// A point a marker is placed from: a joint track of the solved skeleton or
+/// another marker of the take.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Point {
+    Joint(usize),
+    Marker(usize),
+}
+
+impl Point {
+    /// An order for choosing each unordered pair once.
+    fn order(self) -> (u8, usize) {
+        match self {
+            Point::Joint(j) => (0, j),
+            Point::Marker(m) => (1, m),
+        }
     }
 }
 

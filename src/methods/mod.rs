@@ -256,6 +256,13 @@ pub static METHODS: &[MethodInfo] = &[
                        docs/kinematic_short_notes.md)",
             },
             OptionDoc {
+                syntax: "neighbours / noneighbours",
+                what: "with joints=, place a marker whose segment is not solved from its four nearest markers as well \
+                       as its four nearest joints, per frame from the triple that keeps it stillest of those that are \
+                       there; or from one triple of joints (default neighbours, chosen on marker files other than \
+                       the sample-26 captures: docs/learned_markers_neighbours_notes.md)",
+            },
+            OptionDoc {
                 syntax: "fallback=METHOD",
                 what: "fill the gaps the skeleton cannot place with METHOD, linear interpolation where it leaves one \
                        (default pca-seeded, chosen on marker files other than the sample-26 captures: \
@@ -275,7 +282,15 @@ pub static METHODS: &[MethodInfo] = &[
             // marker takes) linear, as it was chosen with
             let fallback = o.text("fallback").or_else(|| joints.is_none().then(|| "pca-seeded".to_string()));
             let fallback = fallback.map(|name| inner("fallback", name)).transpose()?;
-            Ok(Box::new(fill::kinematic::Kinematic { template: o.text("template"), joints, short_gap, fallback }))
+            // with joints=, from the markers near it too (docs/learned_markers_neighbours_notes.md)
+            let neighbours = o.switch("neighbours", "noneighbours").unwrap_or(true);
+            Ok(Box::new(fill::kinematic::Kinematic {
+                template: o.text("template"),
+                joints,
+                short_gap,
+                fallback,
+                neighbours,
+            }))
         },
     },
     MethodInfo {
@@ -481,6 +496,8 @@ fn learned(o: &mut Options, c: &BuildContext, dir: &std::path::Path) -> Result<B
         joints: Some((net.name().to_string(), net.clone())),
         short_gap: net.meta.fill.short_gap,
         fallback: None,
+        // chosen on the markerset files (docs/learned_markers_neighbours_notes.md)
+        neighbours: true,
     };
     Ok(Box::new(Learned { net, markers }))
 }
