@@ -373,3 +373,64 @@ fn frame_of(o: DVec3, a: DVec3, b: DVec3) -> Option<glam::DMat3> {
     let z = z.normalize();
     Some(glam::DMat3::from_cols(x, z.cross(x), z))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::domain::{Format, LengthUnit, Provenance, Track};
+
+    /// A body turning about the vertical: three joints on its axis (so no two
+    /// of them and a third give it a frame) and four markers on its surface.
+    fn turning(frames: usize) -> (Take, JointFrames) {
+        let turn = |f: usize| glam::DQuat::from_rotation_z(f as f64 / 40.0);
+        let at = |f: usize, p: DVec3| turn(f) * p + DVec3::new(f as f64, 0.0, 0.0);
+        let on_axis = [DVec3::new(0.0, 0.0, 900.0), DVec3::new(0.0, 0.0, 500.0), DVec3::new(0.0, 0.0, 100.0)];
+        let surface = [
+            DVec3::new(120.0, 0.0, 600.0),
+            DVec3::new(0.0, 120.0, 620.0),
+            DVec3::new(-120.0, 0.0, 640.0),
+            DVec3::new(80.0, 80.0, 560.0),
+        ];
+        let joints: Vec<Vec<Option<DVec3>>> =
+            on_axis.iter().map(|&p| (0..frames).map(|f| Some(at(f, p))).collect()).collect();
+        let tracks = surface
+            .iter()
+            .enumerate()
+            .map(|(i, &p)| Track::complete(format!("m{i}"), (0..frames).map(|f| at(f, p)).collect()))
+            .collect();
+        let take = Take {
+            frame_rate: 120.0,
+            tracks,
+            skeleton: None,
+            provenance: Provenance {
+                path: "turning".into(),
+                format: Format::Trc,
+                unit: LengthUnit::Millimetre,
+                notes: vec![],
+                warnings: vec![],
+                subject: Default::default(),
+                filled: vec![],
+            },
+        };
+        (take, JointFrames { joints: joints.clone(), solved: joints })
+    }
+
+    #[test]
+    fn a_marker_is_placed_from_its_neighbours_where_the_joints_give_no_frame() {
+        let (mut take, joints) = turning(300);
+        let truth = take.tracks[3].positions.clone();
+        take.tracks[3].valid[100..160].fill(false);
+        // joints in a line: no triple of them has a frame, so they place nothing
+        assert!(joints.marker(&take, 3, false).is_none_or(|p| p.iter().all(|x| x.is_none())));
+        // with the other markers, exactly where it is
+        let placed = joints.marker(&take, 3, true).expect("the neighbours give it a frame");
+        for f in 100..160 {
+            let p = placed[f].expect("every neighbour is seen");
+            assert!(p.distance(truth[f]) < 1e-6, "frame {f}: {p} against {}", truth[f]);
+        }
+        // where a neighbour is missing too, another triple places it
+        take.tracks[0].valid[120..140].fill(false);
+        let placed = joints.marker(&take, 3, true).unwrap();
+        assert!((100..160).all(|f| placed[f].is_some_and(|p| p.distance(truth[f]) < 1e-6)));
+    }
+}
