@@ -244,27 +244,38 @@ def auto_kinematic():
     print(f'ratio {ratio:.4f}: ' + ('kinematic adopted as a candidate' if ratio <= 0.97 else 'stays an option'))
 
 
+RANDOM = [f'random:{p}' for p in (10, 20, 30, 40)]
+
+
+def auto_scores(setting, column):
+    """auto's (random, long-gap) scores for one setting: over CMU 01, HDM05 bd and the markerset files, the mean
+    of each one's four-level ratio to linear and six-level ratio to seeded PCA (both from docs/auto_short_*.md,
+    whose masks every report here shares). column(person, prefix, lv) is the setting's RMSE at level lv."""
+    sets = [(p, f'auto:learned={net30(net)}+') for p, net in NETWORKS.items()] + [('markersets', 'auto:')]
+    per = []
+    for p, prefix in sets:
+        base = table(f'docs/auto_short_{p}.md')
+        rnd = sum(column(p, prefix, lv) / base[lv]['linear'] for lv in RANDOM) / len(RANDOM)
+        lng = sum(column(p, prefix, lv) / base[lv]['pca-seeded'] for lv in LONG) / len(LONG)
+        per.append((rnd, lng))
+        print(f'auto {setting}, {p}: random {rnd:.4f} x linear, long gaps {lng:.4f} x seeded PCA')
+    score = tuple(sum(x[i] for x in per) / len(per) for i in range(2))
+    print(f'auto {setting}: random score {score[0]:.4f}, long-gap score {score[1]:.4f}')
+    return score
+
+
+def column_of(report, option):
+    """The RMSE of auto with `option` at a level, from docs/{report}_{person}.md."""
+    return lambda p, prefix, lv: table(f'docs/{report}_{p}.md')[lv][prefix + option]
+
+
 def auto_short():
     """auto with gaps of up to 16 frames protected for linear interpolation: adopted if its random score (mean
     over CMU 01, HDM05 bd and the markerset files of the four-level mean ratio to linear) is lower than auto's
     as now and its long-gap score (the same of the six-level mean ratio to seeded PCA) at most 1.005 x auto's.
     auto as now is the copies=1 column of docs/lopo_auto_copies_*.md (same masks, networks and auto)."""
-    random = [f'random:{p}' for p in (10, 20, 30, 40)]
-    sets = [(p, f'auto:learned={net30(net)}+') for p, net in NETWORKS.items()] + [('markersets', 'auto:')]
-    scores = {}
-    for setting in ['now', 'short=16']:
-        per = []
-        for p, col in sets:
-            new = table(f'docs/auto_short_{p}.md')
-            old = table(f'docs/lopo_auto_copies_{p}.md')
-            got = (lambda lv: old[lv][f'{col}copies=1']) if setting == 'now' else (lambda lv: new[lv][f'{col}short=16'])
-            rnd = sum(got(lv) / new[lv]['linear'] for lv in random) / len(random)
-            lng = sum(got(lv) / new[lv]['pca-seeded'] for lv in LONG) / len(LONG)
-            per.append((rnd, lng))
-            print(f'auto {setting}, {p}: random {rnd:.4f} x linear, long gaps {lng:.4f} x seeded PCA')
-        scores[setting] = tuple(sum(x[i] for x in per) / len(per) for i in range(2))
-        print(f'auto {setting}: random score {scores[setting][0]:.4f}, long-gap score {scores[setting][1]:.4f}')
-    (r0, l0), (r1, l1) = scores['now'], scores['short=16']
+    r0, l0 = auto_scores('now', column_of('lopo_auto_copies', 'copies=1'))
+    r1, l1 = auto_scores('short=16', column_of('auto_short', 'short=16'))
     ok = r1 < r0 and l1 <= 1.005 * l0
     print(f'short=16: random {r1 / r0:.4f} x, long gaps {l1 / l0:.4f} x auto as now: '
           + ('adopted' if ok else 'stays an option'))
@@ -275,21 +286,8 @@ def auto_places():
     HDM05 bd and the markerset files of the six-level mean ratio to seeded PCA) and its random score (the same of
     the four-level mean ratio to linear) are each at most 1.005 x auto's as now, the short=16 column of
     docs/auto_short_*.md (same masks, networks and auto; linear from there too)."""
-    random = [f'random:{p}' for p in (10, 20, 30, 40)]
-    sets = [(p, f'auto:learned={net30(net)}+') for p, net in NETWORKS.items()] + [('markersets', 'auto:')]
-    scores = {}
-    for setting in ['short=16', 'places=2']:
-        per = []
-        for p, col in sets:
-            base = table(f'docs/auto_short_{p}.md')
-            src = base if setting == 'short=16' else table(f'docs/auto_places_{p}.md')
-            rnd = sum(src[lv][col + setting] / base[lv]['linear'] for lv in random) / len(random)
-            lng = sum(src[lv][col + setting] / base[lv]['pca-seeded'] for lv in LONG) / len(LONG)
-            per.append((rnd, lng))
-            print(f'auto {setting}, {p}: random {rnd:.4f} x linear, long gaps {lng:.4f} x seeded PCA')
-        scores[setting] = tuple(sum(x[i] for x in per) / len(per) for i in range(2))
-        print(f'auto {setting}: random score {scores[setting][0]:.4f}, long-gap score {scores[setting][1]:.4f}')
-    (r0, l0), (r1, l1) = scores['short=16'], scores['places=2']
+    r0, l0 = auto_scores('short=16', column_of('auto_short', 'short=16'))
+    r1, l1 = auto_scores('places=2', column_of('auto_places', 'places=2'))
     ok = r1 <= 1.005 * r0 and l1 <= 1.005 * l0
     print(f'places=2: random {r1 / r0:.4f} x, long gaps {l1 / l0:.4f} x auto as now: '
           + ('adopted' if ok else 'stays an option'))
@@ -300,7 +298,7 @@ def learned_neighbours(report='docs/learned_markers_neighbours_choice.md'):
     markerset files: adopted if its six-level mean ratio to seeded PCA is at most 0.97 x the path's as now and its
     four-level random mean ratio to linear at most 1.005 x."""
     t = table(report)
-    random = [f'random:{p}' for p in (10, 20, 30, 40)]
+    random = RANDOM
     cols = ['kinematic:joints=rgn-tpr-plus', 'kinematic:joints=rgn-tpr-plus+neighbours']
     lng = {c: sum(t[lv][c] / t[lv]['pca-seeded'] for lv in LONG) / len(LONG) for c in cols}
     rnd = {c: sum(t[lv][c] / t[lv]['linear'] for lv in random) / len(random) for c in cols}

@@ -479,7 +479,7 @@ impl Document {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::domain::{Format, LengthUnit, Provenance, Track};
+    use crate::domain::{Provenance, Track};
 
     fn take() -> Take {
         let mut t = Track::new("a", 100);
@@ -487,20 +487,7 @@ mod tests {
             t.positions[f] = DVec3::splat(f as f64);
             t.valid[f] = !(40..50).contains(&f);
         }
-        Take {
-            frame_rate: 100.0,
-            tracks: vec![t],
-            skeleton: None,
-            provenance: Provenance {
-                path: "t".into(),
-                format: Format::Trc,
-                unit: LengthUnit::Millimetre,
-                notes: vec![],
-                warnings: vec![],
-                subject: Default::default(),
-                filled: vec![],
-            },
-        }
+        Take { frame_rate: 100.0, tracks: vec![t], skeleton: None, provenance: Provenance::built("t") }
     }
 
     /// A marker take with a template is drawn as one body: the sticks join

@@ -136,6 +136,22 @@ pub struct Provenance {
     pub filled: Vec<FillRecord>,
 }
 
+impl Provenance {
+    /// A take built in code (a test, a synthetic take) as if read from a TRC
+    /// file named `path`, in mm, with nothing else to pass on.
+    pub fn built(path: &str) -> Provenance {
+        Provenance {
+            path: path.into(),
+            format: Format::Trc,
+            unit: LengthUnit::Millimetre,
+            notes: vec![],
+            warnings: vec![],
+            subject: Default::default(),
+            filled: vec![],
+        }
+    }
+}
+
 /// One filled gap, as the file remembers it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FillRecord {

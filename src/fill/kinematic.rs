@@ -377,7 +377,7 @@ fn frame_of(o: DVec3, a: DVec3, b: DVec3) -> Option<glam::DMat3> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::domain::{Format, LengthUnit, Provenance, Track};
+    use crate::domain::{Provenance, Track};
 
     /// A body turning about the vertical: three joints on its axis (so no two
     /// of them and a third give it a frame) and four markers on its surface.
@@ -398,20 +398,7 @@ mod tests {
             .enumerate()
             .map(|(i, &p)| Track::complete(format!("m{i}"), (0..frames).map(|f| at(f, p)).collect()))
             .collect();
-        let take = Take {
-            frame_rate: 120.0,
-            tracks,
-            skeleton: None,
-            provenance: Provenance {
-                path: "turning".into(),
-                format: Format::Trc,
-                unit: LengthUnit::Millimetre,
-                notes: vec![],
-                warnings: vec![],
-                subject: Default::default(),
-                filled: vec![],
-            },
-        };
+        let take = Take { frame_rate: 120.0, tracks, skeleton: None, provenance: Provenance::built("turning") };
         (take, JointFrames { joints: joints.clone(), solved: joints })
     }
 

@@ -641,7 +641,7 @@ impl FillMethod for Pca {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::domain::{Format, LengthUnit, Provenance, Track};
+    use crate::domain::{Provenance, Track};
 
     /// Markers on a rigid body that walks and turns: a PCA of body-centred
     /// coordinates models it; a line through the gap does not.
@@ -665,20 +665,7 @@ mod tests {
                 tr.valid[f] = true;
             }
         }
-        Take {
-            frame_rate: 120.0,
-            tracks,
-            skeleton: None,
-            provenance: Provenance {
-                path: "synthetic".into(),
-                format: Format::Trc,
-                unit: LengthUnit::Millimetre,
-                notes: vec![],
-                warnings: vec![],
-                subject: Default::default(),
-                filled: vec![],
-            },
-        }
+        Take { frame_rate: 120.0, tracks, skeleton: None, provenance: Provenance::built("synthetic") }
     }
 
     fn rmse(take: &Take, truth: &Take, res: &FillResult) -> f64 {

@@ -589,7 +589,7 @@ impl Auto {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::domain::{Format, LengthUnit, Provenance, Track};
+    use crate::domain::{Provenance, Track};
     use glam::DVec3;
 
     fn wave(frames: usize) -> Take {
@@ -603,20 +603,7 @@ mod tests {
             }
             tracks.push(t);
         }
-        Take {
-            frame_rate: 120.0,
-            tracks,
-            skeleton: None,
-            provenance: Provenance {
-                path: "wave".into(),
-                format: Format::Trc,
-                unit: LengthUnit::Millimetre,
-                notes: vec![],
-                warnings: vec![],
-                subject: Default::default(),
-                filled: vec![],
-            },
-        }
+        Take { frame_rate: 120.0, tracks, skeleton: None, provenance: Provenance::built("wave") }
     }
 
     /// `wave(frames)` with `frames` of `track` missing.
