@@ -22,6 +22,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py auto_short # auto's short gaps protected for linear interpolation (docs/auto_short_notes.md)
     python3 tools/lopo_rule.py auto_places # auto's gaps probed at one place counted as unprobed (docs/auto_places_notes.md)
     python3 tools/lopo_rule.py learned_neighbours # the learned path placing markers from their neighbours too (docs/learned_markers_neighbours_notes.md)
+    python3 tools/lopo_rule.py learned_stiller # those neighbours only where stiller than the joints (docs/learned_markers_stiller_notes.md)
 """
 import sys
 
@@ -293,6 +294,22 @@ def auto_places():
           + ('adopted' if ok else 'stays an option'))
 
 
+def learned_stiller(report='docs/learned_markers_stiller_choice.md'):
+    """The learned path's neighbouring markers used only where stiller than its best triple of joints, on the three
+    markerset files: adopted if its six-level mean ratio to seeded PCA and its four-level random mean ratio to
+    linear are each at most 1.005 x the path's as now (do no harm)."""
+    t = table(report)
+    cols = ['kinematic:joints=rgn-tpr-plus', 'kinematic:joints=rgn-tpr-plus+stiller']
+    lng = {c: sum(t[lv][c] / t[lv]['pca-seeded'] for lv in LONG) / len(LONG) for c in cols}
+    rnd = {c: sum(t[lv][c] / t[lv]['linear'] for lv in RANDOM) / len(RANDOM) for c in cols}
+    for c in cols:
+        print(f'{c}: long gaps {lng[c]:.4f} x seeded PCA, random {rnd[c]:.4f} x linear')
+    a, b = cols
+    ok = lng[b] <= 1.005 * lng[a] and rnd[b] <= 1.005 * rnd[a]
+    print(f'stiller: long gaps {lng[b] / lng[a]:.4f} x, random {rnd[b] / rnd[a]:.4f} x the path as now: '
+          + ('adopted' if ok else 'stays an option'))
+
+
 def learned_neighbours(report='docs/learned_markers_neighbours_choice.md'):
     """The learned path on marker takes placing a marker from its nearest markers as well as joints, on the three
     markerset files: adopted if its six-level mean ratio to seeded PCA is at most 0.97 x the path's as now and its
@@ -316,4 +333,5 @@ if __name__ == '__main__':
      'markers': markers, 'spread': spread,
      'margin3': margin3, 'copies': copies, 'fallback': fallback,
      'learned_fallback': learned_fallback, 'proximal': proximal,
-     'kinematic_short': kinematic_short, 'auto_kinematic': auto_kinematic, 'auto_short': auto_short, 'auto_places': auto_places, 'learned_neighbours': learned_neighbours}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'kinematic_short': kinematic_short, 'auto_kinematic': auto_kinematic, 'auto_short': auto_short, 'auto_places': auto_places, 'learned_neighbours': learned_neighbours,
+     'learned_stiller': learned_stiller}.get(sys.argv[1] if sys.argv[1:] else '', settings)()

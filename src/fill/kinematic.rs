@@ -19,7 +19,9 @@
 //! its place in each triple's frame is calibrated over the frames where it
 //! and they are seen, the triples are ranked by how still they keep it, and
 //! each frame uses the stillest whose points are there (a marker observed
-//! then, a joint as filled). Without `neighbours`, one triple of joints.
+//! then, a joint as filled), none looser than the best triple of joints
+//! alone ([`Kinematic::stiller`], the default). Without `neighbours`, one
+//! triple of joints.
 //! Per frame, the solve's estimate is used where it has one, the triples'
 //! elsewhere. `rgn-tpr` and
 //! `rgn-tpr-plus` on a marker take are this fill with their network
@@ -51,6 +53,10 @@ pub struct Kinematic {
     /// (chosen on the markerset files: docs/learned_markers_neighbours_notes.md);
     /// else from one triple of joints.
     pub neighbours: bool,
+    /// With neighbours: use a triple with a marker in it only where it is
+    /// stiller than the best triple of joints alone, and that one otherwise
+    /// (docs/learned_markers_stiller_notes.md).
+    pub stiller: bool,
 }
 
 /// The short-gap threshold: the learned fills' own (16 frames at 120 Hz,
@@ -103,7 +109,8 @@ impl FillMethod for Kinematic {
             let unsolved = solved_at.is_none_or(|e| e[g.start.saturating_sub(1)..(g.end() + 1).min(n)].contains(&None));
             let joint_at = match &from_joints {
                 Some(j) if unsolved => {
-                    placed.entry(g.track).or_insert_with(|| j.marker(take, g.track, self.neighbours)).as_ref()
+                    let how = Placement { neighbours: self.neighbours, stiller: self.stiller };
+                    placed.entry(g.track).or_insert_with(|| j.marker(take, g.track, how)).as_ref()
                 }
                 _ => None,
             };
@@ -244,7 +251,8 @@ impl JointFrames {
     /// least 10 frames. With `neighbours`, its nearest markers are points
     /// too, every triple is ranked by how still it keeps the marker, and each
     /// frame uses the stillest triple whose points are there.
-    fn marker(&self, take: &Take, ti: usize, neighbours: bool) -> Option<Vec<Option<DVec3>>> {
+    fn marker(&self, take: &Take, ti: usize, how: Placement) -> Option<Vec<Option<DVec3>>> {
+        let neighbours = how.neighbours;
         let tr = &take.tracks[ti];
         let n = tr.positions.len();
         let seen: Vec<usize> = (0..n).filter(|&f| tr.valid[f]).collect();
@@ -309,6 +317,12 @@ impl JointFrames {
         triples.sort_by(|x, y| x.0.total_cmp(&y.0));
         if !neighbours {
             triples.truncate(1);
+        } else if how.stiller
+            && let Some(joints_best) =
+                triples.iter().position(|(_, t, _)| t.iter().all(|p| matches!(p, Point::Joint(_))))
+        {
+            // none looser than the joints' own best triple
+            triples.truncate(joints_best + 1);
         }
         if triples.is_empty() {
             return None;
@@ -341,6 +355,14 @@ impl JointFrames {
             Point::Marker(_) => self.calib(take, p, f),
         }
     }
+}
+
+/// How a marker whose segment is not solved is placed ([`Kinematic::neighbours`],
+/// [`Kinematic::stiller`]).
+#[derive(Debug, Clone, Copy)]
+struct Placement {
+    neighbours: bool,
+    stiller: bool,
 }
 
 /// A point a marker is placed from: a joint track of the solved skeleton or
@@ -408,16 +430,22 @@ mod tests {
         let truth = take.tracks[3].positions.clone();
         take.tracks[3].valid[100..160].fill(false);
         // joints in a line: no triple of them has a frame, so they place nothing
-        assert!(joints.marker(&take, 3, false).is_none_or(|p| p.iter().all(|x| x.is_none())));
+        assert!(
+            joints
+                .marker(&take, 3, Placement { neighbours: false, stiller: false })
+                .is_none_or(|p| p.iter().all(|x| x.is_none()))
+        );
         // with the other markers, exactly where it is
-        let placed = joints.marker(&take, 3, true).expect("the neighbours give it a frame");
+        let placed = joints
+            .marker(&take, 3, Placement { neighbours: true, stiller: false })
+            .expect("the neighbours give it a frame");
         for f in 100..160 {
             let p = placed[f].expect("every neighbour is seen");
             assert!(p.distance(truth[f]) < 1e-6, "frame {f}: {p} against {}", truth[f]);
         }
         // where a neighbour is missing too, another triple places it
         take.tracks[0].valid[120..140].fill(false);
-        let placed = joints.marker(&take, 3, true).unwrap();
+        let placed = joints.marker(&take, 3, Placement { neighbours: true, stiller: false }).unwrap();
         assert!((100..160).all(|f| placed[f].is_some_and(|p| p.distance(truth[f]) < 1e-6)));
     }
 }

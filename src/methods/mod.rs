@@ -263,6 +263,12 @@ pub static METHODS: &[MethodInfo] = &[
                        the sample-26 captures: docs/learned_markers_neighbours_notes.md)",
             },
             OptionDoc {
+                syntax: "stiller / nostiller",
+                what: "with neighbours, use a triple with a marker in it only where it keeps the marker stiller than \
+                       the best triple of joints alone, and that one otherwise (default stiller, chosen on marker \
+                       files other than the sample-26 captures: docs/learned_markers_stiller_notes.md)",
+            },
+            OptionDoc {
                 syntax: "fallback=METHOD",
                 what: "fill the gaps the skeleton cannot place with METHOD, linear interpolation where it leaves one \
                        (default pca-seeded, chosen on marker files other than the sample-26 captures: \
@@ -284,12 +290,15 @@ pub static METHODS: &[MethodInfo] = &[
             let fallback = fallback.map(|name| inner("fallback", name)).transpose()?;
             // with joints=, from the markers near it too (docs/learned_markers_neighbours_notes.md)
             let neighbours = o.switch("neighbours", "noneighbours").unwrap_or(true);
+            // the joints' best triple before any looser one (docs/learned_markers_stiller_notes.md)
+            let stiller = o.switch("stiller", "nostiller").unwrap_or(true);
             Ok(Box::new(fill::kinematic::Kinematic {
                 template: o.text("template"),
                 joints,
                 short_gap,
                 fallback,
                 neighbours,
+                stiller,
             }))
         },
     },
@@ -498,6 +507,7 @@ fn learned(o: &mut Options, c: &BuildContext, dir: &std::path::Path) -> Result<B
         fallback: None,
         // chosen on the markerset files (docs/learned_markers_neighbours_notes.md)
         neighbours: true,
+        stiller: true,
     };
     Ok(Box::new(Learned { net, markers }))
 }
