@@ -131,18 +131,21 @@ impl std::fmt::Display for SolveReport {
         let mm = |v: f64, count: usize| if count > 0 && v.is_finite() { format!("{v:6.1}") } else { "     -".into() };
         let mut dashes = false;
         for ((m, c), (_, r)) in self.calibration_residuals.iter().zip(&self.residuals) {
-            dashes |= c.count == 0 || r.count == 0;
+            dashes |= [c.rms(), r.rms(), r.max].iter().any(|v| !v.is_finite()) || c.count == 0 || r.count == 0;
             writeln!(f, "    {m:<12} {} / {} / {}", mm(c.rms(), c.count), mm(r.rms(), r.count), mm(r.max, r.count))?;
         }
         if dashes {
-            writeln!(f, "    (-: no samples: the marker was never seen where its segment could be posed)")?;
+            writeln!(
+                f,
+                "    (-: no samples, or none usable: the marker was never seen where its segment could be posed)"
+            )?;
         }
         let rms_max = |r: &Residual| {
             if r.count > 0 { format!("RMS {:.1}, max {:.1} mm", r.rms(), r.max) } else { "no samples".to_string() }
         };
         write!(
             f,
-            "  overall: {} over {} marker samples; in frames with every segment solvable: {}",
+            "  overall: {} ({} marker samples); in frames with every segment solvable: {}",
             rms_max(&self.overall),
             self.overall.count,
             rms_max(&self.overall_full)

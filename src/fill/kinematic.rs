@@ -250,7 +250,9 @@ impl JointFrames {
     /// one of them is missing, or where no three were seen with it in at
     /// least 10 frames. With `neighbours`, its nearest markers are points
     /// too, every triple is ranked by how still it keeps the marker, and each
-    /// frame uses the stillest triple whose points are there.
+    /// frame uses the stillest triple whose points are there; with `stiller`
+    /// too, none ranked after the best triple of joints alone (all are kept
+    /// where no triple of joints alone was calibrated).
     fn marker(&self, take: &Take, ti: usize, how: Placement) -> Option<Vec<Option<DVec3>>> {
         let neighbours = how.neighbours;
         let tr = &take.tracks[ti];

@@ -265,7 +265,8 @@ pub static METHODS: &[MethodInfo] = &[
             OptionDoc {
                 syntax: "stiller / nostiller",
                 what: "with neighbours, use a triple with a marker in it only where it keeps the marker stiller than \
-                       the best triple of joints alone, and that one otherwise (default stiller, chosen on marker \
+                       the best triple of joints alone, and that one otherwise (all triples where no triple of joints \
+                       alone could be calibrated; default stiller, chosen on marker \
                        files other than the sample-26 captures: docs/learned_markers_stiller_notes.md)",
             },
             OptionDoc {
