@@ -294,37 +294,34 @@ def auto_places():
           + ('adopted' if ok else 'stays an option'))
 
 
-def learned_stiller(report='docs/learned_markers_stiller_choice.md'):
-    """The learned path's neighbouring markers used only where stiller than its best triple of joints, on the three
-    markerset files: adopted if its six-level mean ratio to seeded PCA and its four-level random mean ratio to
-    linear are each at most 1.005 x the path's as now (do no harm)."""
+def two_columns(report, cols, name, long_factor, random_factor):
+    """Two columns of a markerset-files report: the second is adopted if its six-level mean ratio to seeded PCA is
+    at most long_factor x the first's and its four-level random mean ratio to linear at most random_factor x."""
     t = table(report)
-    cols = ['kinematic:joints=rgn-tpr-plus', 'kinematic:joints=rgn-tpr-plus+stiller']
     lng = {c: sum(t[lv][c] / t[lv]['pca-seeded'] for lv in LONG) / len(LONG) for c in cols}
     rnd = {c: sum(t[lv][c] / t[lv]['linear'] for lv in RANDOM) / len(RANDOM) for c in cols}
     for c in cols:
         print(f'{c}: long gaps {lng[c]:.4f} x seeded PCA, random {rnd[c]:.4f} x linear')
     a, b = cols
-    ok = lng[b] <= 1.005 * lng[a] and rnd[b] <= 1.005 * rnd[a]
-    print(f'stiller: long gaps {lng[b] / lng[a]:.4f} x, random {rnd[b] / rnd[a]:.4f} x the path as now: '
+    ok = lng[b] <= long_factor * lng[a] and rnd[b] <= random_factor * rnd[a]
+    print(f'{name}: long gaps {lng[b] / lng[a]:.4f} x, random {rnd[b] / rnd[a]:.4f} x the path as now: '
           + ('adopted' if ok else 'stays an option'))
+
+
+def learned_stiller(report='docs/learned_markers_stiller_choice.md'):
+    """The learned path's neighbouring markers used only where stiller than its best triple of joints, on the three
+    markerset files: adopted if its six-level mean ratio to seeded PCA and its four-level random mean ratio to
+    linear are each at most 1.005 x the path's as now (do no harm)."""
+    cols = ['kinematic:joints=rgn-tpr-plus', 'kinematic:joints=rgn-tpr-plus+stiller']
+    two_columns(report, cols, 'stiller', 1.005, 1.005)
 
 
 def learned_neighbours(report='docs/learned_markers_neighbours_choice.md'):
     """The learned path on marker takes placing a marker from its nearest markers as well as joints, on the three
     markerset files: adopted if its six-level mean ratio to seeded PCA is at most 0.97 x the path's as now and its
     four-level random mean ratio to linear at most 1.005 x."""
-    t = table(report)
-    random = RANDOM
     cols = ['kinematic:joints=rgn-tpr-plus', 'kinematic:joints=rgn-tpr-plus+neighbours']
-    lng = {c: sum(t[lv][c] / t[lv]['pca-seeded'] for lv in LONG) / len(LONG) for c in cols}
-    rnd = {c: sum(t[lv][c] / t[lv]['linear'] for lv in random) / len(random) for c in cols}
-    for c in cols:
-        print(f'{c}: long gaps {lng[c]:.4f} x seeded PCA, random {rnd[c]:.4f} x linear')
-    a, b = cols
-    ok = lng[b] <= 0.97 * lng[a] and rnd[b] <= 1.005 * rnd[a]
-    print(f'neighbours: long gaps {lng[b] / lng[a]:.4f} x, random {rnd[b] / rnd[a]:.4f} x the path as now: '
-          + ('adopted' if ok else 'stays an option'))
+    two_columns(report, cols, 'neighbours', 0.97, 1.005)
 
 
 if __name__ == '__main__':
