@@ -450,4 +450,34 @@ mod tests {
         let placed = joints.marker(&take, 3, Placement { neighbours: true, stiller: false }).unwrap();
         assert!((100..160).all(|f| placed[f].is_some_and(|p| p.distance(truth[f]) < 1e-6)));
     }
+
+    #[test]
+    fn stiller_uses_no_triple_looser_than_the_joints_best() {
+        let (mut take, mut joints) = turning(300);
+        // the joints off the axis, so a triple of them gives a frame (as still as the markers': rigid)
+        let turn = |f: usize| glam::DQuat::from_rotation_z(f as f64 / 40.0);
+        let off = DVec3::new(150.0, -60.0, 300.0);
+        joints.solved[2] = (0..300).map(|f| Some(turn(f) * off + DVec3::new(f as f64, 0.0, 0.0))).collect();
+        joints.joints[2] = joints.solved[2].clone();
+        // a fifth marker that slides over the skin: any triple with it is looser than the joints'
+        let mut loose = take.tracks[0].clone();
+        loose.name = "m4".into();
+        for (f, p) in loose.positions.iter_mut().enumerate() {
+            *p += DVec3::new(0.0, 0.0, 40.0 * (f as f64 / 7.0).sin());
+        }
+        take.tracks.push(loose);
+        take.tracks[3].valid[100..160].fill(false);
+        // in frames 120..140 the joints' fill left them out and one still neighbour is hidden:
+        // the only triples there have the loose marker in them
+        take.tracks[2].valid[120..140].fill(false);
+        for j in &mut joints.joints {
+            j[120..140].fill(None);
+        }
+        let how = |stiller| Placement { neighbours: true, stiller };
+        let loose_too = joints.marker(&take, 3, how(false)).unwrap();
+        let kept = joints.marker(&take, 3, how(true)).unwrap();
+        assert!((120..140).all(|f| loose_too[f].is_some()), "a loose triple places it without stiller");
+        assert!((120..140).all(|f| kept[f].is_none()), "with stiller nothing looser than the joints' best does");
+        assert!((100..120).chain(140..160).all(|f| kept[f].is_some()), "the joints' best places it elsewhere");
+    }
 }
