@@ -226,7 +226,12 @@ fn read_shipped() -> Result<Vec<Template>, TemplateError> {
 /// case (`Matt:LASI` and `Matt:lasi` → `LASI`): labs differ in case, and
 /// no two markers of a set differ only by it.
 pub fn bare(label: &str) -> String {
-    label.rsplit(':').next().unwrap_or(label).trim().to_ascii_uppercase()
+    unprefixed(label).to_ascii_uppercase()
+}
+
+/// A label without its subject prefix, as the take spells it (`Matt:lasi` → `lasi`).
+fn unprefixed(label: &str) -> &str {
+    label.rsplit(':').next().unwrap_or(label).trim()
 }
 
 /// How a take's labels fit a template.
@@ -252,11 +257,8 @@ pub fn fit(t: &Template, labels: &[&str]) -> Fit {
     }
     let known = t.markers();
     // named as the take has them, less the prefix
-    let mut unused: Vec<String> = labels
-        .iter()
-        .filter(|l| !known.contains(&bare(l).as_str()))
-        .map(|l| l.rsplit(':').next().unwrap_or(l).trim().to_string())
-        .collect();
+    let mut unused: Vec<String> =
+        labels.iter().filter(|l| !known.contains(&bare(l).as_str())).map(|l| unprefixed(l).to_string()).collect();
     unused.sort();
     unused.dedup();
     let need = (t.required.len() + t.alternatives.len()).max(1);

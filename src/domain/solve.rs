@@ -128,11 +128,13 @@ impl std::fmt::Display for SolveReport {
         }
         writeln!(f, "  marker residuals (mm): calibration RMS / solve RMS / solve max")?;
         // a residual with no samples (a segment never posed from its own markers) is a dash, not NaN
-        let mm = |v: f64, count: usize| if count > 0 && v.is_finite() { format!("{v:6.1}") } else { "     -".into() };
+        let cell = |v: f64, count: usize| (count > 0 && v.is_finite()).then(|| format!("{v:6.1}"));
         let mut dashes = false;
         for ((m, c), (_, r)) in self.calibration_residuals.iter().zip(&self.residuals) {
-            dashes |= [c.rms(), r.rms(), r.max].iter().any(|v| !v.is_finite()) || c.count == 0 || r.count == 0;
-            writeln!(f, "    {m:<12} {} / {} / {}", mm(c.rms(), c.count), mm(r.rms(), r.count), mm(r.max, r.count))?;
+            let cells = [cell(c.rms(), c.count), cell(r.rms(), r.count), cell(r.max, r.count)];
+            dashes |= cells.iter().any(Option::is_none);
+            let [a, b, d] = cells.map(|x| x.unwrap_or_else(|| "     -".into()));
+            writeln!(f, "    {m:<12} {a} / {b} / {d}")?;
         }
         if dashes {
             writeln!(
@@ -595,7 +597,7 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
     };
     let rest_pose = |seg: &str| -> Option<(DQuat, DVec3)> {
         let sf = fits.get(seg)?;
-        (0..n).filter(|&f| sf.marker_pose(f).is_some()).min_by_key(|f| f.abs_diff(rest)).and_then(|f| sf.poses[f])
+        (0..n).filter(|&f| sf.marker_pose(f).is_some()).min_by_key(|f| f.abs_diff(rest)).and_then(|f| sf.marker_pose(f))
     };
     let at_rest = |seg: &str, local: DVec3| rest_pose(seg).map(|(q, tr)| to_y_up(q * local + tr, up));
     let point_at_rest = |seg: &Option<String>, point: &str| {

@@ -15,12 +15,12 @@
 //! first, by that method on the solved joint tracks (which have the CMU
 //! layout's names). A marker whose segment is not solved in a frame is then
 //! placed from three points near it, among its four nearest joints and
-//! (with [`Kinematic::neighbours`], the default) its four nearest markers:
+//! (with [`Placement::neighbours`], the default) its four nearest markers:
 //! its place in each triple's frame is calibrated over the frames where it
 //! and they are seen, the triples are ranked by how still they keep it, and
 //! each frame uses the stillest whose points are there (a marker observed
 //! then, a joint as filled), none looser than the best triple of joints
-//! alone ([`Kinematic::stiller`], the default). Without `neighbours`, one
+//! alone ([`Placement::stiller`], the default). Without `neighbours`, one
 //! triple of joints.
 //! Per frame, the solve's estimate is used where it has one, the triples'
 //! elsewhere. `rgn-tpr` and
@@ -48,15 +48,8 @@ pub struct Kinematic {
     /// The fill of the gaps the skeleton cannot place, and its name (None:
     /// linear interpolation, held at a track's ends).
     pub fallback: Option<(String, Arc<dyn FillMethod>)>,
-    /// With joints: place a marker from its nearest markers as well as its
-    /// nearest joints, per frame from the stillest triple that is there
-    /// (chosen on the markerset files: docs/learned_markers_neighbours_notes.md);
-    /// else from one triple of joints.
-    pub neighbours: bool,
-    /// With neighbours: use a triple with a marker in it only where it is
-    /// stiller than the best triple of joints alone, and that one otherwise
-    /// (docs/learned_markers_stiller_notes.md).
-    pub stiller: bool,
+    /// With joints: how a marker whose segment is not solved is placed.
+    pub placement: Placement,
 }
 
 /// The short-gap threshold: the learned fills' own (16 frames at 120 Hz,
@@ -96,7 +89,7 @@ impl FillMethod for Kinematic {
         progress.check(0.9)?;
         let mut fell_back = Vec::new();
         let mut placed = std::collections::HashMap::new();
-        let short = (self.short_gap as f64 * take.frame_rate / 120.0).round() as usize;
+        let short = super::frames_at(self.short_gap, take.frame_rate);
         for g in gaps {
             if g.len <= short {
                 if let Some(p) = linear_or_hold(take, g) {
@@ -109,8 +102,7 @@ impl FillMethod for Kinematic {
             let unsolved = solved_at.is_none_or(|e| e[g.start.saturating_sub(1)..(g.end() + 1).min(n)].contains(&None));
             let joint_at = match &from_joints {
                 Some(j) if unsolved => {
-                    let how = Placement { neighbours: self.neighbours, stiller: self.stiller };
-                    placed.entry(g.track).or_insert_with(|| j.marker(take, g.track, how)).as_ref()
+                    placed.entry(g.track).or_insert_with(|| j.marker(take, g.track, self.placement)).as_ref()
                 }
                 _ => None,
             };
@@ -359,12 +351,23 @@ impl JointFrames {
     }
 }
 
-/// How a marker whose segment is not solved is placed ([`Kinematic::neighbours`],
-/// [`Kinematic::stiller`]).
+/// How a marker whose segment is not solved is placed from the filled joints.
 #[derive(Debug, Clone, Copy)]
-struct Placement {
-    neighbours: bool,
-    stiller: bool,
+pub struct Placement {
+    /// From its nearest markers as well as its nearest joints, per frame from
+    /// the stillest triple that is there; else from one triple of joints.
+    pub neighbours: bool,
+    /// With neighbours: a triple with a marker in it only where it is
+    /// stiller than the best triple of joints alone, and that one otherwise.
+    pub stiller: bool,
+}
+
+impl Default for Placement {
+    /// Both, each chosen on the markerset files
+    /// (docs/learned_markers_neighbours_notes.md, docs/learned_markers_stiller_notes.md).
+    fn default() -> Placement {
+        Placement { neighbours: true, stiller: true }
+    }
 }
 
 /// A point a marker is placed from: a joint track of the solved skeleton or

@@ -109,6 +109,12 @@ pub trait FillMethod: Send + Sync {
     }
 }
 
+/// A length given in frames at 120 Hz (the short-gap thresholds are), in
+/// frames of a take at `rate` Hz.
+pub fn frames_at(frames_120hz: usize, rate: f64) -> usize {
+    if rate > 0.0 { (frames_120hz as f64 * rate / 120.0).round() as usize } else { frames_120hz }
+}
+
 /// The gaps a fill will work on under `opts`.
 pub fn select_gaps(take: &Take, opts: &FillOptions) -> Vec<Gap> {
     let n = take.frames();

@@ -134,11 +134,6 @@ impl Pca {
     pub fn seeded() -> Pca {
         Pca { seeded: true, ..Pca::r2() }
     }
-
-    /// The short-gap threshold in this take's frames.
-    fn short_frames(&self, rate: f64) -> usize {
-        if rate > 0.0 { (self.short_gap as f64 * rate / 120.0).round() as usize } else { self.short_gap }
-    }
 }
 
 /// Positions in body-centred coordinates, track by track, the centroid that
@@ -561,7 +556,7 @@ impl FillMethod for Pca {
     }
 
     fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError> {
-        let short = self.short_frames(take.frame_rate);
+        let short = super::frames_at(self.short_gap, take.frame_rate);
         let prefilled = linearly_prefilled(take)?;
         let data = centre(take, &prefilled);
         let mut tracks: Vec<usize> = gaps.iter().filter(|g| g.len > short).map(|g| g.track).collect();

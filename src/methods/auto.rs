@@ -503,11 +503,7 @@ impl Auto {
             pooled.entry(class(g)).or_insert_with(|| Tally::new(k)).add(&tally[i]);
         }
         // the candidate the margin protects: the default, or for short gaps linear interpolation
-        let short = if take.frame_rate > 0.0 {
-            (self.short as f64 * take.frame_rate / 120.0).round() as usize
-        } else {
-            self.short
-        };
+        let short = crate::fill::frames_at(self.short, take.frame_rate);
         let linear = candidates.iter().position(|(name, _)| name == "linear");
         // (the default where linear was not scored on the probes: it then protects nothing)
         let protected = |g: &Gap, errors: &[f64]| match linear {

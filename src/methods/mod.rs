@@ -289,17 +289,17 @@ pub static METHODS: &[MethodInfo] = &[
             // marker takes) linear, as it was chosen with
             let fallback = o.text("fallback").or_else(|| joints.is_none().then(|| "pca-seeded".to_string()));
             let fallback = fallback.map(|name| inner("fallback", name)).transpose()?;
-            // with joints=, from the markers near it too (docs/learned_markers_neighbours_notes.md)
-            let neighbours = o.switch("neighbours", "noneighbours").unwrap_or(true);
-            // the joints' best triple before any looser one (docs/learned_markers_stiller_notes.md)
-            let stiller = o.switch("stiller", "nostiller").unwrap_or(true);
+            let chosen = fill::kinematic::Placement::default();
+            let placement = fill::kinematic::Placement {
+                neighbours: o.switch("neighbours", "noneighbours").unwrap_or(chosen.neighbours),
+                stiller: o.switch("stiller", "nostiller").unwrap_or(chosen.stiller),
+            };
             Ok(Box::new(fill::kinematic::Kinematic {
                 template: o.text("template"),
                 joints,
                 short_gap,
                 fallback,
-                neighbours,
-                stiller,
+                placement,
             }))
         },
     },
@@ -506,9 +506,7 @@ fn learned(o: &mut Options, c: &BuildContext, dir: &std::path::Path) -> Result<B
         joints: Some((net.name().to_string(), net.clone())),
         short_gap: net.meta.fill.short_gap,
         fallback: None,
-        // chosen on the markerset files (docs/learned_markers_neighbours_notes.md)
-        neighbours: true,
-        stiller: true,
+        placement: Default::default(),
     };
     Ok(Box::new(Learned { net, markers }))
 }
