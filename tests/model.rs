@@ -177,7 +177,7 @@ fn the_interpolated_input_network_can_fit_a_fixed_batch_better_than_interpolatio
     let (mut xs, mut ms, mut ts) = (vec![], vec![], vec![]);
     let b = 4;
     for i in 0..b {
-        let s = data::sample(&mut rng, &clip, i * 15, Some(&mirror), &[], false, &cfg);
+        let s = data::sample(&mut rng, &clip, i * 15, Some(&mirror), &[], false, None, &cfg);
         xs.extend(s.x);
         ms.extend(s.m);
         ts.extend(s.truth);

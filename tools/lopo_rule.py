@@ -23,6 +23,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py auto_places # auto's gaps probed at one place counted as unprobed (docs/auto_places_notes.md)
     python3 tools/lopo_rule.py learned_neighbours # the learned path placing markers from their neighbours too (docs/learned_markers_neighbours_notes.md)
     python3 tools/lopo_rule.py learned_stiller # those neighbours only where stiller than the joints (docs/learned_markers_stiller_notes.md)
+    python3 tools/lopo_rule.py template_layouts # the network trained on marker-set layouts too (docs/template_layouts_notes.md)
 """
 import sys
 
@@ -324,6 +325,18 @@ def learned_neighbours(report='docs/learned_markers_neighbours_choice.md'):
     two_columns(report, cols, 'neighbours', 0.97, 1.005)
 
 
+def template_layouts(report='docs/template_layouts_choice.md', candidate='assets/ablation/plus_template_layouts'):
+    """The shipped recipe trained with marker-set template layouts too, on the three markerset files: adopted if its
+    six-level mean ratio to seeded PCA is at most 0.97 x the shipped weights', its four-level random mean ratio to
+    linear at most 1.005 x, and its held-out loss (whole-body windows) at most 1.03 x the shipped weights'."""
+    import json
+    two_columns(report, ['rgn-tpr-plus', f'rgn-tpr@{candidate}'], 'the markerset files', 0.97, 1.005)
+    loss = {d: json.load(open(f'{d}/manifest.json'))['final_held_out_loss'] for d in ['assets/rgn_tpr_plus', candidate]}
+    ratio = loss[candidate] / loss['assets/rgn_tpr_plus']
+    print(f'held-out loss {loss[candidate]:.6f} against {loss["assets/rgn_tpr_plus"]:.6f}: {ratio:.4f} x: '
+          + ('within 1.03 x' if ratio <= 1.03 else 'past 1.03 x: not adopted'))
+
+
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
      'rounds': rounds, 'bones': bones, 'mean': mean, 'steps': steps,
@@ -331,4 +344,4 @@ if __name__ == '__main__':
      'margin3': margin3, 'copies': copies, 'fallback': fallback,
      'learned_fallback': learned_fallback, 'proximal': proximal,
      'kinematic_short': kinematic_short, 'auto_kinematic': auto_kinematic, 'auto_short': auto_short, 'auto_places': auto_places, 'learned_neighbours': learned_neighbours,
-     'learned_stiller': learned_stiller}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'learned_stiller': learned_stiller, 'template_layouts': template_layouts}.get(sys.argv[1] if sys.argv[1:] else '', settings)()

@@ -168,6 +168,10 @@ enum Command {
         /// otherwise each training take is joined by two such copies
         #[arg(long)]
         augment_people: bool,
+        /// A quarter of the training windows with only the joints of a shipped marker-set template's
+        /// skeleton (drawn at random), the others missing throughout and not scored: as on a marker take
+        #[arg(long)]
+        template_layouts: bool,
         /// Leave these people (subject folders, comma-separated: cmu/01) out of training too
         #[arg(long, value_delimiter = ',')]
         also_hold_out: Vec<String>,
@@ -346,6 +350,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
             split,
             prior_input,
             augment_people,
+            template_layouts,
             also_hold_out,
         }) => {
             let opts = crate::model::train::TrainOptions {
@@ -371,6 +376,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
                 split,
                 prior_input,
                 augment_people,
+                template_layouts,
                 also_hold_out,
             };
             let m = crate::model::train::train(&opts).map_err(|e| file_err(&data, e))?;
@@ -1039,6 +1045,10 @@ fn method_notes(names: &[String]) -> String {
                             format!(", each take joined by {copies} with another body and speed (`--augment-people`)")
                         } else {
                             String::new()
+                        } + if m.template_layouts {
+                            ", a quarter of its windows with only a marker-set template's joints (`--template-layouts`)"
+                        } else {
+                            ""
                         },
                         if m.best_step > 0 { m.best_step } else { m.steps },
                         m.held_out_loss,

@@ -164,11 +164,14 @@ pub fn window_input(
     (x, refs)
 }
 
-/// One training sample: positions (T·J·3), their mask (T·J), and the truth.
+/// One training sample: positions (T·J·3), their mask (T·J), the truth,
+/// and which entries the truth is scored on (T·J; 0 for a joint the
+/// window's layout lacks, [`sample`]'s `present`).
 pub struct Sample {
     pub x: Vec<f32>,
     pub m: Vec<f32>,
     pub truth: Vec<f32>,
+    pub known: Vec<f32>,
 }
 
 /// Draw a mask from the mixture of the `gapless corrupt` protocols plus
@@ -250,6 +253,9 @@ pub fn draw_mask(rng: &mut StdRng, t: usize, j: usize, pairs: &[(usize, usize)])
 /// A window from a clip with augmentation (rotation about the vertical Y axis,
 /// left/right mirroring) and a drawn mask, `cfg.window` frames from `start`,
 /// normalised and filled in as `cfg` says ([`reference`], [`model_input`]).
+/// With `present`, the joints it marks false are missing throughout the
+/// window, as on a take whose layout lacks them, and are not scored.
+#[allow(clippy::too_many_arguments)] // the window's inputs, each used once
 pub fn sample(
     rng: &mut StdRng,
     clip: &Clip,
@@ -257,6 +263,7 @@ pub fn sample(
     mirror: Option<&[usize]>,
     pairs: &[(usize, usize)],
     augment: bool,
+    present: Option<&[bool]>,
     cfg: &super::rgn_tpr::Config,
 ) -> Sample {
     let t = cfg.window;
@@ -293,13 +300,21 @@ pub fn sample(
         _ => (draw_mask(rng, t, j, pairs), None),
     };
     let mut m = m;
-    if m.iter().all(|v| *v == 0.0) {
+    let mut known = vec![1f32; t * j];
+    if let Some(present) = present {
+        for (i, (v, k)) in m.iter_mut().zip(known.iter_mut()).enumerate() {
+            if !present[i % j] {
+                (*v, *k) = (0.0, 0.0);
+            }
+        }
+    }
+    if let Some(i) = (0..t * j).find(|&i| known[i] > 0.0).filter(|_| m.iter().all(|v| *v == 0.0)) {
         // keep something to reason from (the entry is the truth, so the prior is not needed)
-        m[0] = 1.0;
+        m[i] = 1.0;
     }
     let (x, refs) = window_input(&pts, &m, j, cfg, prior.as_deref());
     let truth = relative_to(&pts, &refs, &vec![1.0; pts.len()], j);
-    Sample { x, m, truth }
+    Sample { x, m, truth, known }
 }
 
 /// What the network is given for missing entries: zeros (the paper), or

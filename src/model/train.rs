@@ -45,6 +45,10 @@ pub struct TrainOptions {
     /// corrupted take gets one; otherwise each training take is joined by
     /// [`PEOPLE_PER_TAKE`] such copies.
     pub augment_people: bool,
+    /// A share ([`TEMPLATE_LAYOUT_SHARE`]) of the training windows with only
+    /// the joints a shipped marker-set template solves onto, as on a marker
+    /// take (`--template-layouts`).
+    pub template_layouts: bool,
     /// People (subject folders, `cmu/01`) left out of training besides the
     /// split's own held-out people, to choose settings on a person the
     /// network never saw (docs/lopo_settings_notes.md).
@@ -88,6 +92,9 @@ pub struct Manifest {
     /// The training takes were given other bodies and speeds (`--augment-people`).
     #[serde(default)]
     pub augment_people: bool,
+    /// Some training windows had only a marker-set template's joints (`--template-layouts`).
+    #[serde(default)]
+    pub template_layouts: bool,
     pub parameters: usize,
     pub config: Config,
     pub canonical_rate: f64,
@@ -269,7 +276,23 @@ fn rel(data: &Path, p: &Path) -> String {
     p.strip_prefix(data).unwrap_or(p).display().to_string()
 }
 
-/// A batch as tensors: x, m, truth.
+/// The share of training windows given a template's layout with `--template-layouts`
+/// (a quarter, set before any run: most windows keep the whole body).
+pub const TEMPLATE_LAYOUT_SHARE: f64 = 0.25;
+
+/// Per shipped marker-set template, which of the layout's joints its solved
+/// skeleton has (its hierarchy's tracks, which have the layout's names).
+fn template_layouts(names: &[String]) -> Result<Vec<Vec<bool>>, String> {
+    let templates = crate::domain::markers::shipped().map_err(|e| e.to_string())?;
+    Ok(templates
+        .iter()
+        .map(|t| names.iter().map(|n| t.hierarchy.iter().any(|h| h.track == *n)).collect())
+        .collect())
+}
+
+/// A batch as tensors: x, m, truth, and the entries scored (0 where a
+/// window's template layout lacks the joint). With `layouts`, a share of the
+/// windows ([`TEMPLATE_LAYOUT_SHARE`]) gets one of them, drawn at random.
 #[allow(clippy::too_many_arguments)] // the sampler's inputs, each used once
 fn batch(
     rng: &mut StdRng,
@@ -280,11 +303,12 @@ fn batch(
     mirror: &[usize],
     pairs: &[(usize, usize)],
     augment: bool,
+    layouts: &[Vec<bool>],
     dev: &Device,
-) -> candle_core::Result<(Tensor, Tensor, Tensor)> {
+) -> candle_core::Result<(Tensor, Tensor, Tensor, Tensor)> {
     let (t, j) = (cfg.window, cfg.joints);
     let total: f64 = weights.iter().sum();
-    let (mut xs, mut ms, mut ts) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut xs, mut ms, mut ts, mut ks) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for _ in 0..n {
         let mut r = rng.random::<f64>() * total;
         let mut ci = 0;
@@ -294,15 +318,19 @@ fn batch(
         }
         let clip = &clips[ci];
         let start = rng.random_range(0..=clip.frames.len() - t);
-        let s = data::sample(rng, clip, start, Some(mirror), pairs, augment, cfg);
+        let present = (!layouts.is_empty() && rng.random::<f64>() < TEMPLATE_LAYOUT_SHARE)
+            .then(|| layouts[rng.random_range(0..layouts.len())].as_slice());
+        let s = data::sample(rng, clip, start, Some(mirror), pairs, augment, present, cfg);
         xs.extend(s.x);
         ms.extend(s.m);
         ts.extend(s.truth);
+        ks.extend(s.known);
     }
     Ok((
         Tensor::from_vec(xs, (n, t, j, 3), dev)?,
         Tensor::from_vec(ms, (n, t, j), dev)?,
         Tensor::from_vec(ts, (n, t, j, 3), dev)?,
+        Tensor::from_vec(ks, (n, t, j), dev)?,
     ))
 }
 
@@ -361,6 +389,7 @@ fn train_into(opts: &TrainOptions) -> Result<Manifest, String> {
     }
     let bones: Vec<(usize, usize)> = parents.iter().enumerate().filter_map(|(c, p)| p.map(|p| (c, p))).collect();
     let mirror = parts::mirror_map(&layout, names.len());
+    let layouts = if opts.template_layouts { template_layouts(&names)? } else { Vec::new() };
     let idx = |n: &str| names.iter().position(|x| x == n);
     let pairs: Vec<(usize, usize)> =
         [("lradius", "lwrist"), ("rradius", "rwrist")].iter().filter_map(|(a, b)| Some((idx(a)?, idx(b)?))).collect();
@@ -413,13 +442,13 @@ fn train_into(opts: &TrainOptions) -> Result<Manifest, String> {
     let mut rng = StdRng::seed_from_u64(opts.seed.wrapping_add(step as u64));
     // a fixed held-out set of windows and masks
     let mut hrng = StdRng::seed_from_u64(999);
-    let held_batches: Vec<(Tensor, Tensor, Tensor)> = (0..4)
-        .map(|_| batch(&mut hrng, &held_clips, &held_w, &cfg, 16, &mirror, &pairs, false, &dev))
+    let held_batches: Vec<(Tensor, Tensor, Tensor, Tensor)> = (0..4)
+        .map(|_| batch(&mut hrng, &held_clips, &held_w, &cfg, 16, &mirror, &pairs, false, &[], &dev))
         .collect::<candle_core::Result<_>>()
         .map_err(e)?;
     let held_loss = |model: &RgnTpr| -> Result<f64, String> {
         let mut s = 0.0;
-        for (x, m, t) in &held_batches {
+        for (x, m, t, _) in &held_batches {
             let rec = model.reconstruct(x, m).map_err(e)?;
             let (l, _, _) = rgn_tpr::loss(&rec, t, m, &bones, 1.0).map_err(e)?;
             s += l.to_scalar::<f32>().map_err(e)? as f64;
@@ -485,10 +514,13 @@ fn train_into(opts: &TrainOptions) -> Result<Manifest, String> {
             train_clips = make_clips(&train_takes, &mut bank_rng, true)?;
             weights = clip_weights(&train_clips);
         }
-        let (x, m, t) =
-            batch(&mut rng, &train_clips, &weights, &cfg, opts.batch, &mirror, &pairs, true, &dev).map_err(e)?;
+        let (x, m, t, known) =
+            batch(&mut rng, &train_clips, &weights, &cfg, opts.batch, &mirror, &pairs, true, &layouts, &dev)
+                .map_err(e)?;
         let rec = model.reconstruct(&x, &m).map_err(e)?;
-        let (l, lr_, lb) = rgn_tpr::loss(&rec, &t, &m, &bones, 1.0).map_err(e)?;
+        // a template layout's absent joints count for nothing (without layouts, the paper's loss as it was)
+        let known = opts.template_layouts.then_some(&known);
+        let (l, lr_, lb) = rgn_tpr::loss_known(&rec, &t, &m, known, &bones, 1.0).map_err(e)?;
         opt.backward_step(&l).map_err(e)?;
         if cfg.predicts_correction() {
             avg_interp +=
@@ -554,6 +586,7 @@ fn train_into(opts: &TrainOptions) -> Result<Manifest, String> {
         final_held_out_loss: last_held,
         interpolation_held_out_loss: interpolation_loss,
         augment_people: opts.augment_people,
+        template_layouts: opts.template_layouts,
         parameters: params,
         config: cfg.clone(),
         canonical_rate: CANONICAL_RATE,
