@@ -23,6 +23,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py auto_places # auto's gaps probed at one place counted as unprobed (docs/auto_places_notes.md)
     python3 tools/lopo_rule.py learned_neighbours # the learned path placing markers from their neighbours too (docs/learned_markers_neighbours_notes.md)
     python3 tools/lopo_rule.py learned_stiller # those neighbours only where stiller than the joints (docs/learned_markers_stiller_notes.md)
+    python3 tools/lopo_rule.py distal # segment poses from the joint centres below too (docs/solve_distal_notes.md)
     python3 tools/lopo_rule.py template_layouts # the network trained on marker-set layouts too (docs/template_layouts_notes.md)
 """
 import sys
@@ -209,11 +210,11 @@ def learned_fallback():
              ('kinematic:joints=rgn-tpr-plus', 'kinematic:joints=rgn-tpr-plus+fallback=pca-seeded'))
 
 
-def proximal():
+def proximal(report='docs/solve_proximal'):
     """The solve's poses from two markers and the joint above, before and after, on the markerset files: adopted
     if neither kinematic nor rgn-tpr-plus has a higher six-level mean ratio to seeded PCA after it (the
-    solve's tests must pass too)."""
-    before, after = table('docs/solve_proximal_before.md'), table('docs/solve_proximal_after.md')
+    solve's tests must pass too). The same rule for the joint centres below (`distal`)."""
+    before, after = table(f'{report}_before.md'), table(f'{report}_after.md')
     ok = True
     for c in ['kinematic', 'rgn-tpr-plus']:
         b, a = (sum(t[lv][c] / t[lv]['pca-seeded'] for lv in LONG) / len(LONG) for t in (before, after))
@@ -344,4 +345,5 @@ if __name__ == '__main__':
      'margin3': margin3, 'copies': copies, 'fallback': fallback,
      'learned_fallback': learned_fallback, 'proximal': proximal,
      'kinematic_short': kinematic_short, 'auto_kinematic': auto_kinematic, 'auto_short': auto_short, 'auto_places': auto_places, 'learned_neighbours': learned_neighbours,
-     'learned_stiller': learned_stiller, 'template_layouts': template_layouts}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'learned_stiller': learned_stiller, 'template_layouts': template_layouts,
+     'distal': lambda: proximal('docs/solve_distal')}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
