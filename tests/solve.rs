@@ -235,6 +235,72 @@ fn a_segment_with_two_markers_seen_is_posed_with_the_joint_above_it() {
     }
 }
 
+/// A segment with no joint centre above it (the pelvis) and two or one of
+/// its markers seen is posed by them and the joint centres below it (the
+/// hips, placed by the thighs' own markers), so its hidden markers and its
+/// joint centres are still placed, near the truth.
+#[test]
+fn a_pelvis_with_markers_hidden_is_posed_with_the_hip_centres_below_it() {
+    let truth = read_take(&gapless::samples::c3d(), &ReadOptions::default()).unwrap();
+    let (template, _) = gapless::domain::solve::template_for(&truth, None).unwrap();
+    let label =
+        |t: &gapless::domain::Take, m: &str| t.tracks.iter().position(|x| gapless::domain::markers::bare(&x.name) == m);
+    let root = template.hierarchy[0].segment.clone().expect("the root moves a segment");
+    let seg = template.segments.iter().find(|s| s.name == root).unwrap();
+    assert!(seg.proximal.is_none(), "the root segment has no joint centre above it");
+    let seen: Vec<&String> = seg.markers.iter().filter(|m| label(&truth, m).is_some()).collect();
+    assert!(seen.len() >= 3, "{root} has three markers");
+    // every frame of the stretch where each thigh has three of its own markers seen
+    let below: Vec<Vec<usize>> = template
+        .segments
+        .iter()
+        .filter(|s| {
+            s.proximal.as_ref().is_some_and(|p| template.points.iter().any(|x| &x.name == p && x.segment == root))
+        })
+        .map(|s| s.markers.iter().filter_map(|m| label(&truth, m)).collect())
+        .collect();
+    assert!(!below.is_empty(), "segments hang from {root}'s joint centres");
+    let frames: Vec<usize> = (100..160)
+        .filter(|&f| below.iter().all(|seg| seg.iter().filter(|&&i| truth.tracks[i].valid[f]).count() >= 3))
+        .collect();
+    assert!(frames.len() >= 20, "the thighs are posed in {} of 60 frames", frames.len());
+    let whole = solve(&truth, &SolveOptions::default()).unwrap();
+    // the hip centres lie 8 cm below the ASIS line, so the sacrum's place turns on them: a few cm
+    let limit = 40.0;
+    for keep in [2, 1] {
+        let mut take = truth.clone();
+        for m in &seen[keep..] {
+            let i = label(&take, m).unwrap();
+            take.tracks[i].valid[100..160].fill(false);
+        }
+        let s = solve(&take, &SolveOptions::default()).unwrap();
+        for m in &seen[keep..] {
+            let t = &truth.tracks[label(&truth, m).unwrap()];
+            let mut worst = 0.0f64;
+            for &f in frames.iter().filter(|&&f| t.valid[f]) {
+                let e = s.markers[m.as_str()][f].unwrap_or_else(|| panic!("{m} of {root} unplaced in frame {f}"));
+                worst = worst.max(e.distance(t.positions[f]));
+            }
+            eprintln!("{keep} seen: {m} {worst:.1} mm off at worst");
+            assert!(worst < limit, "{keep} seen: {m} of {root} {worst:.1} mm off at worst");
+        }
+        // its joint centres, the root's among them, are found there too, near the whole take's
+        for p in template.points.iter().filter(|p| p.segment == root) {
+            for &f in &frames {
+                let a = s.points[&p.name][f].unwrap_or_else(|| panic!("{keep} seen: {} unfound in frame {f}", p.name));
+                if let Some(b) = whole.points[&p.name][f] {
+                    assert!(
+                        a.distance(b) < limit,
+                        "{keep} seen: {} {:.1} mm from the whole take's",
+                        p.name,
+                        a.distance(b)
+                    );
+                }
+            }
+        }
+    }
+}
+
 /// `kinematic`'s fallback (seeded PCA, or `fallback=M`): the gaps the skeleton
 /// cannot place are its fills; the ones it places are the same as with linear.
 #[test]

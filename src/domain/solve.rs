@@ -10,7 +10,10 @@
 //!    least-squares rigid fit (Horn's quaternion method). In a frame with
 //!    two seen, the joint centre above it (placed by the segment above) is
 //!    a third, where the three are not nearly in a line
-//!    (docs/solve_proximal_notes.md); the calibration and the report's
+//!    (docs/solve_proximal_notes.md). In a frame still unposed, the joint
+//!    centres below it (a pelvis's hips, at the point each thigh turns
+//!    about, placed by the thigh's own markers) are points too
+//!    (docs/solve_distal_notes.md). The calibration and the report's
 //!    all-segments frames use only the poses from the segment's own points.
 //! 2. **Joint centres** by the template's rules ([`super::markers::Rule`]) on
 //!    the calibration frames, kept in their segment's frame; in every frame
@@ -332,6 +335,85 @@ fn pose_with_proximal(sf: &mut SegmentFit, proximal: &str, world: &dyn Fn(usize,
     }
 }
 
+/// A segment's pose in each frame (None: not posed).
+type Poses = Vec<Option<(DQuat, DVec3)>>;
+
+/// In frames where the segment is still not posed, pose it from its points
+/// seen and the joint centres below it (a pelvis's hip centres), each placed
+/// by the segment it moves (the thigh) where that segment's own markers pose
+/// it (three seen), where that makes three points not nearly in a line. A
+/// centre is the point the two segments turn about over the take (SCoRE,
+/// [`score`]), in each one's frame. The segment's points (its joint centres) are then posed
+/// in those frames too, where nothing else found them.
+fn pose_with_distal(
+    sf: &mut SegmentFit,
+    seg: &markers::Segment,
+    t: &Template,
+    m: &Markers,
+    calib: &[usize],
+    pts: &mut HashMap<String, Vec<Option<DVec3>>>,
+) {
+    let n = sf.poses.len();
+    if !(0..n).any(|f| sf.poses[f].is_none()) {
+        return;
+    }
+    // (the centre's place in this segment, its place in the segment below, that segment's poses):
+    // the point the two turn about (SCoRE), not the template's rule, which need not be a point
+    // fixed in the segment below (a regression's hip centre moves in the thigh as the hip turns)
+    let own: Vec<_> = (0..n).map(|f| sf.marker_pose(f)).collect();
+    let mut below: Vec<(DVec3, DVec3, Poses)> = Vec::new();
+    for child in &t.segments {
+        let Some(centre) = &child.proximal else { continue };
+        if !t.points.iter().any(|p| &p.name == centre && p.segment == seg.name) {
+            continue;
+        }
+        let names: Vec<String> = child.markers.iter().filter(|x| m.has(x)).cloned().collect();
+        if names.len() < 3 {
+            continue;
+        }
+        let fit = fit_segment(&names, n, &|f, nm| m.at(nm, f), calib);
+        if let Some((here, there)) = score(&own, &fit.poses) {
+            below.push((here, there, fit.poses));
+        }
+    }
+    if below.is_empty() {
+        return;
+    }
+    sf.by_joint.resize(n, false);
+    let mut posed = Vec::new();
+    let unposed: Vec<usize> = (0..n).filter(|&f| sf.poses[f].is_none()).collect();
+    for f in unposed {
+        let (mut l, mut w): (Vec<DVec3>, Vec<DVec3>) = sf
+            .pose_points
+            .iter()
+            .filter_map(|(nm, lp)| Some((*lp, pts.get(nm).and_then(|v| v[f]).or_else(|| m.at(nm, f))?)))
+            .unzip();
+        for (here, there, poses) in &below {
+            if let Some((q, tr)) = poses[f] {
+                l.push(*here);
+                w.push(q * *there + tr);
+            }
+        }
+        let wide = w.len() >= 3
+            && (0..w.len())
+                .any(|a| (a + 1..w.len()).any(|b| (b + 1..w.len()).any(|c| spread(w[a], w[b], w[c]) >= MIN_SPREAD_MM)));
+        if wide {
+            sf.poses[f] = Some(rigid_fit(&l, &w));
+            sf.by_joint[f] = true;
+            posed.push(f);
+        }
+    }
+    for p in t.points.iter().filter(|p| p.segment == seg.name) {
+        let (Some(&local), Some(track)) = (sf.local.get(&p.name), pts.get_mut(&p.name)) else { continue };
+        for &f in &posed {
+            if track[f].is_none() {
+                let (q, tr) = sf.poses[f].expect("posed");
+                track[f] = Some(q * local + tr);
+            }
+        }
+    }
+}
+
 /// Fit the local coordinates of `names` over the frames where all are seen
 /// (`world(f, name)`), then the pose of every frame with three seen.
 fn fit_segment(
@@ -528,6 +610,8 @@ fn locate(t: &Template, take: &Take, calib_take: &Take) -> Result<Located, Strin
                 }
                 pts.insert(p.name.clone(), track);
             }
+            // frames still unposed: the joint centres below it, placed by the segments they move
+            pose_with_distal(&mut sf, seg, t, &m, &calib, &mut pts);
             fits.insert(seg.name.clone(), sf);
         }
         (pts, fits)
