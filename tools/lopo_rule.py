@@ -25,6 +25,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py learned_stiller # those neighbours only where stiller than the joints (docs/learned_markers_stiller_notes.md)
     python3 tools/lopo_rule.py distal # segment poses from the joint centres below too (docs/solve_distal_notes.md)
     python3 tools/lopo_rule.py template_layouts # the network trained on marker-set layouts too (docs/template_layouts_notes.md)
+    python3 tools/lopo_rule.py template_layouts_markers # that network for marker takes only, on sample 26 (the same notes)
 """
 import sys
 
@@ -338,6 +339,14 @@ def template_layouts(report='docs/template_layouts_choice.md', candidate='assets
           + ('within 1.03 x' if ratio <= 1.03 else 'past 1.03 x: not adopted'))
 
 
+def template_layouts_markers(report='docs/marker_takes_kinematic.md',
+                             candidate='rgn-tpr@assets/ablation/plus_template_layouts'):
+    """The same network for the learned path on marker takes only, on the eight sample-26 captures with a template:
+    adopted if its six-level mean ratio to seeded PCA is at most 0.97 x the shipped weights' through the same path and
+    its four-level random mean ratio to linear at most 1.005 x."""
+    two_columns(report, ['rgn-tpr-plus', candidate], 'the marker-take network', 0.97, 1.005)
+
+
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
      'rounds': rounds, 'bones': bones, 'mean': mean, 'steps': steps,
@@ -346,4 +355,4 @@ if __name__ == '__main__':
      'learned_fallback': learned_fallback, 'proximal': proximal,
      'kinematic_short': kinematic_short, 'auto_kinematic': auto_kinematic, 'auto_short': auto_short, 'auto_places': auto_places, 'learned_neighbours': learned_neighbours,
      'learned_stiller': learned_stiller, 'template_layouts': template_layouts,
-     'distal': lambda: proximal('docs/solve_distal')}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'distal': lambda: proximal('docs/solve_distal'), 'template_layouts_markers': template_layouts_markers}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
