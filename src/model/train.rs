@@ -284,10 +284,7 @@ pub const TEMPLATE_LAYOUT_SHARE: f64 = 0.25;
 /// skeleton has (its hierarchy's tracks, which have the layout's names).
 fn template_layouts(names: &[String]) -> Result<Vec<Vec<bool>>, String> {
     let templates = crate::domain::markers::shipped().map_err(|e| e.to_string())?;
-    Ok(templates
-        .iter()
-        .map(|t| names.iter().map(|n| t.hierarchy.iter().any(|h| h.track == *n)).collect())
-        .collect())
+    Ok(templates.iter().map(|t| names.iter().map(|n| t.hierarchy.iter().any(|h| h.track == *n)).collect()).collect())
 }
 
 /// A batch as tensors: x, m, truth, and the entries scored (0 where a
