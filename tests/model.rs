@@ -587,3 +587,72 @@ fn the_affine_attention_and_masked_relu_ops_match_candles_forms_and_their_gradie
     let composite = composite.broadcast_mul(&mask).unwrap().reshape((8, 3, 13)).unwrap();
     check(&ours, &composite, &[(&a, "a"), (&b, "b")], "masked residual ReLU");
 }
+
+/// `--template-layouts`: a window given a layout has its absent joints
+/// missing throughout and unscored, the others as drawn; the training
+/// command records it.
+#[test]
+fn a_template_layout_window_hides_and_unscores_the_joints_it_lacks() {
+    use gapless::model::data;
+    use rand::SeedableRng;
+    let (names, _, layout) = cmu_layout();
+    let cfg = Config::tiny(names.len(), layout.parts[0].len());
+    let take = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
+    let clip = data::clip_from_take(&take, 0);
+    let lower = ["root", "lhipjoint", "lfemur", "ltibia", "lfoot", "rhipjoint", "rfemur", "rtibia", "rfoot"];
+    let present: Vec<bool> = names.iter().map(|n| lower.contains(&n.as_str())).collect();
+    let (t, j) = (cfg.window, cfg.joints);
+    let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+    let s = data::sample(&mut rng, &clip, 0, None, &[], false, Some(&present), &cfg);
+    for f in 0..t {
+        for (jj, &p) in present.iter().enumerate() {
+            let (m, k) = (s.m[f * j + jj], s.known[f * j + jj]);
+            if p {
+                assert_eq!(k, 1.0, "{} is scored", names[jj]);
+            } else {
+                assert_eq!((m, k), (0.0, 0.0), "{} is missing and unscored in frame {f}", names[jj]);
+            }
+        }
+    }
+    assert!((0..t).any(|f| lower.iter().any(|n| s.m[f * j + names.iter().position(|x| x == n).unwrap()] > 0.0)));
+    let whole = data::sample(&mut rand::rngs::StdRng::seed_from_u64(5), &clip, 0, None, &[], false, None, &cfg);
+    assert!(whole.known.iter().all(|k| *k == 1.0), "without a layout every entry is scored");
+    // the command: a tiny run with the option says so in its manifest
+    let data = bundled_data();
+    let out = data.path().join("model");
+    let o = train_cli(data.path(), &out, &["--tiny", "--steps", "20", "--batch", "4", "--template-layouts"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["template_layouts"], true);
+}
+
+/// `rgn-tpr-plus` fills a take with part of its layout (a skeleton solved
+/// from markers) with the network trained for such takes, and a take with
+/// the whole layout with the shipped one.
+#[test]
+fn rgn_tpr_plus_fills_a_partial_layout_with_its_network_for_part_of_the_layout() {
+    use gapless::fill::fill_quiet;
+    use gapless::methods::by_name;
+    let whole = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
+    let lower = ["root", "lhipjoint", "lfemur", "ltibia", "lfoot", "rhipjoint", "rfemur", "rtibia", "rfoot"];
+    let mut part = whole.clone();
+    part.skeleton = None;
+    part.tracks.retain(|t| lower.contains(&t.name.as_str()));
+    assert_eq!(part.tracks.len(), lower.len());
+    let dir = |d: &str| format!("rgn-tpr@{}", std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(d).display());
+    let fills = |take: &gapless::domain::Take, name: &str| {
+        let mut t = take.clone();
+        let gaps = gapless::domain::corrupt::corrupt(&mut t, "continuous:500".parse().unwrap(), 3);
+        fill_quiet(by_name(name).unwrap().as_ref(), &t, &gaps).unwrap().fills
+    };
+    let same = |a: &[gapless::fill::GapFill], b: &[gapless::fill::GapFill]| {
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.gap == y.gap && x.positions == y.positions)
+    };
+    let plus = fills(&part, "rgn-tpr-plus");
+    assert!(!plus.is_empty());
+    assert!(same(&plus, &fills(&part, &dir("assets/rgn_tpr_plus_markers"))), "part of the layout: its network");
+    assert!(!same(&plus, &fills(&part, &dir("assets/rgn_tpr_plus"))), "not the whole-layout network");
+    let plus = fills(&whole, "rgn-tpr-plus");
+    assert!(same(&plus, &fills(&whole, &dir("assets/rgn_tpr_plus"))), "the whole layout: the shipped network");
+}

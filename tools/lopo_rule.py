@@ -327,24 +327,25 @@ def learned_neighbours(report='docs/learned_markers_neighbours_choice.md'):
     two_columns(report, cols, 'neighbours', 0.97, 1.005)
 
 
-def template_layouts(report='docs/template_layouts_choice.md', candidate='assets/ablation/plus_template_layouts'):
+def template_layouts(report='docs/template_layouts_choice.md', shipped='assets/rgn_tpr_plus',
+                     candidate='assets/rgn_tpr_plus_markers'):
     """The shipped recipe trained with marker-set template layouts too, on the three markerset files: adopted if its
     six-level mean ratio to seeded PCA is at most 0.97 x the shipped weights', its four-level random mean ratio to
     linear at most 1.005 x, and its held-out loss (whole-body windows) at most 1.03 x the shipped weights'."""
     import json
-    two_columns(report, ['rgn-tpr-plus', f'rgn-tpr@{candidate}'], 'the markerset files', 0.97, 1.005)
-    loss = {d: json.load(open(f'{d}/manifest.json'))['final_held_out_loss'] for d in ['assets/rgn_tpr_plus', candidate]}
-    ratio = loss[candidate] / loss['assets/rgn_tpr_plus']
-    print(f'held-out loss {loss[candidate]:.6f} against {loss["assets/rgn_tpr_plus"]:.6f}: {ratio:.4f} x: '
+    two_columns(report, [f'rgn-tpr@{shipped}', f'rgn-tpr@{candidate}'], 'the markerset files', 0.97, 1.005)
+    loss = {d: json.load(open(f'{d}/manifest.json'))['final_held_out_loss'] for d in [shipped, candidate]}
+    ratio = loss[candidate] / loss[shipped]
+    print(f'held-out loss {loss[candidate]:.6f} against {loss[shipped]:.6f}: {ratio:.4f} x: '
           + ('within 1.03 x' if ratio <= 1.03 else 'past 1.03 x: not adopted'))
 
 
-def template_layouts_markers(report='docs/marker_takes_kinematic.md',
-                             candidate='rgn-tpr@assets/ablation/plus_template_layouts'):
+def template_layouts_markers(report='docs/template_layouts_sample26.md'):
     """The same network for the learned path on marker takes only, on the eight sample-26 captures with a template:
     adopted if its six-level mean ratio to seeded PCA is at most 0.97 x the shipped weights' through the same path and
     its four-level random mean ratio to linear at most 1.005 x."""
-    two_columns(report, ['rgn-tpr-plus', candidate], 'the marker-take network', 0.97, 1.005)
+    cols = ['rgn-tpr@assets/rgn_tpr_plus', 'rgn-tpr@assets/rgn_tpr_plus_markers']
+    two_columns(report, cols, 'the marker-take network', 0.97, 1.005)
 
 
 if __name__ == '__main__':

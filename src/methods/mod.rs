@@ -309,22 +309,24 @@ pub static METHODS: &[MethodInfo] = &[
                   marker take with a marker-set template through its solved skeleton (as `kinematic:joints=`)",
         options: LEARNED_OPTIONS,
         learned: true,
-        build: |o, c, _| learned(o, c, &model::shipped_dir()),
+        build: |o, c, _| learned(o, c, &model::shipped_dir(), None),
     },
     MethodInfo {
         name: "rgn-tpr-plus",
-        summary: "our variant of the network (docs/ablation.md), weights in assets/rgn_tpr_plus; a marker take with \
-                  a marker-set template through its solved skeleton (as `kinematic:joints=`)",
+        summary: "our variant of the network (docs/ablation.md), weights in assets/rgn_tpr_plus; a take with part \
+                  of its layout (a skeleton solved from markers) with assets/rgn_tpr_plus_markers, trained with \
+                  marker-set layouts too; a marker take with a marker-set template through its solved skeleton \
+                  (as `kinematic:joints=`)",
         options: LEARNED_OPTIONS,
         learned: true,
-        build: |o, c, _| learned(o, c, &model::shipped_plus_dir()),
+        build: |o, c, _| learned(o, c, &model::shipped_plus_dir(), Some(&model::shipped_plus_markers_dir())),
     },
     MethodInfo {
         name: "rgn-tpr@DIR",
         summary: "a network trained into DIR with `gapless train --out DIR`",
         options: LEARNED_OPTIONS,
         learned: true,
-        build: |o, c, dir| learned(o, c, dir.ok_or("rgn-tpr@ needs a model folder after the @")?),
+        build: |o, c, dir| learned(o, c, dir.ok_or("rgn-tpr@ needs a model folder after the @")?, None),
     },
     MethodInfo {
         name: "auto",
@@ -489,36 +491,50 @@ fn pca_with(o: &mut Options, mut p: fill::pca::Pca) -> Result<fill::pca::Pca, St
     Ok(p)
 }
 
-fn learned(o: &mut Options, c: &BuildContext, dir: &std::path::Path) -> Result<Box<dyn FillMethod>, String> {
-    let mut m = model::fill::RgnTprFill::load(dir).map_err(|e| e.to_string())?;
-    m.meta.fill = learned_settings(o, m.meta.fill.clone())?;
-    if let Some(s) = c.smooth {
-        m.smooth = s;
-    }
-    if c.layout_only {
-        return Ok(Box::new(m));
-    }
-    let net = std::sync::Arc::new(m);
+fn learned(
+    o: &mut Options,
+    c: &BuildContext,
+    dir: &std::path::Path,
+    partial_dir: Option<&std::path::Path>,
+) -> Result<Box<dyn FillMethod>, String> {
+    let load = |dir: &std::path::Path, o: &mut Options| -> Result<model::fill::RgnTprFill, String> {
+        let mut m = model::fill::RgnTprFill::load(dir).map_err(|e| e.to_string())?;
+        m.meta.fill = learned_settings(o, m.meta.fill.clone())?;
+        if let Some(s) = c.smooth {
+            m.smooth = s;
+        }
+        Ok(m)
+    };
+    // both networks take the same options (each load consumes them from its copy)
+    let same = o.clone();
+    let net = std::sync::Arc::new(load(dir, o)?);
+    let partial = match partial_dir {
+        Some(d) => std::sync::Arc::new(load(d, &mut same.clone())?),
+        None => net.clone(),
+    };
     // the marker gaps a network would interpolate go to interpolation too: its `short=`, which the
     // kinematic fill reads as frames at 120 Hz (the default, 16, is 0.13 s either way at 120 Hz)
-    let markers = fill::kinematic::Kinematic {
+    let markers = (!c.layout_only).then(|| fill::kinematic::Kinematic {
         template: None,
-        joints: Some((net.name().to_string(), net.clone())),
-        short_gap: net.meta.fill.short_gap,
+        joints: Some((partial.name().to_string(), partial.clone() as std::sync::Arc<dyn FillMethod>)),
+        short_gap: partial.meta.fill.short_gap,
         fallback: None,
         placement: Default::default(),
-    };
-    Ok(Box::new(Learned { net, markers }))
+    });
+    Ok(Box::new(Learned { net, partial, markers }))
 }
 
-/// A learned fill: the network on a take with its layout (or part of it:
-/// a skeleton solved from markers); on a marker take that fits a marker-set
-/// template, the learned fill on marker takes: the take solved onto its
-/// skeleton, the joint centres the solve cannot place filled by the network,
+/// A learned fill: the network on a take with its layout; on a take with
+/// part of it (a skeleton solved from markers) the network for such takes
+/// (`partial`, the same one where there is no other); on a marker take that
+/// fits a marker-set template (unless built for a layout only, as `auto`'s
+/// candidate), the learned fill on marker takes: the take solved onto its
+/// skeleton, the joint centres the solve cannot place filled by `partial`,
 /// and the markers placed from the joints (`kinematic:joints=…`).
 struct Learned {
     net: std::sync::Arc<model::fill::RgnTprFill>,
-    markers: fill::kinematic::Kinematic,
+    partial: std::sync::Arc<model::fill::RgnTprFill>,
+    markers: Option<fill::kinematic::Kinematic>,
 }
 
 impl FillMethod for Learned {
@@ -532,25 +548,26 @@ impl FillMethod for Learned {
         progress: &fill::Progress,
     ) -> Result<fill::FillResult, fill::FillError> {
         if self.net.unsuited(take).is_none() {
-            return self.net.fill(take, gaps, progress);
+            let net = if self.net.partial(take) { &self.partial } else { &self.net };
+            return net.fill(take, gaps, progress);
         }
         // neither the layout nor a marker-set template: the network's refusal, not a linear fill
         if let Some(why) = self.unsuited(take) {
             return Err(fill::FillError::Failed(why));
         }
-        self.markers.fill(take, gaps, progress)
+        match &self.markers {
+            Some(m) => m.fill(take, gaps, progress),
+            None => Err(fill::FillError::Failed("no layout the network fits".into())),
+        }
     }
     fn unsuited(&self, take: &crate::domain::Take) -> Option<String> {
         let why = self.net.unsuited(take)?;
-        if take.skeleton.is_some() {
-            return Some(why);
-        }
-        let not_markers = self.markers.unsuited(take)?;
+        let Some(markers) = self.markers.as_ref().filter(|_| take.skeleton.is_none()) else { return Some(why) };
+        let not_markers = markers.unsuited(take)?;
         Some(format!("{why}; as a marker take, through its solved skeleton: {not_markers}"))
     }
 }
 
-/// A model folder's fill settings with a method name's overrides.
 pub fn learned_settings(o: &mut Options, mut s: model::FillSettings) -> Result<model::FillSettings, String> {
     if let Some(n) = o.count("short")? {
         s.short_gap = n;

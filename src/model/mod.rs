@@ -160,3 +160,11 @@ pub fn shipped_dir() -> PathBuf {
 pub fn shipped_plus_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/rgn_tpr_plus")
 }
+
+/// The variant's weights for a take with part of its layout (a skeleton
+/// solved from a marker set): the same recipe trained with marker-set
+/// layouts too (`--template-layouts`), chosen for those takes only
+/// (docs/template_layouts_notes.md).
+pub fn shipped_plus_markers_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/rgn_tpr_plus_markers")
+}
