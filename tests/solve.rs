@@ -192,15 +192,24 @@ fn blender_reads_a_solved_marker_take_with_our_joint_positions() {
     }
 }
 
+/// The bundled sample-26 walk and its template.
+fn bundled_walk() -> (gapless::domain::Take, gapless::domain::markers::Template) {
+    let truth = read_take(&gapless::samples::c3d(), &ReadOptions::default()).unwrap();
+    let (template, _) = gapless::domain::solve::template_for(&truth, None).unwrap();
+    (truth, template)
+}
+
+/// The track of a marker by its bare label.
+fn label(t: &gapless::domain::Take, m: &str) -> Option<usize> {
+    t.tracks.iter().position(|x| gapless::domain::markers::bare(&x.name) == m)
+}
+
 /// A segment with two of its markers seen is posed by them and the joint
 /// centre above it, so its hidden markers are still placed, near the truth,
 /// and so are the joint centres fixed in it.
 #[test]
 fn a_segment_with_two_markers_seen_is_posed_with_the_joint_above_it() {
-    let truth = read_take(&gapless::samples::c3d(), &ReadOptions::default()).unwrap();
-    let (template, _) = gapless::domain::solve::template_for(&truth, None).unwrap();
-    let label =
-        |t: &gapless::domain::Take, m: &str| t.tracks.iter().position(|x| gapless::domain::markers::bare(&x.name) == m);
+    let (truth, template) = bundled_walk();
     // a segment of three or more markers below a joint: all but two hidden for 60 frames
     let seg = template
         .segments
@@ -241,10 +250,7 @@ fn a_segment_with_two_markers_seen_is_posed_with_the_joint_above_it() {
 /// joint centres are still placed, near the truth.
 #[test]
 fn a_pelvis_with_markers_hidden_is_posed_with_the_hip_centres_below_it() {
-    let truth = read_take(&gapless::samples::c3d(), &ReadOptions::default()).unwrap();
-    let (template, _) = gapless::domain::solve::template_for(&truth, None).unwrap();
-    let label =
-        |t: &gapless::domain::Take, m: &str| t.tracks.iter().position(|x| gapless::domain::markers::bare(&x.name) == m);
+    let (truth, template) = bundled_walk();
     let root = template.hierarchy[0].segment.clone().expect("the root moves a segment");
     let seg = template.segments.iter().find(|s| s.name == root).unwrap();
     assert!(seg.proximal.is_none(), "the root segment has no joint centre above it");
