@@ -568,6 +568,7 @@ impl FillMethod for Learned {
     }
 }
 
+/// A model folder's fill settings with a method name's overrides.
 pub fn learned_settings(o: &mut Options, mut s: model::FillSettings) -> Result<model::FillSettings, String> {
     if let Some(n) = o.count("short")? {
         s.short_gap = n;
