@@ -24,8 +24,8 @@
 //! triple of joints.
 //! Per frame, the solve's estimate is used where it has one, the triples'
 //! elsewhere. `rgn-tpr` and
-//! `rgn-tpr-plus` on a marker take are this fill with their network
-//! ([`crate::methods`]).
+//! `rgn-tpr-plus` on a marker take are this fill with their network for part
+//! of the layout ([`crate::methods`]; for `rgn-tpr-plus`, assets/rgn_tpr_plus_markers).
 
 use super::interp::linear_or_hold;
 use super::{Edges, FillError, FillMethod, FillOptions, FillResult, GapFill, Progress};
