@@ -305,6 +305,12 @@ fn spread(a: DVec3, b: DVec3, c: DVec3) -> f64 {
     (b - a).cross(c - a).length() / longest.max(1e-9)
 }
 
+/// Whether points fix a pose: at least three, three of them not nearly in a line.
+fn poses_a_segment(w: &[DVec3]) -> bool {
+    let k = w.len();
+    (0..k).any(|a| (a + 1..k).any(|b| (b + 1..k).any(|c| spread(w[a], w[b], w[c]) >= MIN_SPREAD_MM)))
+}
+
 /// In frames where the segment is not posed, pose it from the points seen
 /// and the joint centre above it (`proximal`, placed by the segment above),
 /// where that makes three points not nearly in a line. The centre's place in
@@ -328,7 +334,7 @@ fn pose_with_proximal(sf: &mut SegmentFit, proximal: &str, world: &dyn Fn(usize,
             sf.pose_points.iter().filter_map(|(nm, lp)| Some((*lp, world(f, nm)?))).unzip();
         l.push(centre);
         w.push(c);
-        if w.len() == 3 && spread(w[0], w[1], w[2]) >= MIN_SPREAD_MM {
+        if poses_a_segment(&w) {
             sf.poses[f] = Some(rigid_fit(&l, &w));
             sf.by_joint[f] = true;
         }
@@ -350,7 +356,7 @@ fn pose_with_distal(
     seg: &markers::Segment,
     t: &Template,
     m: &Markers,
-    calib: &[usize],
+    own_fits: &HashMap<&str, SegmentFit>,
     pts: &mut HashMap<String, Vec<Option<DVec3>>>,
 ) {
     let n = sf.poses.len();
@@ -361,19 +367,16 @@ fn pose_with_distal(
     // the point the two turn about (SCoRE), not the template's rule, which need not be a point
     // fixed in the segment below (a regression's hip centre moves in the thigh as the hip turns)
     let own: Vec<_> = (0..n).map(|f| sf.marker_pose(f)).collect();
-    let mut below: Vec<(DVec3, DVec3, Poses)> = Vec::new();
+    let mut below: Vec<(DVec3, DVec3, &Poses)> = Vec::new();
     for child in &t.segments {
         let Some(centre) = &child.proximal else { continue };
         if !t.points.iter().any(|p| &p.name == centre && p.segment == seg.name) {
             continue;
         }
-        let names: Vec<String> = child.markers.iter().filter(|x| m.has(x)).cloned().collect();
-        if names.len() < 3 {
-            continue;
-        }
-        let fit = fit_segment(&names, n, &|f, nm| m.at(nm, f), calib);
-        if let Some((here, there)) = score(&own, &fit.poses) {
-            below.push((here, there, fit.poses));
+        // (a segment with fewer than three markers has no pose of its own: `score` finds nothing)
+        let poses = &own_fits[child.name.as_str()].poses;
+        if let Some((here, there)) = score(&own, poses) {
+            below.push((here, there, poses));
         }
     }
     if below.is_empty() {
@@ -394,10 +397,7 @@ fn pose_with_distal(
                 w.push(q * *there + tr);
             }
         }
-        let wide = w.len() >= 3
-            && (0..w.len())
-                .any(|a| (a + 1..w.len()).any(|b| (b + 1..w.len()).any(|c| spread(w[a], w[b], w[c]) >= MIN_SPREAD_MM)));
-        if wide {
+        if poses_a_segment(&w) {
             sf.poses[f] = Some(rigid_fit(&l, &w));
             sf.by_joint[f] = true;
             posed.push(f);
@@ -527,6 +527,15 @@ fn locate(t: &Template, take: &Take, calib_take: &Take) -> Result<Located, Strin
         let calib: Vec<usize> = (0..n).collect();
         let mut pts: HashMap<String, Vec<Option<DVec3>>> = HashMap::new();
         let mut fits: HashMap<String, SegmentFit> = HashMap::new();
+        // each segment posed by its own markers alone (for SCoRE, and for the centres below a segment)
+        let own_fits: HashMap<&str, SegmentFit> = t
+            .segments
+            .iter()
+            .map(|s| {
+                let names: Vec<String> = s.markers.iter().filter(|x| m.has(x)).cloned().collect();
+                (s.name.as_str(), fit_segment(&names, n, &|f, nm| m.at(nm, f), &calib))
+            })
+            .collect();
         for seg in &t.segments {
             let present: Vec<String> = seg.markers.iter().filter(|x| m.has(x)).cloned().collect();
             let mut names = present.clone();
@@ -566,9 +575,7 @@ fn locate(t: &Template, take: &Take, calib_take: &Take) -> Result<Located, Strin
                 let mut track = vec![None; n];
                 if let Rule::Score(s) = &p.rule {
                     // the distal segment's pose from its own markers
-                    let dseg = t.segments.iter().find(|x| x.name == s.distal).expect("checked");
-                    let dnames: Vec<String> = dseg.markers.iter().filter(|x| m.has(x)).cloned().collect();
-                    let dfit = fit_segment(&dnames, n, &|f, nm| m.at(nm, f), &calib);
+                    let dfit = &own_fits[s.distal.as_str()];
                     // a functional centre needs motion: the take's own, even after a static calibration
                     let have = calibrated.and_then(|c| c.get(&seg.name)).and_then(|c| c.local.get(&p.name).copied());
                     let own: Vec<_> = (0..n).map(|f| sf.marker_pose(f)).collect();
@@ -611,7 +618,7 @@ fn locate(t: &Template, take: &Take, calib_take: &Take) -> Result<Located, Strin
                 pts.insert(p.name.clone(), track);
             }
             // frames still unposed: the joint centres below it, placed by the segments they move
-            pose_with_distal(&mut sf, seg, t, &m, &calib, &mut pts);
+            pose_with_distal(&mut sf, seg, t, &m, &own_fits, &mut pts);
             fits.insert(seg.name.clone(), sf);
         }
         (pts, fits)

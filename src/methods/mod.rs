@@ -537,6 +537,19 @@ struct Learned {
     markers: Option<fill::kinematic::Kinematic>,
 }
 
+impl Learned {
+    /// The learned fill on marker takes, for a take the network's layout does
+    /// not fit; or why there is none (the network's refusal, and the path's).
+    fn through_markers(&self, take: &crate::domain::Take) -> Result<&fill::kinematic::Kinematic, String> {
+        let why = self.net.unsuited(take).unwrap_or_default();
+        let Some(markers) = self.markers.as_ref().filter(|_| take.skeleton.is_none()) else { return Err(why) };
+        match markers.unsuited(take) {
+            None => Ok(markers),
+            Some(not_markers) => Err(format!("{why}; as a marker take, through its solved skeleton: {not_markers}")),
+        }
+    }
+}
+
 impl FillMethod for Learned {
     fn name(&self) -> &'static str {
         self.net.name()
@@ -547,24 +560,17 @@ impl FillMethod for Learned {
         gaps: &[crate::domain::Gap],
         progress: &fill::Progress,
     ) -> Result<fill::FillResult, fill::FillError> {
-        if self.net.unsuited(take).is_none() {
-            let net = if self.net.partial(take) { &self.partial } else { &self.net };
+        if let Ok(map) = self.net.joint_map(take) {
+            // part of the layout (a joint it lacks): the network for such takes
+            let net = if map.contains(&None) { &self.partial } else { &self.net };
             return net.fill(take, gaps, progress);
         }
         // neither the layout nor a marker-set template: the network's refusal, not a linear fill
-        if let Some(why) = self.unsuited(take) {
-            return Err(fill::FillError::Failed(why));
-        }
-        match &self.markers {
-            Some(m) => m.fill(take, gaps, progress),
-            None => Err(fill::FillError::Failed("no layout the network fits".into())),
-        }
+        self.through_markers(take).map_err(fill::FillError::Failed)?.fill(take, gaps, progress)
     }
     fn unsuited(&self, take: &crate::domain::Take) -> Option<String> {
-        let why = self.net.unsuited(take)?;
-        let Some(markers) = self.markers.as_ref().filter(|_| take.skeleton.is_none()) else { return Some(why) };
-        let not_markers = markers.unsuited(take)?;
-        Some(format!("{why}; as a marker take, through its solved skeleton: {not_markers}"))
+        self.net.unsuited(take)?;
+        self.through_markers(take).err()
     }
 }
 

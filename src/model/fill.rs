@@ -96,12 +96,6 @@ impl RgnTprFill {
         Ok(map)
     }
 
-    /// Whether the take has part of the layout only (a skeleton solved from
-    /// a marker set), not all of it (false where it does not fit at all).
-    pub fn partial(&self, take: &Take) -> bool {
-        self.joint_map(take).is_ok_and(|m| m.contains(&None))
-    }
-
     /// The network's estimate at every native frame and model joint (mm),
     /// for the frames in `need` (others stay zero).
     /// With change (7), `prior` is the take after its seeded-PCA fill.
