@@ -26,6 +26,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py distal # segment poses from the joint centres below too (docs/solve_distal_notes.md)
     python3 tools/lopo_rule.py template_layouts # the network trained on marker-set layouts too (docs/template_layouts_notes.md)
     python3 tools/lopo_rule.py template_layouts_markers # that network for marker takes only, on sample 26 (the same notes)
+    python3 tools/lopo_rule.py learned_still # the learned path placing no marker from a loose triple (docs/learned_markers_still_notes.md)
 """
 import sys
 
@@ -348,6 +349,20 @@ def template_layouts_markers(report='docs/template_layouts_sample26.md'):
     two_columns(report, cols, 'the marker-take network', 0.97, 1.005)
 
 
+def learned_still(markersets='docs/learned_markers_still_choice.md', sample26='docs/learned_markers_still_sample26.md'):
+    """The learned path placing a marker only from a triple that kept it within 10 mm, then seeded PCA as its fallback
+    (docs/learned_markers_still_notes.md): each step adopted if at most 0.97 x over the long-gap levels and 1.005 x
+    under random masks on the markerset files, and at most 1.005 x on both on the sample-26 captures."""
+    path = 'kinematic:joints=rgn-tpr-plus'
+    steps = [(path, path + '+still=10', 'still=10'),
+             (path + '+still=10', path + '+still=10+fallback=pca-seeded', 'fallback=pca-seeded with still=10')]
+    for a, b, name in steps:
+        print(f'-- {name}, on the markerset files:')
+        two_columns(markersets, [a, b], name, 0.97, 1.005)
+        print(f'-- {name}, on the sample-26 captures (do no harm):')
+        two_columns(sample26, [a, b], name, 1.005, 1.005)
+
+
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
      'rounds': rounds, 'bones': bones, 'mean': mean, 'steps': steps,
@@ -356,4 +371,5 @@ if __name__ == '__main__':
      'learned_fallback': learned_fallback, 'proximal': proximal,
      'kinematic_short': kinematic_short, 'auto_kinematic': auto_kinematic, 'auto_short': auto_short, 'auto_places': auto_places, 'learned_neighbours': learned_neighbours,
      'learned_stiller': learned_stiller, 'template_layouts': template_layouts,
-     'distal': lambda: proximal('docs/solve_distal'), 'template_layouts_markers': template_layouts_markers}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'distal': lambda: proximal('docs/solve_distal'), 'template_layouts_markers': template_layouts_markers,
+     'learned_still': learned_still}.get(sys.argv[1] if sys.argv[1:] else '', settings)()

@@ -318,6 +318,10 @@ impl JointFrames {
             // none looser than the joints' own best triple
             triples.truncate(joints_best + 1);
         }
+        // none looser than the bound: such a marker is not placed there (it falls back)
+        if let Some(bound) = how.still {
+            triples.retain(|(spread, _, _)| *spread <= bound);
+        }
         if triples.is_empty() {
             return None;
         }
@@ -360,13 +364,17 @@ pub struct Placement {
     /// With neighbours: a triple with a marker in it only where it is
     /// stiller than the best triple of joints alone, and that one otherwise.
     pub stiller: bool,
+    /// A triple places a marker only if it kept the marker this still (the
+    /// RMS of the marker's calibrated place in its frame, mm) or stiller;
+    /// None: any triple.
+    pub still: Option<f64>,
 }
 
 impl Default for Placement {
     /// Both, each chosen on the markerset files
     /// (docs/learned_markers_neighbours_notes.md, docs/learned_markers_stiller_notes.md).
     fn default() -> Placement {
-        Placement { neighbours: true, stiller: true }
+        Placement { neighbours: true, stiller: true, still: None }
     }
 }
 
@@ -437,12 +445,12 @@ mod tests {
         // joints in a line: no triple of them has a frame, so they place nothing
         assert!(
             joints
-                .marker(&take, 3, Placement { neighbours: false, stiller: false })
+                .marker(&take, 3, Placement { neighbours: false, stiller: false, still: None })
                 .is_none_or(|p| p.iter().all(|x| x.is_none()))
         );
         // with the other markers, exactly where it is
         let placed = joints
-            .marker(&take, 3, Placement { neighbours: true, stiller: false })
+            .marker(&take, 3, Placement { neighbours: true, stiller: false, still: None })
             .expect("the neighbours give it a frame");
         for f in 100..160 {
             let p = placed[f].expect("every neighbour is seen");
@@ -450,7 +458,7 @@ mod tests {
         }
         // where a neighbour is missing too, another triple places it
         take.tracks[0].valid[120..140].fill(false);
-        let placed = joints.marker(&take, 3, Placement { neighbours: true, stiller: false }).unwrap();
+        let placed = joints.marker(&take, 3, Placement { neighbours: true, stiller: false, still: None }).unwrap();
         assert!((100..160).all(|f| placed[f].is_some_and(|p| p.distance(truth[f]) < 1e-6)));
     }
 
@@ -476,11 +484,32 @@ mod tests {
         for j in &mut joints.joints {
             j[120..140].fill(None);
         }
-        let how = |stiller| Placement { neighbours: true, stiller };
+        let how = |stiller| Placement { neighbours: true, stiller, still: None };
         let loose_too = joints.marker(&take, 3, how(false)).unwrap();
         let kept = joints.marker(&take, 3, how(true)).unwrap();
         assert!((120..140).all(|f| loose_too[f].is_some()), "a loose triple places it without stiller");
         assert!((120..140).all(|f| kept[f].is_none()), "with stiller nothing looser than the joints' best does");
         assert!((100..120).chain(140..160).all(|f| kept[f].is_some()), "the joints' best places it elsewhere");
+    }
+
+    #[test]
+    fn still_places_no_marker_from_a_triple_looser_than_its_bound() {
+        let (mut take, joints) = turning(300);
+        // a marker that slides 40 mm over the skin: no triple keeps it within 10 mm
+        let mut loose = take.tracks[0].clone();
+        loose.name = "m4".into();
+        for (f, p) in loose.positions.iter_mut().enumerate() {
+            *p += DVec3::new(0.0, 0.0, 40.0 * (f as f64 / 7.0).sin());
+        }
+        loose.valid[100..160].fill(false);
+        take.tracks.push(loose);
+        let how = |still| Placement { neighbours: true, stiller: true, still };
+        let any = joints.marker(&take, 4, how(None)).expect("a loose triple places it without a bound");
+        assert!((100..160).all(|f| any[f].is_some()));
+        assert!(joints.marker(&take, 4, how(Some(10.0))).is_none(), "no triple is within 10 mm");
+        // a rigid marker is placed with the bound as without it
+        take.tracks[3].valid[100..160].fill(false);
+        let rigid = joints.marker(&take, 3, how(Some(10.0))).expect("its neighbours keep it still");
+        assert!((100..160).all(|f| rigid[f].is_some()));
     }
 }

@@ -270,6 +270,12 @@ pub static METHODS: &[MethodInfo] = &[
                        files other than the sample-26 captures: docs/learned_markers_stiller_notes.md)",
             },
             OptionDoc {
+                syntax: "still=MM",
+                what: "with joints=, a triple places a marker only if it kept the marker within MM (the RMS, in mm, of \
+                       its place in the triple's frame over the frames it was calibrated on); the marker falls back \
+                       where none does (default any; still=inf for any)",
+            },
+            OptionDoc {
                 syntax: "fallback=METHOD",
                 what: "fill the gaps the skeleton cannot place with METHOD, linear interpolation where it leaves one \
                        (default pca-seeded, chosen on marker files other than the sample-26 captures: \
@@ -293,6 +299,14 @@ pub static METHODS: &[MethodInfo] = &[
             let placement = fill::kinematic::Placement {
                 neighbours: o.switch("neighbours", "noneighbours").unwrap_or(chosen.neighbours),
                 stiller: o.switch("stiller", "nostiller").unwrap_or(chosen.stiller),
+                still: match o.number("still")? {
+                    Some(mm) if mm.is_nan() || mm < 0.0 => {
+                        return Err(format!("option 'still={mm}': a distance in mm, 0 or more (inf: any triple)"));
+                    }
+                    Some(mm) if mm.is_infinite() => None,
+                    Some(mm) => Some(mm),
+                    None => chosen.still,
+                },
             };
             Ok(Box::new(fill::kinematic::Kinematic {
                 template: o.text("template"),
