@@ -352,15 +352,18 @@ def template_layouts_markers(report='docs/template_layouts_sample26.md'):
 def learned_still(markersets='docs/learned_markers_still_choice.md', sample26='docs/learned_markers_still_sample26.md'):
     """The learned path placing a marker only from a triple that kept it within 10 mm, then seeded PCA as its fallback
     (docs/learned_markers_still_notes.md): each step adopted if at most 0.97 x over the long-gap levels and 1.005 x
-    under random masks on the markerset files, and at most 1.005 x on both on the sample-26 captures."""
+    under random masks on the markerset files, and at most 1.005 x on both on the sample-26 captures (rule 2 only
+    after rule 1); rule 3, the pair at most 1.005 x on both on the sample-26 captures."""
     path = 'kinematic:joints=rgn-tpr-plus'
-    steps = [(path, path + '+still=10', 'still=10'),
-             (path + '+still=10', path + '+still=10+fallback=pca-seeded', 'fallback=pca-seeded with still=10')]
+    steps = [(path, path + '+still=10', 'rule 1, still=10'),
+             (path + '+still=10', path + '+still=10+fallback=pca-seeded', 'rule 2, fallback=pca-seeded with still=10')]
     for a, b, name in steps:
         print(f'-- {name}, on the markerset files:')
         two_columns(markersets, [a, b], name, 0.97, 1.005)
         print(f'-- {name}, on the sample-26 captures (do no harm):')
         two_columns(sample26, [a, b], name, 1.005, 1.005)
+    print('-- rule 3 (written after rule 1 missed), the pair against the path as now, on the sample-26 captures:')
+    two_columns(sample26, [path, path + '+still=10+fallback=pca-seeded'], 'rule 3, the pair', 1.005, 1.005)
 
 
 if __name__ == '__main__':
