@@ -20,7 +20,9 @@
 //! and they are seen, the triples are ranked by how still they keep it, and
 //! each frame uses the stillest whose points are there (a marker observed
 //! then, a joint as filled), none looser than the best triple of joints
-//! alone ([`Placement::stiller`], the default). Without `neighbours`, one
+//! alone ([`Placement::stiller`], the default), and none that kept it less
+//! still than 10 mm ([`Placement::still`], the default; where no triple
+//! does, the gap goes to the fallback, seeded PCA). Without `neighbours`, one
 //! triple of joints.
 //! Per frame, the solve's estimate is used where it has one, the triples'
 //! elsewhere. `rgn-tpr` and
@@ -355,6 +357,11 @@ impl JointFrames {
     }
 }
 
+/// The loosest triple that places a marker by default (mm): the RMS
+/// target for a marker's residual on its solved segment, fixed before it was
+/// tried (docs/learned_markers_still_notes.md).
+pub const STILL_MM: f64 = 10.0;
+
 /// How a marker whose segment is not solved is placed from the filled joints.
 #[derive(Debug, Clone, Copy)]
 pub struct Placement {
@@ -371,10 +378,12 @@ pub struct Placement {
 }
 
 impl Default for Placement {
-    /// Both, each chosen on the markerset files
-    /// (docs/learned_markers_neighbours_notes.md, docs/learned_markers_stiller_notes.md).
+    /// Neighbours and stiller, each chosen on the markerset files
+    /// (docs/learned_markers_neighbours_notes.md, docs/learned_markers_stiller_notes.md);
+    /// a triple within 10 mm, the RMS target for a marker on its solved segment,
+    /// with seeded PCA as the fallback (docs/learned_markers_still_notes.md).
     fn default() -> Placement {
-        Placement { neighbours: true, stiller: true, still: None }
+        Placement { neighbours: true, stiller: true, still: Some(STILL_MM) }
     }
 }
 

@@ -273,13 +273,15 @@ pub static METHODS: &[MethodInfo] = &[
                 syntax: "still=MM",
                 what: "with joints=, a triple places a marker only if it kept the marker within MM (the RMS, in mm, of \
                        its place in the triple's frame over the frames it was calibrated on); the marker falls back \
-                       where none does (default any; still=inf for any)",
+                       where none does (default 10, the issue's RMS target for a marker on its solved segment, with \
+                       seeded PCA as the fallback: docs/learned_markers_still_notes.md; still=inf for any triple)",
             },
             OptionDoc {
                 syntax: "fallback=METHOD",
                 what: "fill the gaps the skeleton cannot place with METHOD, linear interpolation where it leaves one \
                        (default pca-seeded, chosen on marker files other than the sample-26 captures: \
-                       docs/kinematic_fallback_notes.md; linear with joints=; fallback=linear for linear interpolation)",
+                       docs/kinematic_fallback_notes.md, and with joints= docs/learned_markers_still_notes.md; \
+                       fallback=linear for linear interpolation)",
             },
         ],
         learned: false,
@@ -291,10 +293,9 @@ pub static METHODS: &[MethodInfo] = &[
             let joints = o.text("joints").map(|name| inner("joints", name)).transpose()?;
             // the learned fills' threshold, with or without joints= (docs/kinematic_short_notes.md)
             let short_gap = o.count("short")?.unwrap_or(fill::kinematic::SHORT_GAP);
-            // seeded PCA by default (docs/kinematic_fallback_notes.md); with joints= (the learned fill on
-            // marker takes) linear, as it was chosen with
-            let fallback = o.text("fallback").or_else(|| joints.is_none().then(|| "pca-seeded".to_string()));
-            let fallback = fallback.map(|name| inner("fallback", name)).transpose()?;
+            // seeded PCA by default (docs/kinematic_fallback_notes.md; with joints=, the learned fill on
+            // marker takes, docs/learned_markers_still_notes.md); fallback=linear for interpolation
+            let fallback = Some(inner("fallback", o.text("fallback").unwrap_or_else(|| "pca-seeded".to_string()))?);
             let chosen = fill::kinematic::Placement::default();
             let placement = fill::kinematic::Placement {
                 neighbours: o.switch("neighbours", "noneighbours").unwrap_or(chosen.neighbours),
@@ -528,13 +529,20 @@ fn learned(
     };
     // the marker gaps a network would interpolate go to interpolation too: its `short=`, which the
     // kinematic fill reads as frames at 120 Hz (the default, 16, is 0.13 s either way at 120 Hz)
-    let markers = (!c.layout_only).then(|| fill::kinematic::Kinematic {
-        template: None,
-        joints: Some((partial.name().to_string(), partial.clone() as std::sync::Arc<dyn FillMethod>)),
-        short_gap: partial.meta.fill.short_gap,
-        fallback: None,
-        placement: Default::default(),
-    });
+    // and the gaps neither the skeleton nor a triple places to seeded PCA (docs/learned_markers_still_notes.md)
+    let markers = match c.layout_only {
+        true => None,
+        false => Some(fill::kinematic::Kinematic {
+            template: None,
+            joints: Some((partial.name().to_string(), partial.clone() as std::sync::Arc<dyn FillMethod>)),
+            short_gap: partial.meta.fill.short_gap,
+            fallback: Some((
+                "pca-seeded".to_string(),
+                std::sync::Arc::from(build_named("pca-seeded", c).map_err(|e| e.to_string())?),
+            )),
+            placement: Default::default(),
+        }),
+    };
     Ok(Box::new(Learned { net, partial, markers }))
 }
 
