@@ -270,11 +270,11 @@ pub static METHODS: &[MethodInfo] = &[
                        files other than the sample-26 captures: docs/learned_markers_stiller_notes.md)",
             },
             OptionDoc {
-                syntax: "still=MM",
+                syntax: "still=MM / still=any",
                 what: "with joints=, a triple places a marker only if it kept the marker within MM (the RMS, in mm, of \
                        its place in the triple's frame over the frames it was calibrated on); the marker falls back \
                        where none does (default 10, the issue's RMS target for a marker on its solved segment, with \
-                       seeded PCA as the fallback: docs/learned_markers_still_notes.md; still=inf for any triple)",
+                       seeded PCA as the fallback: docs/learned_markers_still_notes.md; still=any for any triple)",
             },
             OptionDoc {
                 syntax: "fallback=METHOD",
@@ -300,13 +300,13 @@ pub static METHODS: &[MethodInfo] = &[
             let placement = fill::kinematic::Placement {
                 neighbours: o.switch("neighbours", "noneighbours").unwrap_or(chosen.neighbours),
                 stiller: o.switch("stiller", "nostiller").unwrap_or(chosen.stiller),
-                still: match o.number("still")? {
-                    Some(mm) if mm.is_nan() || mm < 0.0 => {
-                        return Err(format!("option 'still={mm}': a distance in mm, 0 or more (inf: any triple)"));
-                    }
-                    Some(mm) if mm.is_infinite() => None,
-                    Some(mm) => Some(mm),
+                still: match o.text("still").as_deref() {
                     None => chosen.still,
+                    Some("any") => None,
+                    Some(v) => match v.parse::<f64>() {
+                        Ok(mm) if mm.is_finite() && mm >= 0.0 => Some(mm),
+                        _ => return Err(format!("option 'still={v}': a distance in mm, 0 or more, or any")),
+                    },
                 },
             };
             Ok(Box::new(fill::kinematic::Kinematic {
