@@ -27,6 +27,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py template_layouts # the network trained on marker-set layouts too (docs/template_layouts_notes.md)
     python3 tools/lopo_rule.py template_layouts_markers # that network for marker takes only, on sample 26 (the same notes)
     python3 tools/lopo_rule.py learned_still # the learned path placing no marker from a loose triple (docs/learned_markers_still_notes.md)
+    python3 tools/lopo_rule.py learned_join # the learned path joining a gap's sources where they change (docs/learned_markers_join_notes.md)
 """
 import sys
 
@@ -366,6 +367,16 @@ def learned_still(markersets='docs/learned_markers_still_choice.md', sample26='d
     two_columns(sample26, [path, path + '+still=10+fallback=pca-seeded'], 'rule 3, the pair', 1.005, 1.005)
 
 
+def learned_join(markersets='docs/learned_markers_join_choice.md', sample26='docs/learned_markers_join_sample26.md'):
+    """The learned path joining a gap's sources where they change (docs/learned_markers_join_notes.md): adopted if at
+    most 1.005 x the path as now over the long-gap levels and under random masks, on the markerset files and on the
+    sample-26 captures (do no harm)."""
+    cols = ['kinematic:joints=rgn-tpr-plus', 'kinematic:joints=rgn-tpr-plus+join']
+    for name, report in [('the markerset files', markersets), ('the sample-26 captures', sample26)]:
+        print(f'-- {name}:')
+        two_columns(report, cols, 'join', 1.005, 1.005)
+
+
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
      'rounds': rounds, 'bones': bones, 'mean': mean, 'steps': steps,
@@ -375,4 +386,4 @@ if __name__ == '__main__':
      'kinematic_short': kinematic_short, 'auto_kinematic': auto_kinematic, 'auto_short': auto_short, 'auto_places': auto_places, 'learned_neighbours': learned_neighbours,
      'learned_stiller': learned_stiller, 'template_layouts': template_layouts,
      'distal': lambda: proximal('docs/solve_distal'), 'template_layouts_markers': template_layouts_markers,
-     'learned_still': learned_still}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'learned_still': learned_still, 'learned_join': learned_join}.get(sys.argv[1] if sys.argv[1:] else '', settings)()

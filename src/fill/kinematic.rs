@@ -103,16 +103,31 @@ impl FillMethod for Kinematic {
             // the joints place the marker where the solve does not (calibrated once per track)
             let unsolved = solved_at.is_none_or(|e| e[g.start.saturating_sub(1)..(g.end() + 1).min(n)].contains(&None));
             let joint_at = match &from_joints {
-                Some(j) if unsolved => {
-                    placed.entry(g.track).or_insert_with(|| j.marker(take, g.track, self.placement)).as_ref()
-                }
+                Some(j) if unsolved => placed
+                    .entry(g.track)
+                    .or_insert_with(|| j.triples(take, g.track, self.placement))
+                    .as_ref()
+                    .map(|t| (j, t)),
                 _ => None,
             };
-            // per frame, the solve's estimate where it has one, else the joints'
-            let at = |f: usize| solved_at.and_then(|e| e[f]).or_else(|| joint_at.and_then(|e| e[f]));
-            let frames: Option<Vec<DVec3>> = (g.start..g.end()).map(at).collect();
+            // per frame, the solve's estimate where it has one (source 0), else the first triple
+            // there (source i + 1 for triple i)
+            let sourced = |f: usize| {
+                let solve = solved_at.and_then(|e| e[f]).map(|p| (0, p));
+                solve.or_else(|| joint_at.and_then(|(j, t)| j.first_triple(take, t, f)).map(|(i, p)| (i + 1, p)))
+            };
+            let by_source = |f: usize, source: usize| match source {
+                0 => solved_at.and_then(|e| e[f]),
+                i => joint_at.and_then(|(j, t)| j.by_triple(take, &t[i - 1], f)),
+            };
+            let at = |f: usize| sourced(f).map(|(_, p)| p);
+            let frames: Option<Vec<(usize, DVec3)>> = (g.start..g.end()).map(sourced).collect();
             let positions = match frames {
-                Some(mut p) => {
+                Some(frames) => {
+                    let (sources, mut p): (Vec<usize>, Vec<DVec3>) = frames.into_iter().unzip();
+                    if self.placement.join {
+                        join_sources(&mut p, &sources, |k, source| by_source(g.start + k, source));
+                    }
                     // meet the observed samples at the ends, where the skeleton is solved there too
                     let t = &take.tracks[g.track];
                     if g.is_interior(n)
@@ -196,6 +211,10 @@ struct JointFrames {
     solved: Vec<Vec<Option<DVec3>>>,
 }
 
+/// The triples that place a marker, stillest first: their points, and the
+/// marker's calibrated place in their frame.
+type Triples = Vec<([Point; 3], DVec3)>;
+
 /// Joints tried as a marker's three (its nearest, over the frames it is seen).
 const NEAREST_JOINTS: usize = 4;
 /// Markers tried with them, with `neighbours` (its nearest, over the frames it is seen).
@@ -239,6 +258,7 @@ impl JointFrames {
         Ok(JointFrames { joints: lab(&filled), solved: before })
     }
 
+    #[cfg(test)]
     /// Where the marker of track `ti` is at each frame, placed from the three
     /// joints that keep it most still (no limit on how still); None where
     /// one of them is missing, or where no three were seen with it in at
@@ -248,6 +268,13 @@ impl JointFrames {
     /// too, none ranked after the best triple of joints alone (all are kept
     /// where no triple of joints alone was calibrated).
     fn marker(&self, take: &Take, ti: usize, how: Placement) -> Option<Vec<Option<DVec3>>> {
+        let triples = self.triples(take, ti, how)?;
+        Some((0..take.frames()).map(|f| self.first_triple(take, &triples, f).map(|(_, p)| p)).collect())
+    }
+
+    /// The triples that place the marker of track `ti`, stillest first, each with the
+    /// marker's place in its frame ([`JointFrames::marker`] says which).
+    fn triples(&self, take: &Take, ti: usize, how: Placement) -> Option<Triples> {
         let neighbours = how.neighbours;
         let tr = &take.tracks[ti];
         let n = tr.positions.len();
@@ -327,17 +354,18 @@ impl JointFrames {
         if triples.is_empty() {
             return None;
         }
-        Some(
-            (0..n)
-                .map(|f| {
-                    triples.iter().find_map(|(_, [o, a, b], local)| {
-                        let (po, pa, pb) =
-                            (self.place(take, *o, f)?, self.place(take, *a, f)?, self.place(take, *b, f)?);
-                        Some(po + frame_of(po, pa, pb)? * *local)
-                    })
-                })
-                .collect(),
-        )
+        Some(triples.into_iter().map(|(_, points, local)| (points, local)).collect())
+    }
+
+    /// The marker at frame `f` from the first of `triples` whose points are there, and its index.
+    fn first_triple(&self, take: &Take, triples: &Triples, f: usize) -> Option<(usize, DVec3)> {
+        triples.iter().enumerate().find_map(|(i, t)| Some((i, self.by_triple(take, t, f)?)))
+    }
+
+    /// The marker at frame `f` from one triple: None where a point of it is missing, or they are in a line.
+    fn by_triple(&self, take: &Take, ([o, a, b], local): &([Point; 3], DVec3), f: usize) -> Option<DVec3> {
+        let (po, pa, pb) = (self.place(take, *o, f)?, self.place(take, *a, f)?, self.place(take, *b, f)?);
+        Some(po + frame_of(po, pa, pb)? * *local)
     }
 
     /// A point where it is calibrated from: a joint as the solve found it, a marker where observed.
@@ -375,6 +403,9 @@ pub struct Placement {
     /// RMS of the marker's calibrated place in its frame, mm) or stiller;
     /// None: any triple.
     pub still: Option<f64>,
+    /// Where the source of a gap's positions changes inside it, the later
+    /// source meets the earlier one and eases back to itself over its run.
+    pub join: bool,
 }
 
 impl Default for Placement {
@@ -383,7 +414,7 @@ impl Default for Placement {
     /// a triple within 10 mm, the RMS target for a marker on its solved segment,
     /// with seeded PCA as the fallback (docs/learned_markers_still_notes.md).
     fn default() -> Placement {
-        Placement { neighbours: true, stiller: true, still: Some(STILL_MM) }
+        Placement { neighbours: true, stiller: true, still: Some(STILL_MM), join: false }
     }
 }
 
@@ -402,6 +433,34 @@ impl Point {
             Point::Joint(j) => (0, j),
             Point::Marker(m) => (1, m),
         }
+    }
+}
+
+/// Where the source of a gap's positions changes (the solve to a triple, one
+/// triple to another), the later source is shifted to meet the earlier one,
+/// and the shift eases to nothing over its run: a switch is not a jump.
+/// `value(k, source)` is that source's estimate at index `k` of the gap.
+fn join_sources(p: &mut [DVec3], sources: &[usize], value: impl Fn(usize, usize) -> Option<DVec3>) {
+    let orig = p.to_vec();
+    let mut a = 1;
+    while a < p.len() {
+        if sources[a] == sources[a - 1] {
+            a += 1;
+            continue;
+        }
+        let b = (a + 1..p.len()).find(|&k| sources[k] != sources[a]).unwrap_or(p.len());
+        // the jump: the new source against the old at the old one's last frame, else
+        // against the old one carried one frame on
+        let jump = match value(a - 1, sources[a]) {
+            Some(new) => orig[a - 1] - new,
+            None if a >= 2 && sources[a - 2] == sources[a - 1] => 2.0 * orig[a - 1] - orig[a - 2] - orig[a],
+            None => orig[a - 1] - orig[a],
+        };
+        let len = (b - a) as f64;
+        for (i, q) in p[a..b].iter_mut().enumerate() {
+            *q += jump * ((len - i as f64) / len);
+        }
+        a = b;
     }
 }
 
@@ -454,12 +513,12 @@ mod tests {
         // joints in a line: no triple of them has a frame, so they place nothing
         assert!(
             joints
-                .marker(&take, 3, Placement { neighbours: false, stiller: false, still: None })
+                .marker(&take, 3, Placement { neighbours: false, stiller: false, still: None, join: false })
                 .is_none_or(|p| p.iter().all(|x| x.is_none()))
         );
         // with the other markers, exactly where it is
         let placed = joints
-            .marker(&take, 3, Placement { neighbours: true, stiller: false, still: None })
+            .marker(&take, 3, Placement { neighbours: true, stiller: false, still: None, join: false })
             .expect("the neighbours give it a frame");
         for f in 100..160 {
             let p = placed[f].expect("every neighbour is seen");
@@ -467,7 +526,7 @@ mod tests {
         }
         // where a neighbour is missing too, another triple places it
         take.tracks[0].valid[120..140].fill(false);
-        let placed = joints.marker(&take, 3, Placement { neighbours: true, stiller: false, still: None }).unwrap();
+        let placed = joints.marker(&take, 3, Placement { neighbours: true, stiller: false, still: None, join: false }).unwrap();
         assert!((100..160).all(|f| placed[f].is_some_and(|p| p.distance(truth[f]) < 1e-6)));
     }
 
@@ -493,7 +552,7 @@ mod tests {
         for j in &mut joints.joints {
             j[120..140].fill(None);
         }
-        let how = |stiller| Placement { neighbours: true, stiller, still: None };
+        let how = |stiller| Placement { neighbours: true, stiller, still: None, join: false };
         let loose_too = joints.marker(&take, 3, how(false)).unwrap();
         let kept = joints.marker(&take, 3, how(true)).unwrap();
         assert!((120..140).all(|f| loose_too[f].is_some()), "a loose triple places it without stiller");
@@ -512,7 +571,7 @@ mod tests {
         }
         loose.valid[100..160].fill(false);
         take.tracks.push(loose);
-        let how = |still| Placement { neighbours: true, stiller: true, still };
+        let how = |still| Placement { neighbours: true, stiller: true, still, join: false };
         let any = joints.marker(&take, 4, how(None)).expect("a loose triple places it without a bound");
         assert!((100..160).all(|f| any[f].is_some()));
         assert!(joints.marker(&take, 4, how(Some(10.0))).is_none(), "no triple is within 10 mm");
@@ -520,5 +579,27 @@ mod tests {
         take.tracks[3].valid[100..160].fill(false);
         let rigid = joints.marker(&take, 3, how(Some(10.0))).expect("its neighbours keep it still");
         assert!((100..160).all(|f| rigid[f].is_some()));
+    }
+
+    #[test]
+    fn join_sources_meets_the_earlier_source_and_eases_back_to_the_later() {
+        // two sources 6 mm apart along x, the marker moving 1 mm a frame; the switch at frame 10
+        let truth = |k: usize| DVec3::new(k as f64, 0.0, 0.0);
+        let value = |k: usize, s: usize| Some(truth(k) + DVec3::new(if s == 2 { 6.0 } else { 0.0 }, 0.0, 0.0));
+        let sources: Vec<usize> = (0..30).map(|k| if k < 10 { 1 } else { 2 }).collect();
+        let mut p: Vec<DVec3> = (0..30).map(|k| value(k, sources[k]).unwrap()).collect();
+        join_sources(&mut p, &sources, value);
+        for k in 0..10 {
+            assert_eq!(p[k], truth(k), "the earlier run is left as it is");
+        }
+        // at the switch it steps as the marker moves, not by the 6 mm between the sources
+        assert!((p[10].x - p[9].x - 1.0).abs() < 1e-9, "{} then {}", p[9], p[10]);
+        // and eases back: at the run's end it is within a frame's share of the later source
+        assert!((p[29] - value(29, 2).unwrap()).length() <= 6.0 / 20.0 + 1e-9);
+        // a switch where the new source was not there a frame before: the old one carried on
+        let value = |k: usize, s: usize| (s == 1 || k >= 10).then(|| truth(k) + DVec3::new((s - 1) as f64 * 6.0, 0.0, 0.0));
+        let mut p: Vec<DVec3> = (0..30).map(|k| value(k, sources[k]).unwrap()).collect();
+        join_sources(&mut p, &sources, value);
+        assert!((p[10].x - p[9].x - 1.0).abs() < 1e-9);
     }
 }

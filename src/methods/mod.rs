@@ -277,6 +277,12 @@ pub static METHODS: &[MethodInfo] = &[
                        seeded PCA as the fallback: docs/learned_markers_still_notes.md; still=any for any triple)",
             },
             OptionDoc {
+                syntax: "join / nojoin",
+                what: "with joints=, where the source of a gap's positions changes inside it (the solve to a \
+                       triple, one triple to another), shift the later source to meet the earlier one and ease the \
+                       shift out over its run; or switch at once (default nojoin)",
+            },
+            OptionDoc {
                 syntax: "fallback=METHOD",
                 what: "fill the gaps the skeleton cannot place with METHOD, linear interpolation where it leaves one \
                        (default pca-seeded, chosen on marker files other than the sample-26 captures: \
@@ -308,6 +314,7 @@ pub static METHODS: &[MethodInfo] = &[
                         _ => return Err(format!("option 'still={v}': a distance in mm, 0 or more, or any")),
                     },
                 },
+                join: o.switch("join", "nojoin").unwrap_or(chosen.join),
             };
             Ok(Box::new(fill::kinematic::Kinematic {
                 template: o.text("template"),
