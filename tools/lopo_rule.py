@@ -28,6 +28,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py template_layouts_markers # that network for marker takes only, on sample 26 (the same notes)
     python3 tools/lopo_rule.py learned_still # the learned path placing no marker from a loose triple (docs/learned_markers_still_notes.md)
     python3 tools/lopo_rule.py learned_join # the learned path joining a gap's sources where they change (docs/learned_markers_join_notes.md)
+    python3 tools/lopo_rule.py auto_length_default # auto protecting the fill the take's probes favour per gap length (docs/auto_length_default_notes.md)
 """
 import sys
 
@@ -377,6 +378,22 @@ def learned_join(markersets='docs/learned_markers_join_choice.md', sample26='doc
         two_columns(report, cols, 'join', 1.005, 1.005)
 
 
+def auto_length_default():
+    """auto protecting, on long gaps, the candidate best on the take's probes of that length class: adopted if its
+    long-gap score is at most 0.99 x auto's as now and its random score at most 1.005 x (docs/auto_length_default_notes.md).
+    auto as now: the short=16 column of docs/auto_short_{cmu01,hdm05bd}.md, and the auto column of
+    docs/auto_length_default_markersets.md (its learned path on marker takes has changed since)."""
+    def now(p, prefix, lv):
+        if p == 'markersets':
+            return table('docs/auto_length_default_markersets.md')[lv]['auto']
+        return table(f'docs/auto_short_{p}.md')[lv][prefix + 'short=16']
+    r0, l0 = auto_scores('now', now)
+    r1, l1 = auto_scores('lengthdefault', column_of('auto_length_default', 'lengthdefault'))
+    ok = r1 <= 1.005 * r0 and l1 <= 0.99 * l0
+    print(f'lengthdefault: random {r1 / r0:.4f} x, long gaps {l1 / l0:.4f} x auto as now: '
+          + ('adopted' if ok else 'stays an option'))
+
+
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
      'rounds': rounds, 'bones': bones, 'mean': mean, 'steps': steps,
@@ -386,4 +403,5 @@ if __name__ == '__main__':
      'kinematic_short': kinematic_short, 'auto_kinematic': auto_kinematic, 'auto_short': auto_short, 'auto_places': auto_places, 'learned_neighbours': learned_neighbours,
      'learned_stiller': learned_stiller, 'template_layouts': template_layouts,
      'distal': lambda: proximal('docs/solve_distal'), 'template_layouts_markers': template_layouts_markers,
-     'learned_still': learned_still, 'learned_join': learned_join}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'learned_still': learned_still, 'learned_join': learned_join,
+     'auto_length_default': auto_length_default}.get(sys.argv[1] if sys.argv[1:] else '', settings)()

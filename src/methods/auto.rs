@@ -67,6 +67,12 @@ pub struct Auto {
     /// clear of one another counts as unprobed (1: one place is enough).
     /// Probes that overlap are much the same stretch: one sample of the error.
     pub places: usize,
+    /// On gaps longer than `short`, the margin protects the candidate with
+    /// the lowest error over the probes of every gap of the take in the same
+    /// length class, instead of the default: which fill suits gaps that long
+    /// differs between takes (the learned fill on long whole-joint gaps,
+    /// projected PCA under occlusion), and a track's own probes are few.
+    pub length_default: bool,
     pub seed: u64,
     /// Candidates that could not be used, and why (reported in the notes).
     pub skipped: Vec<String>,
@@ -502,13 +508,29 @@ impl Auto {
         for (i, g) in gaps.iter().enumerate() {
             pooled.entry(class(g)).or_insert_with(|| Tally::new(k)).add(&tally[i]);
         }
-        // the candidate the margin protects: the default, or for short gaps linear interpolation
+        // with length_default, the take's probes of each length class pooled over its tracks
+        let length_class = |g: &Gap| {
+            let (_, bin, interior) = class(g);
+            (bin, interior)
+        };
+        let mut by_length: std::collections::HashMap<_, Tally> = Default::default();
+        if self.length_default {
+            for (i, g) in gaps.iter().enumerate() {
+                by_length.entry(length_class(g)).or_insert_with(|| Tally::new(k)).add(&tally[i]);
+            }
+        }
+        // the candidate the margin protects: the default (with length_default, the best on the
+        // take's probes of gaps that long), or for short gaps linear interpolation
         let short = crate::fill::frames_at(self.short, take.frame_rate);
         let linear = candidates.iter().position(|(name, _)| name == "linear");
+        let take_best = |g: &Gap| {
+            let errors = by_length.get(&length_class(g))?.rmse();
+            (0..k).filter(|&c| errors[c].is_finite()).min_by(|&a, &b| errors[a].total_cmp(&errors[b]))
+        };
         // (the default where linear was not scored on the probes: it then protects nothing)
         let protected = |g: &Gap, errors: &[f64]| match linear {
             Some(l) if g.len <= short && errors[l].is_finite() => l,
-            _ => 0,
+            _ => take_best(g).filter(|&c| errors[c].is_finite()).unwrap_or(0),
         };
         let pick = |errors: &[f64], kept: usize| {
             let handicap = |c: usize| if c == kept { errors[c] } else { errors[c] * (1.0 + self.margin) };
@@ -623,6 +645,7 @@ mod tests {
             copies: 1,
             short: 0,
             places: 1,
+            length_default: false,
             seed: 1,
             skipped: vec![],
         }

@@ -170,6 +170,12 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
                gap's probe is always in one place, so with N of 2 or more every edge gap counts as unprobed (default 1, \
                and 0 means 1; docs/auto_places_notes.md says how it is chosen)",
     },
+    OptionDoc {
+        syntax: "lengthdefault / nolengthdefault",
+        what: "on gaps longer than short=, the margin protects, instead of the default, the candidate with the lowest \
+               error over the probes of every gap of the take in the same length class (the take's own probes say \
+               which fill suits gaps that long; default nolengthdefault; docs/auto_length_default_notes.md)",
+    },
     OptionDoc { syntax: "nolearned", what: "leave the learned fill out of the candidates" },
     OptionDoc { syntax: "learned=DIR", what: "the learned candidate from model folder DIR instead of rgn-tpr-plus" },
 ];
@@ -373,6 +379,7 @@ pub static METHODS: &[MethodInfo] = &[
             let copies = o.count("copies")?.unwrap_or(1).max(1);
             let short = o.count("short")?.unwrap_or(fill::kinematic::SHORT_GAP);
             let places = o.count("places")?.unwrap_or(1).max(1);
+            let length_default = o.switch("lengthdefault", "nolengthdefault").unwrap_or(false);
             let mut candidates = Vec::new();
             let mut skipped = Vec::new();
             let names = AUTO_CANDIDATES.map(|name| match (&dir, name) {
@@ -437,6 +444,7 @@ pub static METHODS: &[MethodInfo] = &[
                 copies,
                 short,
                 places,
+                length_default,
                 seed: 1,
                 skipped,
             }))
