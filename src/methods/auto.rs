@@ -688,6 +688,24 @@ mod tests {
     }
 
     #[test]
+    fn lengthdefault_protects_the_fill_the_takes_probes_favour_for_gaps_that_long() {
+        // linear first (the default), spline second, and a margin no track's probes can beat:
+        // the default fills both gaps, unless the take's probes of gaps that long protect the spline
+        let mut take = wave_missing(600, 1, 200..220);
+        take.tracks[2].valid[300..320].fill(false);
+        let gaps = find_gaps(&take);
+        let mut a = auto();
+        a.margin = 1e9;
+        let chosen = |a: &Auto| -> Vec<String> {
+            let r = fill_quiet(a, &take, &gaps).unwrap();
+            r.choices.iter().map(|c| c.method.clone()).collect()
+        };
+        assert_eq!(chosen(&a), ["linear", "linear"]);
+        a.length_default = true;
+        assert_eq!(chosen(&a), ["spline", "spline"], "the spline is better over 20 frames of this curve");
+    }
+
+    #[test]
     fn picks_the_better_fill_per_gap_and_reports_its_probe_error() {
         // a curve: the spline beats the straight line over 20 frames
         let take = wave_missing(600, 1, 200..220);
