@@ -29,6 +29,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py learned_still # the learned path placing no marker from a loose triple (docs/learned_markers_still_notes.md)
     python3 tools/lopo_rule.py learned_join # the learned path joining a gap's sources where they change (docs/learned_markers_join_notes.md)
     python3 tools/lopo_rule.py auto_length_default # auto protecting the fill the take's probes favour per gap length (docs/auto_length_default_notes.md)
+    python3 tools/lopo_rule.py auto_markers_first # auto with the learned path as its default on marker takes (docs/auto_markers_first_notes.md)
 """
 import sys
 
@@ -394,6 +395,17 @@ def auto_length_default():
           + ('adopted' if ok else 'stays an option'))
 
 
+def auto_markers_first(sample26='docs/auto_markers_first_sample26.md', markersets='docs/auto_markers_first_markersets.md'):
+    """auto with the learned path as its default on marker takes with a template: adopted if on the sample-26
+    captures it is at most 0.97 x auto as now over the long-gap levels and 1.005 x under random masks, and on the
+    markerset files at most 1.005 x on both (docs/auto_markers_first_notes.md)."""
+    cols = ['auto', 'auto:markersfirst']
+    print('-- the sample-26 captures:')
+    two_columns(sample26, cols, 'markersfirst', 0.97, 1.005)
+    print('-- the markerset files (do no harm):')
+    two_columns(markersets, cols, 'markersfirst', 1.005, 1.005)
+
+
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
      'rounds': rounds, 'bones': bones, 'mean': mean, 'steps': steps,
@@ -404,4 +416,4 @@ if __name__ == '__main__':
      'learned_stiller': learned_stiller, 'template_layouts': template_layouts,
      'distal': lambda: proximal('docs/solve_distal'), 'template_layouts_markers': template_layouts_markers,
      'learned_still': learned_still, 'learned_join': learned_join,
-     'auto_length_default': auto_length_default}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'auto_length_default': auto_length_default, 'auto_markers_first': auto_markers_first}.get(sys.argv[1] if sys.argv[1:] else '', settings)()

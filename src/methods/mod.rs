@@ -176,6 +176,12 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
                error over the probes of every gap of the take in the same length class (the take's own probes say \
                which fill suits gaps that long; default nolengthdefault; docs/auto_length_default_notes.md)",
     },
+    OptionDoc {
+        syntax: "markersfirst / nomarkersfirst",
+        what: "on marker takes with a marker-set template, the learned path (through the solved skeleton) is the \
+               default that the margin protects and unprobed gaps get, instead of seeded PCA (default nomarkersfirst; \
+               docs/auto_markers_first_notes.md)",
+    },
     OptionDoc { syntax: "nolearned", what: "leave the learned fill out of the candidates" },
     OptionDoc { syntax: "learned=DIR", what: "the learned candidate from model folder DIR instead of rgn-tpr-plus" },
 ];
@@ -380,6 +386,7 @@ pub static METHODS: &[MethodInfo] = &[
             let short = o.count("short")?.unwrap_or(fill::kinematic::SHORT_GAP);
             let places = o.count("places")?.unwrap_or(1).max(1);
             let length_default = o.switch("lengthdefault", "nolengthdefault").unwrap_or(false);
+            let markers_first = o.switch("markersfirst", "nomarkersfirst").unwrap_or(false);
             let mut candidates = Vec::new();
             let mut skipped = Vec::new();
             let names = AUTO_CANDIDATES.map(|name| match (&dir, name) {
@@ -415,7 +422,9 @@ pub static METHODS: &[MethodInfo] = &[
             if on_markers && candidates.iter().any(|(c, _)| c == &names[0]) {
                 match build_named(&names[0], c).map_err(|e| e.to_string()) {
                     Ok(m) => {
-                        candidates.push((names[0].clone(), Box::new(OnlyWhere { fill: m, unless: no_marker_template })))
+                        let path = (names[0].clone(), Box::new(OnlyWhere { fill: m, unless: no_marker_template }) as _);
+                        // first, the default on marker takes (a skeleton take's is still the layout's)
+                        if markers_first { candidates.insert(0, path) } else { candidates.push(path) }
                     }
                     Err(e) if dir.is_some() => {
                         return Err(format!("learned={}: {e}", dir.as_deref().unwrap_or_default()));
