@@ -651,6 +651,12 @@ mod tests {
         }
     }
 
+    /// (gap length, method chosen) per gap.
+    fn chosen(a: &Auto, take: &Take, gaps: &[Gap]) -> Vec<(usize, String)> {
+        let r = fill_quiet(a, take, gaps).unwrap();
+        r.choices.iter().map(|c| (c.gap.len, c.method.clone())).collect()
+    }
+
     #[test]
     fn overlapping_probes_count_as_one_place() {
         assert_eq!(places(&[430, 429], 171), 1);
@@ -671,10 +677,7 @@ mod tests {
         let mut a = auto();
         a.candidates.reverse();
         a.margin = 1e9;
-        let chosen = |a: &Auto, take: &Take| -> Vec<(usize, String)> {
-            let r = fill_quiet(a, take, &gaps).unwrap();
-            r.choices.iter().map(|c| (c.gap.len, c.method.clone())).collect()
-        };
+        let chosen = |a: &Auto, take: &Take| chosen(a, take, &gaps);
         assert_eq!(chosen(&a, &take), [(40, "spline".to_string()), (4, "spline".to_string())]);
         a.short = 16;
         assert_eq!(chosen(&a, &take), [(40, "spline".to_string()), (4, "linear".to_string())]);
@@ -696,13 +699,11 @@ mod tests {
         let gaps = find_gaps(&take);
         let mut a = auto();
         a.margin = 1e9;
-        let chosen = |a: &Auto| -> Vec<String> {
-            let r = fill_quiet(a, &take, &gaps).unwrap();
-            r.choices.iter().map(|c| c.method.clone()).collect()
-        };
-        assert_eq!(chosen(&a), ["linear", "linear"]);
+        let (linear, spline) = ("linear".to_string(), "spline".to_string());
+        assert_eq!(chosen(&a, &take, &gaps), [(20, linear.clone()), (20, linear)]);
         a.length_default = true;
-        assert_eq!(chosen(&a), ["spline", "spline"], "the spline is better over 20 frames of this curve");
+        let both = [(20, spline.clone()), (20, spline)];
+        assert_eq!(chosen(&a, &take, &gaps), both, "the spline is better over 20 frames of this curve");
     }
 
     #[test]
