@@ -10,9 +10,9 @@
 //! docs/auto_short_notes.md). The mean of that
 //! candidate's per-probe RMSEs is reported as each gap's expected error.
 //! The default is the first candidate that fits the take: the learned fill
-//! where the layout fits, else seeded PCA (on a marker take with a
-//! marker-set template the learned fill through its solved skeleton is a
-//! candidate after it: docs/auto_markers_notes.md). An edge gap (no sample on one side)
+//! where the layout fits; on a marker take with a marker-set template the
+//! learned fill through its solved skeleton (docs/auto_markers_notes.md,
+//! docs/auto_markers_first_notes.md); else seeded PCA. An edge gap (no sample on one side)
 //! is probed by extending it into the observed samples next to it, so its
 //! probes are edge gaps too. A gap with no stretch to probe (longer than
 //! every observed stretch of its track), or with `places=N` fewer than N

@@ -136,9 +136,9 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
     OptionDoc {
         syntax: "markers / nomarkers",
         what: "on a marker take that fits a marker-set template, add the learned fill through its solved skeleton \
-               as a candidate after seeded PCA, which stays the default there; or leave the learned fill out on \
-               marker takes (default markers, chosen on marker files other than the sample-26 captures: \
-               docs/auto_markers_notes.md)",
+               as a candidate (the default there, with markersfirst; else after seeded PCA); or leave the learned \
+               fill out on marker takes (default markers, chosen on marker files other than the sample-26 \
+               captures: docs/auto_markers_notes.md)",
     },
     OptionDoc {
         syntax: "spread / nospread",
@@ -179,8 +179,8 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
     OptionDoc {
         syntax: "markersfirst / nomarkersfirst",
         what: "on marker takes with a marker-set template, the learned path (through the solved skeleton) is the \
-               default that the margin protects and unprobed gaps get, instead of seeded PCA (default nomarkersfirst; \
-               docs/auto_markers_first_notes.md)",
+               default that the margin protects and unprobed gaps get, instead of seeded PCA (default markersfirst, \
+               chosen on the sample-26 captures with the markerset files as a guard: docs/auto_markers_first_notes.md)",
     },
     OptionDoc { syntax: "nolearned", what: "leave the learned fill out of the candidates" },
     OptionDoc { syntax: "learned=DIR", what: "the learned candidate from model folder DIR instead of rgn-tpr-plus" },
@@ -386,17 +386,17 @@ pub static METHODS: &[MethodInfo] = &[
             let short = o.count("short")?.unwrap_or(fill::kinematic::SHORT_GAP);
             let places = o.count("places")?.unwrap_or(1).max(1);
             let length_default = o.switch("lengthdefault", "nolengthdefault").unwrap_or(false);
-            let markers_first = o.switch("markersfirst", "nomarkersfirst").unwrap_or(false);
+            // docs/auto_markers_first_notes.md
+            let markers_first = o.switch("markersfirst", "nomarkersfirst").unwrap_or(true);
             let mut candidates = Vec::new();
             let mut skipped = Vec::new();
             let names = AUTO_CANDIDATES.map(|name| match (&dir, name) {
                 (Some(d), "rgn-tpr-plus") => format!("rgn-tpr@{d}"),
                 _ => name.to_string(),
             });
-            // the learned candidate as the default where its layout fits only: auto's margin and
-            // candidates were chosen on skeleton takes, and as the default on marker takes (through
-            // the solved skeleton) its probes chose worse than seeded PCA; there it comes after
-            // seeded PCA (`markers`, below)
+            // the learned candidate for takes its layout fits (auto's margin and candidates were
+            // chosen on skeleton takes); on marker takes the learned path through the solved
+            // skeleton is a candidate of its own (`markers`, below)
             let ctx = BuildContext { layout_only: true, ..*c };
             let build = |name: &str| -> Result<Box<dyn FillMethod>, String> {
                 let m = build_named(name, &ctx).map_err(|e| e.to_string())?;
@@ -417,8 +417,9 @@ pub static METHODS: &[MethodInfo] = &[
                     Err(e) => skipped.push(format!("auto: {name} is not a candidate: {e}")),
                 }
             }
-            // on marker takes, the learned fill through the solved skeleton, after seeded PCA (the
-            // candidates are listed default first, and the layout's learned fill is unsuited there)
+            // on marker takes, the learned fill through the solved skeleton: the default there with
+            // markersfirst, else after seeded PCA (the candidates are listed default first, and the
+            // layout's learned fill is unsuited there)
             if on_markers && candidates.iter().any(|(c, _)| c == &names[0]) {
                 match build_named(&names[0], c).map_err(|e| e.to_string()) {
                     Ok(m) => {
