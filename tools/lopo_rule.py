@@ -30,6 +30,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py learned_join # the learned path joining a gap's sources where they change (docs/learned_markers_join_notes.md)
     python3 tools/lopo_rule.py auto_length_default # auto protecting the fill the take's probes favour per gap length (docs/auto_length_default_notes.md)
     python3 tools/lopo_rule.py auto_markers_first # auto with the learned path as its default on marker takes (docs/auto_markers_first_notes.md)
+    python3 tools/lopo_rule.py auto_measured # auto's default unbeatable on probes it handed to its fallback (docs/auto_measured_notes.md)
 """
 import sys
 
@@ -406,6 +407,13 @@ def auto_markers_first(sample26='docs/auto_markers_first_sample26.md', markerset
     two_columns(markersets, cols, 'markersfirst', 1.005, 1.005)
 
 
+def auto_measured(report='docs/auto_measured_markersets.md'):
+    """auto with a gap class whose default handed most probe samples to its fallback counted as unprobed, on the three
+    markerset files: adopted if at most 1.005 x auto as now over the long-gap levels and under random masks (do no
+    harm; docs/auto_measured_notes.md). The sample-26 run, docs/auto_measured_sample26.md, is not part of it."""
+    two_columns(report, ['auto', 'auto:measured'], 'measured', 1.005, 1.005)
+
+
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
      'rounds': rounds, 'bones': bones, 'mean': mean, 'steps': steps,
@@ -416,4 +424,5 @@ if __name__ == '__main__':
      'learned_stiller': learned_stiller, 'template_layouts': template_layouts,
      'distal': lambda: proximal('docs/solve_distal'), 'template_layouts_markers': template_layouts_markers,
      'learned_still': learned_still, 'learned_join': learned_join,
-     'auto_length_default': auto_length_default, 'auto_markers_first': auto_markers_first}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'auto_length_default': auto_length_default, 'auto_markers_first': auto_markers_first,
+     'auto_measured': auto_measured}.get(sys.argv[1] if sys.argv[1:] else '', settings)()

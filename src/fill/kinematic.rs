@@ -178,6 +178,7 @@ impl FillMethod for Kinematic {
         }
         out.fills.sort_by_key(|f| (f.gap.track, f.gap.start));
         out.fallback_samples = to_fallback.1 + to_linear.1;
+        out.fallback_gaps = fell_back;
         let mut went = Vec::new();
         if let Some((name, _)) = &self.fallback
             && to_fallback.0 > 0

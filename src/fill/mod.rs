@@ -42,6 +42,9 @@ pub struct FillResult {
     /// Samples a method filled with its fallback (e.g. PCA without enough
     /// neighbours, filled linearly) rather than with its own model.
     pub fallback_samples: usize,
+    /// The gaps a method handed whole to its fallback (where it says so:
+    /// `kinematic` and the learned fill on marker takes), for `auto`'s probes.
+    pub fallback_gaps: Vec<Gap>,
     /// What the user should know about this fill (fallbacks, warnings).
     pub notes: Vec<String>,
     /// Per gap, for methods that choose among others (`auto`): what was

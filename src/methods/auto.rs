@@ -73,6 +73,12 @@ pub struct Auto {
     /// differs between takes (the learned fill on long whole-joint gaps,
     /// projected PCA under occlusion), and a track's own probes are few.
     pub length_default: bool,
+    /// A gap class most of whose probe samples the protected candidate
+    /// (the default, on long gaps) handed to its fallback counts as
+    /// unprobed: those probes measured the fallback, not the candidate, so
+    /// they cannot show another beating it. It gets the default and no
+    /// expected error.
+    pub measured_default: bool,
     pub seed: u64,
     /// Candidates that could not be used, and why (reported in the notes).
     pub skipped: Vec<String>,
@@ -182,16 +188,19 @@ struct Tally {
     /// Each probe's own RMSE (mm), summed per candidate.
     probe_rmse: Vec<f64>,
     probes: usize,
+    /// Probe samples per candidate in gaps it handed to its fallback.
+    by_fallback: Vec<usize>,
 }
 
 impl Tally {
     fn new(k: usize) -> Tally {
-        Tally { sq: vec![0.0; k], samples: 0, probe_rmse: vec![0.0; k], probes: 0 }
+        Tally { sq: vec![0.0; k], samples: 0, probe_rmse: vec![0.0; k], probes: 0, by_fallback: vec![0; k] }
     }
 
     fn add(&mut self, other: &Tally) {
         self.sq.iter_mut().zip(&other.sq).for_each(|(a, b)| *a += b);
         self.probe_rmse.iter_mut().zip(&other.probe_rmse).for_each(|(a, b)| *a += b);
+        self.by_fallback.iter_mut().zip(&other.by_fallback).for_each(|(a, b)| *a += b);
         self.samples += other.samples;
         self.probes += other.probes;
     }
@@ -256,6 +265,7 @@ fn average(a: &FillResult, b: &FillResult) -> FillResult {
     FillResult {
         fills,
         fallback_samples: a.fallback_samples.max(b.fallback_samples),
+        fallback_gaps: a.fallback_gaps.iter().chain(&b.fallback_gaps).copied().collect(),
         notes: a.notes.iter().chain(&b.notes).cloned().collect(),
         choices: vec![],
     }
@@ -464,6 +474,15 @@ impl Auto {
             progress.check((step as f32 + 0.99) / steps)?;
             for (c, r) in results.into_iter().enumerate() {
                 let mut filled = probe.clone();
+                if let Ok(r) = &r {
+                    // the probes in gaps the candidate handed whole to its fallback measure that fallback
+                    for p in &probes {
+                        let in_gap = |g: &Gap| g.track == p.track && g.start <= p.start && p.start < g.end();
+                        if r.fallback_gaps.iter().any(in_gap) {
+                            tally[p.owner].by_fallback[c] += p.len;
+                        }
+                    }
+                }
                 match r {
                     Ok(r) => apply(&mut filled, &r),
                     Err(FillError::Cancelled) => return Err(FillError::Cancelled),
@@ -532,17 +551,27 @@ impl Auto {
             Some(l) if g.len <= short && errors[l].is_finite() => l,
             _ => take_best(g).filter(|&c| errors[c].is_finite()).unwrap_or(0),
         };
+        // with measured_default, a class whose protected candidate handed most of its probe
+        // samples to its fallback was not measured for it: it cannot be beaten there
+        let unmeasured = |t: &Tally, kept: usize| self.measured_default && 2 * t.by_fallback[kept] > t.samples;
         let pick = |errors: &[f64], kept: usize| {
             let handicap = |c: usize| if c == kept { errors[c] } else { errors[c] * (1.0 + self.margin) };
             (0..k).filter(|&c| errors[c].is_finite()).min_by(|&a, &b| handicap(a).total_cmp(&handicap(b)))
         };
         // then fill each candidate's gaps on the real take
         let mut choices = Vec::with_capacity(gaps.len());
+        let mut by_fallback = 0;
         let mut assigned = vec![Vec::new(); k];
         for g in gaps {
             let key = class(g);
             let errors = pooled[&key].rmse();
-            let best = pick(&errors, protected(g, &errors));
+            let kept = protected(g, &errors);
+            let best = if unmeasured(&pooled[&key], kept) {
+                by_fallback += 1;
+                None
+            } else {
+                pick(&errors, kept)
+            };
             // a class of gaps none of which could be probed on its track gets the default, with
             // no expected error: none was measured for it (the issue's rule; borrowing the other
             // tracks' choice handed such gaps to linear on dense marker takes, 5 x seeded PCA)
@@ -587,16 +616,20 @@ impl Auto {
         }
         // in the take's gap order, whichever candidate filled each (the records a file keeps follow it)
         out.fills.sort_by_key(|f| (f.gap.track, f.gap.start));
-        let unprobed = out.choices.iter().filter(|c| c.expected_error_cm.is_none()).count();
+        let default = &candidates[0].0;
+        let unprobed = out.choices.iter().filter(|c| c.expected_error_cm.is_none()).count().saturating_sub(by_fallback);
         if unprobed > 0 {
             let mut why =
                 "no stretch of their length to probe (longer than every observed stretch of their track)".to_string();
             if few_places > 0 {
                 why += &format!(", or their probes at fewer than {} places clear of one another", self.places);
             }
+            out.notes.push(format!("auto: {unprobed} gaps had {why}: filled by the default, {default}; no expected error"));
+        }
+        if by_fallback > 0 {
             out.notes.push(format!(
-                "auto: {unprobed} gaps had {why}: filled by the default, {}; no expected error",
-                candidates[0].0
+                "auto: {by_fallback} gaps had probes that the default, {default}, handed to its fallback, so they \
+                 measured the fallback: filled by the default; no expected error"
             ));
         }
         progress.check(1.0)?;
@@ -646,6 +679,7 @@ mod tests {
             short: 0,
             places: 1,
             length_default: false,
+            measured_default: false,
             seed: 1,
             skipped: vec![],
         }
@@ -704,6 +738,35 @@ mod tests {
         a.length_default = true;
         let both = [(20, spline.clone()), (20, spline)];
         assert_eq!(chosen(&a, &take, &gaps), both, "the spline is better over 20 frames of this curve");
+    }
+
+    /// Linear interpolation that says it handed every gap to its fallback.
+    struct AllToFallback;
+
+    impl FillMethod for AllToFallback {
+        fn name(&self) -> &'static str {
+            "all-to-fallback"
+        }
+        fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError> {
+            let mut r = crate::fill::interp::Linear.fill(take, gaps, progress)?;
+            r.fallback_gaps = gaps.to_vec();
+            Ok(r)
+        }
+    }
+
+    #[test]
+    fn measured_keeps_the_default_where_its_probes_measured_its_fallback() {
+        // the default hands every probe to its fallback; the spline beats it there
+        let take = wave_missing(600, 1, 200..220);
+        let gaps = find_gaps(&take);
+        let mut a = auto();
+        a.candidates[0] = ("all-to-fallback".into(), Box::new(AllToFallback));
+        assert_eq!(chosen(&a, &take, &gaps), [(20, "spline".to_string())]);
+        a.measured_default = true;
+        let r = fill_quiet(&a, &take, &gaps).unwrap();
+        assert_eq!(r.choices[0].method, "all-to-fallback", "the default");
+        assert_eq!(r.choices[0].expected_error_cm, None, "its probes measured the fallback: no expected error");
+        assert!(r.notes.iter().any(|n| n.contains("handed to its fallback")), "{:?}", r.notes);
     }
 
     #[test]

@@ -182,6 +182,13 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
                default that the margin protects and unprobed gaps get, instead of seeded PCA (default markersfirst, \
                chosen on the sample-26 captures with the markerset files as a guard: docs/auto_markers_first_notes.md)",
     },
+    OptionDoc {
+        syntax: "measured / nomeasured",
+        what: "a gap whose probes the candidate the margin protects (the default, on long gaps) mostly handed to its \
+               fallback (the learned path on marker takes, `kinematic`) counts as unprobed: the default fills it, \
+               with no expected error, as those probes measured the fallback (default nomeasured; \
+               docs/auto_measured_notes.md)",
+    },
     OptionDoc { syntax: "nolearned", what: "leave the learned fill out of the candidates" },
     OptionDoc { syntax: "learned=DIR", what: "the learned candidate from model folder DIR instead of rgn-tpr-plus" },
 ];
@@ -388,6 +395,7 @@ pub static METHODS: &[MethodInfo] = &[
             let length_default = o.switch("lengthdefault", "nolengthdefault").unwrap_or(false);
             // docs/auto_markers_first_notes.md
             let markers_first = o.switch("markersfirst", "nomarkersfirst").unwrap_or(true);
+            let measured_default = o.switch("measured", "nomeasured").unwrap_or(false);
             let mut candidates = Vec::new();
             let mut skipped = Vec::new();
             let names = AUTO_CANDIDATES.map(|name| match (&dir, name) {
@@ -455,6 +463,7 @@ pub static METHODS: &[MethodInfo] = &[
                 short,
                 places,
                 length_default,
+                measured_default,
                 seed: 1,
                 skipped,
             }))
