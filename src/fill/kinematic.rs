@@ -527,7 +527,8 @@ mod tests {
         }
         // where a neighbour is missing too, another triple places it
         take.tracks[0].valid[120..140].fill(false);
-        let placed = joints.marker(&take, 3, Placement { neighbours: true, stiller: false, still: None, join: false }).unwrap();
+        let placed =
+            joints.marker(&take, 3, Placement { neighbours: true, stiller: false, still: None, join: false }).unwrap();
         assert!((100..160).all(|f| placed[f].is_some_and(|p| p.distance(truth[f]) < 1e-6)));
     }
 
@@ -590,15 +591,16 @@ mod tests {
         let sources: Vec<usize> = (0..30).map(|k| if k < 10 { 1 } else { 2 }).collect();
         let mut p: Vec<DVec3> = (0..30).map(|k| value(k, sources[k]).unwrap()).collect();
         join_sources(&mut p, &sources, value);
-        for k in 0..10 {
-            assert_eq!(p[k], truth(k), "the earlier run is left as it is");
+        for (k, q) in p.iter().enumerate().take(10) {
+            assert_eq!(*q, truth(k), "the earlier run is left as it is");
         }
         // at the switch it steps as the marker moves, not by the 6 mm between the sources
         assert!((p[10].x - p[9].x - 1.0).abs() < 1e-9, "{} then {}", p[9], p[10]);
         // and eases back: at the run's end it is within a frame's share of the later source
         assert!((p[29] - value(29, 2).unwrap()).length() <= 6.0 / 20.0 + 1e-9);
         // a switch where the new source was not there a frame before: the old one carried on
-        let value = |k: usize, s: usize| (s == 1 || k >= 10).then(|| truth(k) + DVec3::new((s - 1) as f64 * 6.0, 0.0, 0.0));
+        let value =
+            |k: usize, s: usize| (s == 1 || k >= 10).then(|| truth(k) + DVec3::new((s - 1) as f64 * 6.0, 0.0, 0.0));
         let mut p: Vec<DVec3> = (0..30).map(|k| value(k, sources[k]).unwrap()).collect();
         join_sources(&mut p, &sources, value);
         assert!((p[10].x - p[9].x - 1.0).abs() < 1e-9);

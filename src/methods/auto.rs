@@ -624,7 +624,8 @@ impl Auto {
             if few_places > 0 {
                 why += &format!(", or their probes at fewer than {} places clear of one another", self.places);
             }
-            out.notes.push(format!("auto: {unprobed} gaps had {why}: filled by the default, {default}; no expected error"));
+            out.notes
+                .push(format!("auto: {unprobed} gaps had {why}: filled by the default, {default}; no expected error"));
         }
         if by_fallback > 0 {
             out.notes.push(format!(
