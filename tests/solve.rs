@@ -407,8 +407,8 @@ fn the_learned_fill_fills_a_marker_takes_unsolved_joints() {
     let about: Vec<_> = res.notes.iter().filter(|n| n.contains("rgn-tpr-plus is not a candidate")).collect();
     assert_eq!(about.len(), 1, "{:?}", res.notes);
     assert!(about[0].contains("CMU/HDM05") && !about[0].contains("marker-set template"), "{}", about[0]);
-    // auto probes the learned fill here too, through the solve and after seeded PCA (its default
-    // on marker takes); `nomarkers` leaves it out, saying so; and it keeps it on a skeleton take
+    // auto probes the learned fill here too, through the solve (its default on marker takes);
+    // `nomarkers` leaves it out, saying so; and it keeps it on a skeleton take
     let gaps = gapless::fill::select_gaps(&take, &Default::default());
     let res = gapless::fill::fill_quiet(build("auto").as_ref(), &take, &gaps).unwrap();
     assert!(!res.notes.iter().any(|n| n.contains("rgn-tpr-plus is not")), "{:?}", res.notes);
@@ -419,6 +419,21 @@ fn the_learned_fill_fills_a_marker_takes_unsolved_joints() {
     let without = gapless::fill::fill_quiet(build("auto:nomarkers").as_ref(), &take, &gaps).unwrap();
     assert!(without.notes.iter().any(|n| n.contains("rgn-tpr-plus is not a candidate")), "{:?}", without.notes);
     assert!(!probed(&without, "rgn-tpr-plus"));
+    // the learned path is the default on marker takes: a gap with nothing to probe (a marker
+    // hidden for all but its first and last 20 frames) gets it, and seeded PCA with nomarkersfirst
+    let mut long = take.clone();
+    let n = long.frames();
+    let mt5 = long.track_index("L_MT_5").expect("a foot marker");
+    long.tracks[mt5].valid[20..n - 20].fill(false);
+    let gaps_long = gapless::fill::select_gaps(&long, &Default::default());
+    let unprobed = |name: &str| {
+        let r = gapless::fill::fill_quiet(build(name).as_ref(), &long, &gaps_long).unwrap();
+        let c = r.choices.iter().find(|c| c.gap.track == mt5 && c.gap.len >= n - 40).expect("the long gap").clone();
+        assert_eq!(c.expected_error_cm, None, "nothing to probe it with: {c:?}");
+        c.method
+    };
+    assert_eq!(unprobed("auto"), "rgn-tpr-plus");
+    assert_eq!(unprobed("auto:nomarkersfirst"), "pca-seeded");
     // `kinematic` is a candidate with `auto:kinematic` only
     assert!(!probed(&res, "kinematic"));
     let with_kinematic = gapless::fill::fill_quiet(build("auto:kinematic").as_ref(), &take, &gaps).unwrap();

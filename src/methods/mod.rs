@@ -373,7 +373,7 @@ pub static METHODS: &[MethodInfo] = &[
         name: "auto",
         summary: "per gap, the candidate (rgn-tpr-plus where the layout fits, seeded PCA, \
                   seeded PCA with bone projection where the bones are known, linear, spline; on a marker take with a \
-                  marker-set template, rgn-tpr-plus through its solved skeleton after them) with the lowest error on \
+                  marker-set template, rgn-tpr-plus through its solved skeleton, the default there) with the lowest error on \
                   stretches of the same length hidden where the track is observed; that error is the gap's expected \
                   error (measured before the whole result is moved to the take's bone lengths, where they are known)",
         options: AUTO_OPTIONS,
@@ -432,8 +432,10 @@ pub static METHODS: &[MethodInfo] = &[
                 match build_named(&names[0], c).map_err(|e| e.to_string()) {
                     Ok(m) => {
                         let path = (names[0].clone(), Box::new(OnlyWhere { fill: m, unless: no_marker_template }) as _);
-                        // first, the default on marker takes (a skeleton take's is still the layout's)
-                        if markers_first { candidates.insert(0, path) } else { candidates.push(path) }
+                        // right after the layout's learned fill (which is the default where the layout
+                        // fits and unsuited on marker takes), so the default on marker takes; the
+                        // layout's reason still comes first where neither fits
+                        if markers_first { candidates.insert(1, path) } else { candidates.push(path) }
                     }
                     Err(e) if dir.is_some() => {
                         return Err(format!("learned={}: {e}", dir.as_deref().unwrap_or_default()));
