@@ -312,7 +312,7 @@ def two_columns(report, cols, name, long_factor, random_factor):
         print(f'{c}: long gaps {lng[c]:.4f} x seeded PCA, random {rnd[c]:.4f} x linear')
     a, b = cols
     ok = lng[b] <= long_factor * lng[a] and rnd[b] <= random_factor * rnd[a]
-    print(f'{name}: long gaps {lng[b] / lng[a]:.4f} x, random {rnd[b] / rnd[a]:.4f} x the path as now: '
+    print(f'{name}: long gaps {lng[b] / lng[a]:.4f} x, random {rnd[b] / rnd[a]:.4f} x the first column (as now): '
           + ('adopted' if ok else 'stays an option'))
 
 

@@ -260,21 +260,20 @@ impl JointFrames {
     }
 
     #[cfg(test)]
-    /// Where the marker of track `ti` is at each frame, placed from the three
-    /// joints that keep it most still (no limit on how still); None where
-    /// one of them is missing, or where no three were seen with it in at
-    /// least 10 frames. With `neighbours`, its nearest markers are points
-    /// too, every triple is ranked by how still it keeps the marker, and each
-    /// frame uses the stillest triple whose points are there; with `stiller`
-    /// too, none ranked after the best triple of joints alone (all are kept
-    /// where no triple of joints alone was calibrated).
+    /// Where the marker of track `ti` is at each frame: from the first of its
+    /// [`JointFrames::triples`] whose points are there.
     fn marker(&self, take: &Take, ti: usize, how: Placement) -> Option<Vec<Option<DVec3>>> {
         let triples = self.triples(take, ti, how)?;
         Some((0..take.frames()).map(|f| self.first_triple(take, &triples, f).map(|(_, p)| p)).collect())
     }
 
     /// The triples that place the marker of track `ti`, stillest first, each with the
-    /// marker's place in its frame ([`JointFrames::marker`] says which).
+    /// marker's place in its frame: the three joints that keep it most still; None where
+    /// no three were seen with it in at least 10 frames. With `neighbours`, its nearest
+    /// markers are points too, and every triple is ranked by how still it keeps the
+    /// marker (a frame uses the stillest whose points are there); with `stiller` too,
+    /// none ranked after the best triple of joints alone (all are kept where no triple of
+    /// joints alone was calibrated); with `still`, none that kept it less still than that.
     fn triples(&self, take: &Take, ti: usize, how: Placement) -> Option<Triples> {
         let neighbours = how.neighbours;
         let tr = &take.tracks[ti];
@@ -438,8 +437,9 @@ impl Point {
 }
 
 /// Where the source of a gap's positions changes (the solve to a triple, one
-/// triple to another), the later source is shifted to meet the earlier one,
-/// and the shift eases to nothing over its run: a switch is not a jump.
+/// triple to another), the later source is shifted to meet the fill before
+/// it, and the shift eases out linearly over its run (to a frame's share at
+/// its last frame): a switch is not a jump.
 /// `value(k, source)` is that source's estimate at index `k` of the gap.
 fn join_sources(p: &mut [DVec3], sources: &[usize], value: impl Fn(usize, usize) -> Option<DVec3>) {
     let orig = p.to_vec();
@@ -450,12 +450,13 @@ fn join_sources(p: &mut [DVec3], sources: &[usize], value: impl Fn(usize, usize)
             continue;
         }
         let b = (a + 1..p.len()).find(|&k| sources[k] != sources[a]).unwrap_or(p.len());
-        // the jump: the new source against the old at the old one's last frame, else
-        // against the old one carried one frame on
+        // the jump: the new source against the fill as joined so far at the old one's last
+        // frame, else against that fill carried one frame on (the joined fill, not the raw
+        // source: a run of one frame is itself still shifted there)
         let jump = match value(a - 1, sources[a]) {
-            Some(new) => orig[a - 1] - new,
-            None if a >= 2 && sources[a - 2] == sources[a - 1] => 2.0 * orig[a - 1] - orig[a - 2] - orig[a],
-            None => orig[a - 1] - orig[a],
+            Some(new) => p[a - 1] - new,
+            None if a >= 2 => 2.0 * p[a - 1] - p[a - 2] - orig[a],
+            None => p[a - 1] - orig[a],
         };
         let len = (b - a) as f64;
         for (i, q) in p[a..b].iter_mut().enumerate() {
@@ -604,5 +605,15 @@ mod tests {
         let mut p: Vec<DVec3> = (0..30).map(|k| value(k, sources[k]).unwrap()).collect();
         join_sources(&mut p, &sources, value);
         assert!((p[10].x - p[9].x - 1.0).abs() < 1e-9);
+        // a one-frame run of the other source (the first missing at frame 2 only): no step at
+        // either switch
+        let sources = [1, 1, 2, 1, 1, 1];
+        let value =
+            |k: usize, s: usize| (s == 2 || k != 2).then(|| truth(k) + DVec3::new((s - 1) as f64 * 6.0, 0.0, 0.0));
+        let mut p: Vec<DVec3> = (0..6).map(|k| value(k, sources[k]).unwrap()).collect();
+        join_sources(&mut p, &sources, value);
+        for k in 1..6 {
+            assert!((p[k].x - p[k - 1].x - 1.0).abs() < 1e-9, "frame {k}: {} then {}", p[k - 1], p[k]);
+        }
     }
 }

@@ -549,11 +549,14 @@ impl Auto {
         // (the default where linear was not scored on the probes: it then protects nothing)
         let protected = |g: &Gap, errors: &[f64]| match linear {
             Some(l) if g.len <= short && errors[l].is_finite() => l,
-            _ => take_best(g).filter(|&c| errors[c].is_finite()).unwrap_or(0),
+            _ if g.len > short => take_best(g).filter(|&c| errors[c].is_finite()).unwrap_or(0),
+            _ => 0,
         };
-        // with measured_default, a class whose protected candidate handed most of its probe
-        // samples to its fallback was not measured for it: it cannot be beaten there
-        let unmeasured = |t: &Tally, kept: usize| self.measured_default && 2 * t.by_fallback[kept] > t.samples;
+        // with measured_default, a class whose default (where it is the protected candidate)
+        // handed most of its probe samples to its fallback was not measured for it: it cannot
+        // be beaten there
+        let unmeasured =
+            |t: &Tally, kept: usize| self.measured_default && kept == 0 && 2 * t.by_fallback[0] > t.samples;
         let pick = |errors: &[f64], kept: usize| {
             let handicap = |c: usize| if c == kept { errors[c] } else { errors[c] * (1.0 + self.margin) };
             (0..k).filter(|&c| errors[c].is_finite()).min_by(|&a, &b| handicap(a).total_cmp(&handicap(b)))
@@ -601,13 +604,15 @@ impl Auto {
                 }
                 Err(FillError::Cancelled) => return Err(FillError::Cancelled),
                 Err(e) if !assigned[c].is_empty() => {
-                    // the default fills what its choice could not
+                    // the default fills what its choice could not; what the default could not,
+                    // the next candidate (seeded PCA where the learned fill is the default)
+                    let to = if c == 0 && candidates.len() > 1 { 1 } else { 0 };
                     out.notes
-                        .push(format!("auto: {} failed ({e}); its gaps went to {}", candidates[c].0, candidates[0].0));
-                    let r = fill_quiet(candidates[0].1.as_ref(), take, &assigned[c])?;
+                        .push(format!("auto: {} failed ({e}); its gaps went to {}", candidates[c].0, candidates[to].0));
+                    let r = fill_quiet(candidates[to].1.as_ref(), take, &assigned[c])?;
                     out.fills.extend(r.fills);
                     for ch in out.choices.iter_mut().filter(|ch| assigned[c].contains(&ch.gap)) {
-                        ch.method = candidates[0].0.clone();
+                        ch.method = candidates[to].0.clone();
                         ch.expected_error_cm = ch.candidates.iter().find(|x| x.0 == ch.method).map(|x| x.1);
                     }
                 }
@@ -836,6 +841,18 @@ mod tests {
         // the failing default scores as unfilled on the probes, so another candidate fills the gap
         assert_ne!(r.choices[0].method, "failing");
         assert_eq!(r.fills.len(), 1);
+    }
+
+    #[test]
+    fn a_default_that_fails_hands_its_gaps_to_the_next_candidate() {
+        // a gap with nothing to probe goes to the default, which fails: the next candidate fills it
+        let take = wave_missing(100, 2, 10..90);
+        let mut a = auto();
+        a.candidates.insert(0, ("failing".into(), Box::new(Failing)));
+        let r = fill_quiet(&a, &take, &find_gaps(&take)).unwrap();
+        assert_eq!(r.choices[0].method, "linear", "{:?}", r.choices);
+        assert!(r.notes.iter().any(|n| n.contains("failing failed") && n.contains("went to linear")), "{:?}", r.notes);
+        assert_eq!(r.fills.len(), 1, "still filled");
     }
 
     #[test]
