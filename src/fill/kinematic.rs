@@ -5,8 +5,8 @@
 //! markers and the joints either side. Each interior fill is then shifted to
 //! meet the samples at its ends, as the PCA fill is. Where the segment
 //! cannot be solved in a frame, the gap falls back to its fallback fill
-//! ([`Kinematic::fallback`]; linear interpolation, held at a track's ends,
-//! where there is none or it leaves the gap), and the result counts those samples.
+//! ([`Kinematic::fallback`], seeded PCA by default; linear interpolation,
+//! held at a track's ends, where it leaves the gap), and the result counts those samples.
 //! Short gaps go to linear interpolation ([`Kinematic::short_gap`]): over a
 //! few frames it is closer than a skeleton off by its calibration.
 //!
@@ -36,7 +36,7 @@ use crate::domain::{Gap, Take, markers};
 use glam::DVec3;
 use std::sync::Arc;
 
-#[derive(Clone, Default)]
+#[derive(Clone)]
 pub struct Kinematic {
     /// A template by name (None: detected from the labels).
     pub template: Option<String>,
@@ -47,9 +47,9 @@ pub struct Kinematic {
     /// (held at a track's ends): a skeleton's estimate of a marker is off by
     /// its calibration, and over a few frames interpolation is closer.
     pub short_gap: usize,
-    /// The fill of the gaps the skeleton cannot place, and its name (None:
-    /// linear interpolation, held at a track's ends).
-    pub fallback: Option<(String, Arc<dyn FillMethod>)>,
+    /// The fill of the gaps the skeleton cannot place, and its name (linear
+    /// interpolation, held at a track's ends, where it leaves one).
+    pub fallback: (String, Arc<dyn FillMethod>),
     /// With joints: how a marker whose segment is not solved is placed.
     pub placement: Placement,
 }
@@ -149,7 +149,8 @@ impl FillMethod for Kinematic {
         }
         // the gaps the skeleton could not place: the fallback fill, else (or where it leaves one) linear
         let mut by_fallback = std::collections::HashMap::new();
-        if let (Some((name, f)), false) = (&self.fallback, fell_back.is_empty()) {
+        if !fell_back.is_empty() {
+            let (name, f) = &self.fallback;
             let filled = match f.unsuited(take) {
                 Some(why) => Err(FillError::Failed(format!("it does not fit this take: {why}"))),
                 None => f.fill(take, &fell_back, &Progress { report: &|_| {}, cancel: progress.cancel }),
@@ -180,10 +181,8 @@ impl FillMethod for Kinematic {
         out.fallback_samples = to_fallback.1 + to_linear.1;
         out.fallback_gaps = fell_back;
         let mut went = Vec::new();
-        if let Some((name, _)) = &self.fallback
-            && to_fallback.0 > 0
-        {
-            went.push(format!("{} samples in {} gaps to {name}", to_fallback.1, to_fallback.0));
+        if to_fallback.0 > 0 {
+            went.push(format!("{} samples in {} gaps to {}", to_fallback.1, to_fallback.0, self.fallback.0));
         }
         if to_linear.0 > 0 {
             went.push(format!("{} samples in {} gaps to linear interpolation", to_linear.1, to_linear.0));

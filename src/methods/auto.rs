@@ -188,19 +188,19 @@ struct Tally {
     /// Each probe's own RMSE (mm), summed per candidate.
     probe_rmse: Vec<f64>,
     probes: usize,
-    /// Probe samples per candidate in gaps it handed to its fallback.
-    by_fallback: Vec<usize>,
+    /// Probe samples in gaps the default handed to its fallback (counted with `measured_default`).
+    by_fallback: usize,
 }
 
 impl Tally {
     fn new(k: usize) -> Tally {
-        Tally { sq: vec![0.0; k], samples: 0, probe_rmse: vec![0.0; k], probes: 0, by_fallback: vec![0; k] }
+        Tally { sq: vec![0.0; k], samples: 0, probe_rmse: vec![0.0; k], probes: 0, by_fallback: 0 }
     }
 
     fn add(&mut self, other: &Tally) {
         self.sq.iter_mut().zip(&other.sq).for_each(|(a, b)| *a += b);
         self.probe_rmse.iter_mut().zip(&other.probe_rmse).for_each(|(a, b)| *a += b);
-        self.by_fallback.iter_mut().zip(&other.by_fallback).for_each(|(a, b)| *a += b);
+        self.by_fallback += other.by_fallback;
         self.samples += other.samples;
         self.probes += other.probes;
     }
@@ -474,12 +474,12 @@ impl Auto {
             progress.check((step as f32 + 0.99) / steps)?;
             for (c, r) in results.into_iter().enumerate() {
                 let mut filled = probe.clone();
-                if let Ok(r) = &r {
-                    // the probes in gaps the candidate handed whole to its fallback measure that fallback
+                // the probes in gaps the default handed whole to its fallback measure that fallback
+                if let (true, 0, Ok(r)) = (self.measured_default, c, &r) {
                     for p in &probes {
                         let in_gap = |g: &Gap| g.track == p.track && g.start <= p.start && p.start < g.end();
                         if r.fallback_gaps.iter().any(in_gap) {
-                            tally[p.owner].by_fallback[c] += p.len;
+                            tally[p.owner].by_fallback += p.len;
                         }
                     }
                 }
@@ -555,8 +555,7 @@ impl Auto {
         // with measured_default, a class whose default (where it is the protected candidate)
         // handed most of its probe samples to its fallback was not measured for it: it cannot
         // be beaten there
-        let unmeasured =
-            |t: &Tally, kept: usize| self.measured_default && kept == 0 && 2 * t.by_fallback[0] > t.samples;
+        let unmeasured = |t: &Tally, kept: usize| self.measured_default && kept == 0 && 2 * t.by_fallback > t.samples;
         let pick = |errors: &[f64], kept: usize| {
             let handicap = |c: usize| if c == kept { errors[c] } else { errors[c] * (1.0 + self.margin) };
             (0..k).filter(|&c| errors[c].is_finite()).min_by(|&a, &b| handicap(a).total_cmp(&handicap(b)))

@@ -318,9 +318,7 @@ pub static METHODS: &[MethodInfo] = &[
             let joints = o.text("joints").map(|name| inner("joints", name)).transpose()?;
             // the learned fills' threshold, with or without joints= (docs/kinematic_short_notes.md)
             let short_gap = o.count("short")?.unwrap_or(fill::kinematic::SHORT_GAP);
-            // seeded PCA by default (docs/kinematic_fallback_notes.md; with joints=, the learned fill on
-            // marker takes, docs/learned_markers_still_notes.md); fallback=linear for interpolation
-            let fallback = Some(inner("fallback", o.text("fallback").unwrap_or_else(|| "pca-seeded".to_string()))?);
+            let fallback = inner("fallback", o.text("fallback").unwrap_or_else(|| KINEMATIC_FALLBACK.to_string()))?;
             let chosen = fill::kinematic::Placement::default();
             let placement = fill::kinematic::Placement {
                 neighbours: o.switch("neighbours", "noneighbours").unwrap_or(chosen.neighbours),
@@ -542,6 +540,11 @@ fn pca_with(o: &mut Options, mut p: fill::pca::Pca) -> Result<fill::pca::Pca, St
     Ok(p)
 }
 
+/// The fill of the marker gaps a solved skeleton cannot place, for `kinematic`
+/// and the learned fill on marker takes: seeded PCA (docs/kinematic_fallback_notes.md;
+/// with joints=, docs/learned_markers_still_notes.md).
+const KINEMATIC_FALLBACK: &str = "pca-seeded";
+
 fn learned(
     o: &mut Options,
     c: &BuildContext,
@@ -572,10 +575,10 @@ fn learned(
             template: None,
             joints: Some((partial.name().to_string(), partial.clone() as std::sync::Arc<dyn FillMethod>)),
             short_gap: partial.meta.fill.short_gap,
-            fallback: Some((
-                "pca-seeded".to_string(),
-                std::sync::Arc::from(build_named("pca-seeded", c).map_err(|e| e.to_string())?),
-            )),
+            fallback: (
+                KINEMATIC_FALLBACK.to_string(),
+                std::sync::Arc::from(build_named(KINEMATIC_FALLBACK, c).map_err(|e| e.to_string())?),
+            ),
             placement: Default::default(),
         }),
     };
