@@ -26,6 +26,12 @@ pub mod samples {
         dir().join("Walking_Hybrid_1_2.c3d")
     }
 
+    /// A treadmill walk from another lab, in Motek's HBM2 marker set, with Vicon
+    /// Plug-in Gait's outputs (gaitalytics' test file).
+    pub fn treadmill() -> PathBuf {
+        dir().join("treadmill_events.c3d")
+    }
+
     /// A CMU take (subject 02, walk, 343 frames).
     pub fn cmu_amc() -> PathBuf {
         dir().join("02_01.amc")

@@ -23,8 +23,6 @@ fn cgm_walk_solves_within_the_residual_targets_and_near_cgm_24s_joint_centres() 
     assert!(r.overall_full.rms() <= 10.0 && r.overall_full.max <= 20.0, "{r}");
     // point by point against the model outputs (lab coordinates): the centres found, and
     // where the solved skeleton (the BVH written) puts its joints
-    let up = take.up_axis();
-    let fk = s.take.skeleton.as_ref().unwrap().track_positions();
     for (ours, cgm, limit) in [
         ("lhipjoint", "LHJC_CGM_2.4", 20.0),
         ("rhipjoint", "RHJC_CGM_2.4", 20.0),
@@ -33,21 +31,92 @@ fn cgm_walk_solves_within_the_residual_targets_and_near_cgm_24s_joint_centres() 
         ("ltibia", "LAJC_CGM_2.4", 15.0),
         ("rtibia", "RAJC_CGM_2.4", 15.0),
     ] {
-        let i = s.take.track_index(ours).unwrap();
-        let a = &s.take.tracks[i];
-        let b = &take.tracks[take.track_index(cgm).unwrap()];
-        let (mut sq, mut sq_fk, mut n) = (0.0, 0.0, 0);
-        for (f, solved) in fk[i].iter().enumerate() {
-            if a.valid[f] && b.valid[f] {
-                sq += from_y_up(a.positions[f], up).distance_squared(b.positions[f]);
-                sq_fk += from_y_up(*solved, up).distance_squared(b.positions[f]);
-                n += 1;
-            }
-        }
-        let (rms, rms_fk) = ((sq / n as f64).sqrt(), (sq_fk / n as f64).sqrt());
-        eprintln!("{ours} against {cgm}: RMS {rms:.1} mm found, {rms_fk:.1} mm solved, over {n} frames");
+        let (rms, rms_fk, n) = centre_rms(&s, &take, ours, cgm);
         assert!(n > 400 && rms <= limit, "{ours} against {cgm}: RMS {rms:.1} mm over {n} frames");
         assert!(rms_fk <= limit, "{ours} (solved) against {cgm}: RMS {rms_fk:.1} mm over {n} frames");
+    }
+}
+
+/// RMS distance (mm) over the frames where both are known between the solve's
+/// joint `ours` and the file's model output `theirs` (lab coordinates): as the
+/// centre was found, and where the solved skeleton (the BVH written) puts it;
+/// with the frame count.
+fn centre_rms(
+    s: &gapless::domain::solve::Solved,
+    take: &gapless::domain::Take,
+    ours: &str,
+    theirs: &str,
+) -> (f64, f64, usize) {
+    let up = take.up_axis();
+    let fk = s.take.skeleton.as_ref().unwrap().track_positions();
+    let i = s.take.track_index(ours).unwrap();
+    let a = &s.take.tracks[i];
+    let b = &take.tracks[take.track_index(theirs).unwrap()];
+    let (mut sq, mut sq_fk, mut n) = (0.0, 0.0, 0);
+    for (f, solved) in fk[i].iter().enumerate() {
+        if a.valid[f] && b.valid[f] {
+            sq += from_y_up(a.positions[f], up).distance_squared(b.positions[f]);
+            sq_fk += from_y_up(*solved, up).distance_squared(b.positions[f]);
+            n += 1;
+        }
+    }
+    let (rms, rms_fk) = ((sq / n.max(1) as f64).sqrt(), (sq_fk / n.max(1) as f64).sqrt());
+    eprintln!("{ours} against {theirs}: RMS {rms:.1} mm found, {rms_fk:.1} mm solved, over {n} frames");
+    (rms, rms_fk, n)
+}
+
+/// A treadmill walk from another lab that no template was made on (gaitalytics'
+/// test file, bundled: assets/samples/README.md): Motek's HBM2 lower-limb and
+/// trunk set, with both epicondyles and both malleoli, is detected among the
+/// file's 124 points and solved within the targets.
+#[test]
+fn a_treadmill_walk_in_another_labs_marker_set_is_detected_and_solved_within_target() {
+    let take = read_take(&gapless::samples::treadmill(), &ReadOptions::default()).unwrap();
+    let s = solve(&take, &SolveOptions::default()).unwrap();
+    let r = &s.report;
+    assert_eq!(r.template, "hbm2-lower-trunk");
+    assert!(r.unsolvable.is_empty(), "{r}");
+    assert!(r.overall_full.count > 30_000, "{r}");
+    assert!(r.overall_full.rms() <= 10.0 && r.overall_full.max <= 20.0, "{r}");
+    assert!(s.take.track_index("lowerback").is_some() && s.take.track_index("thorax").is_some());
+}
+
+/// The same file keeps Vicon Plug-in Gait's own outputs, computed from virtual
+/// Plug-in Gait markers (`POINT:MODELED_MARKERS`: RASI, LTHI, LKNE, LANK, …):
+/// the femur and tibia origins LFEO and LTIO are its knee and ankle centres,
+/// the femur's proximal point LFEP its hip centre. Given those very markers, our
+/// Plug-in Gait template's chord function finds the knee and ankle centres
+/// within the targets of Vicon's. The hips differ by design: Plug-in Gait uses
+/// Davis et al. 1991, we use Hara et al. 2016 from the leg length, as CGM 2.x
+/// does (checked against CGM 2.4's above); they are 28 mm apart here, ours
+/// wider and higher.
+#[test]
+fn plug_in_gaits_knee_and_ankle_centres_match_vicons_own_on_the_same_markers() {
+    let mut take = read_take(&gapless::samples::treadmill(), &ReadOptions::default()).unwrap();
+    let modelled = take.tracks.iter().filter(|t| t.kind == gapless::domain::TrackKind::Modelled).count();
+    assert_eq!(modelled, 16, "the file's virtual Plug-in Gait markers");
+    for t in &mut take.tracks {
+        if t.kind == gapless::domain::TrackKind::Modelled {
+            t.kind = gapless::domain::TrackKind::Marker;
+        }
+    }
+    let opts = SolveOptions { template: Some("plug-in-gait-lower".into()), static_trial: None };
+    let s = solve(&take, &opts).unwrap();
+    assert!(s.report.overall_full.rms() <= 10.0 && s.report.overall_full.max <= 20.0, "{}", s.report);
+    for (ours, pig, limit) in [
+        ("lfemur", "LFEO", 15.0),
+        ("rfemur", "RFEO", 15.0),
+        ("ltibia", "LTIO", 15.0),
+        ("rtibia", "RTIO", 15.0),
+        // Hara against Davis: a guard against a hip centre gone astray, not a match
+        ("lhipjoint", "LFEP", 35.0),
+        ("rhipjoint", "RFEP", 35.0),
+    ] {
+        let (rms, rms_fk, n) = centre_rms(&s, &take, ours, pig);
+        assert!(
+            n > 1000 && rms <= limit && rms_fk <= limit,
+            "{ours} against {pig}: RMS {rms:.1} / {rms_fk:.1} mm over {n} frames"
+        );
     }
 }
 
@@ -181,10 +250,17 @@ fn blender_reads_a_solved_marker_take_with_our_joint_positions() {
         return;
     }
     let d = tempfile::tempdir().unwrap();
-    // Plug-in Gait's lower body; Helen Hayes with a trunk turning at the lower back and arms
-    for (file, joints) in [("pyCGM2_lower_limb_CGM24_Walking01.c3d", 9), ("TYPE-2a.c3d", 17)] {
-        let out = d.path().join(file).with_extension("bvh");
-        let o = common::gapless().arg("convert").arg(dir.join(file)).arg("-o").arg(&out).output().unwrap();
+    // Plug-in Gait's lower body; Helen Hayes with a trunk turning at the lower back and arms;
+    // HBM2's lower body and trunk
+    let takes = [
+        (dir.join("pyCGM2_lower_limb_CGM24_Walking01.c3d"), 9),
+        (dir.join("TYPE-2a.c3d"), 17),
+        (gapless::samples::treadmill(), 11),
+    ];
+    for (path, joints) in takes {
+        let file = path.file_name().unwrap().to_string_lossy().to_string();
+        let out = d.path().join(&file).with_extension("bvh");
+        let o = common::gapless().arg("convert").arg(&path).arg("-o").arg(&out).output().unwrap();
         assert!(o.status.success(), "{file}: {}", String::from_utf8_lossy(&o.stderr));
         assert!(String::from_utf8_lossy(&o.stdout).contains("overall: RMS"));
         let n = read_take(&out, &ReadOptions::default()).unwrap().frames();
