@@ -24,6 +24,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py learned_neighbours # the learned path placing markers from their neighbours too (docs/learned_markers_neighbours_notes.md)
     python3 tools/lopo_rule.py learned_stiller # those neighbours only where stiller than the joints (docs/learned_markers_stiller_notes.md)
     python3 tools/lopo_rule.py distal # segment poses from the joint centres below too (docs/solve_distal_notes.md)
+    python3 tools/lopo_rule.py pinned # the skeleton's markers only where their segment's turn is measured (docs/solve_pinned_notes.md)
     python3 tools/lopo_rule.py template_layouts # the network trained on marker-set layouts too (docs/template_layouts_notes.md)
     python3 tools/lopo_rule.py template_layouts_markers # that network for marker takes only, on sample 26 (the same notes)
     python3 tools/lopo_rule.py learned_still # the learned path placing no marker from a loose triple (docs/learned_markers_still_notes.md)
@@ -414,6 +415,23 @@ def auto_measured(report='docs/auto_measured_markersets.md'):
     two_columns(report, ['auto', 'auto:measured'], 'measured', 1.005, 1.005)
 
 
+def pinned(report='docs/solve_pinned'):
+    """The solved skeleton placing a marker only where another marker of its segment is seen, before and after, on
+    the markerset files and the sample-26 captures: adopted if, on both and for both kinematic and rgn-tpr-plus, the
+    six-level long-gap mean ratio to seeded PCA and the four-level random mean ratio to linear are each at most
+    1.005 x before (docs/solve_pinned_notes.md; the solve's tests must pass too)."""
+    ok = True
+    for name in ['markersets', 'sample26']:
+        before, after = table(f'{report}_{name}_before.md'), table(f'{report}_{name}_after.md')
+        for c in ['kinematic', 'rgn-tpr-plus']:
+            lb, la = (sum(t[lv][c] / t[lv]['pca-seeded'] for lv in LONG) / len(LONG) for t in (before, after))
+            rb, ra = (sum(t[lv][c] / t[lv]['linear'] for lv in RANDOM) / len(RANDOM) for t in (before, after))
+            print(f'{name}, {c}: long gaps {lb:.4f} before, {la:.4f} after ({la / lb:.4f} x); '
+                  f'random {rb:.4f} before, {ra:.4f} after ({ra / rb:.4f} x)')
+            ok = ok and la <= 1.005 * lb and ra <= 1.005 * rb
+    print('adopted (if the solve tests pass)' if ok else 'the solve stays as it was')
+
+
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
      'rounds': rounds, 'bones': bones, 'mean': mean, 'steps': steps,
@@ -425,4 +443,4 @@ if __name__ == '__main__':
      'distal': lambda: proximal('docs/solve_distal'), 'template_layouts_markers': template_layouts_markers,
      'learned_still': learned_still, 'learned_join': learned_join,
      'auto_length_default': auto_length_default, 'auto_markers_first': auto_markers_first,
-     'auto_measured': auto_measured}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'auto_measured': auto_measured, 'pinned': pinned}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
