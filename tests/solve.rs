@@ -528,3 +528,49 @@ fn the_learned_fill_fills_a_marker_takes_unsolved_joints() {
     let e = MethodSpec::parse("kinematic:joints=nope").unwrap().build(&Default::default()).err().unwrap();
     assert!(e.to_string().contains("joints=nope"), "{e}");
 }
+
+/// Where no other marker of a marker's segment is seen, nothing measures how
+/// the segment turns about its joint centres, and the solve says so
+/// (`Solved::unmeasured`). On the treadmill walk, with the left shank's three
+/// markers hidden together for a stretch inside a longer `LMM` gap, the
+/// skeleton's place for `LMM` there is centimetres off (14-21 cm on a mask of
+/// the eval's: docs/solve_pinned_notes.md); `kinematic:pinned` leaves those
+/// frames out and gives the gap to seeded PCA.
+#[test]
+fn kinematic_pinned_leaves_out_a_segment_whose_turn_nothing_measures() {
+    use gapless::fill::fill_quiet;
+    use gapless::methods::MethodSpec;
+    let truth = read_take(&gapless::samples::treadmill(), &ReadOptions::default()).unwrap();
+    let mut take = truth.clone();
+    let (lmm, llm, llsha) =
+        (label(&take, "LMM").unwrap(), label(&take, "LLM").unwrap(), label(&take, "LLSHA").unwrap());
+    for f in 500..540 {
+        take.tracks[lmm].valid[f] = false;
+    }
+    for f in 515..525 {
+        take.tracks[llm].valid[f] = false;
+        take.tracks[llsha].valid[f] = false;
+    }
+    let s = solve(&take, &SolveOptions::default()).unwrap();
+    let (at, unmeasured) = (&s.markers["LMM"], &s.unmeasured["LMM"]);
+    assert!((515..525).all(|f| at[f].is_some() && unmeasured[f]), "the skeleton's place, its turn not measured");
+    assert!((500..515).chain(525..540).all(|f| at[f].is_some() && !unmeasured[f]), "posed by two markers and the knee");
+    let gaps = gapless::domain::find_gaps(&take);
+    let g: Vec<_> = gaps.iter().filter(|g| g.track == lmm).copied().collect();
+    assert_eq!(g.len(), 1);
+    let fill = |name: &str| {
+        let m = MethodSpec::parse(name).unwrap().build(&Default::default()).unwrap();
+        fill_quiet(m.as_ref(), &take, &gaps).unwrap()
+    };
+    let (plain, pinned, pca) = (fill("kinematic"), fill("kinematic:pinned"), fill("pca-seeded"));
+    let of = |r: &gapless::fill::FillResult| r.fills.iter().find(|f| f.gap == g[0]).unwrap().positions.clone();
+    assert_eq!(of(&pinned), of(&pca), "the gap went to the fallback");
+    assert!(pinned.fallback_gaps.contains(&g[0]) && !plain.fallback_gaps.contains(&g[0]));
+    let worst = |r: &gapless::fill::FillResult| {
+        let p = of(r);
+        (15..25).map(|i| p[i].distance(truth.tracks[lmm].positions[500 + i])).fold(0.0, f64::max)
+    };
+    let (w0, w1) = (worst(&plain), worst(&pinned));
+    eprintln!("LMM with no shank marker seen: {w0:.1} mm off at worst from the skeleton, {w1:.1} mm pinned");
+    assert!(w1 < w0, "{w1:.1} mm pinned, {w0:.1} mm from the skeleton");
+}

@@ -421,11 +421,16 @@ def pinned(report='docs/solve_pinned'):
     six-level long-gap mean ratio to seeded PCA and the four-level random mean ratio to linear are each at most
     1.005 x before (docs/solve_pinned_notes.md; the solve's tests must pass too)."""
     ok = True
+    # the after runs name the change as the option it became (the same fills as the build they were first run on)
+    as_option = {'kinematic': 'kinematic:pinned', 'rgn-tpr-plus': 'kinematic:joints=rgn-tpr-plus+pinned'}
     for name in ['markersets', 'sample26']:
         before, after = table(f'{report}_{name}_before.md'), table(f'{report}_{name}_after.md')
         for c in ['kinematic', 'rgn-tpr-plus']:
-            lb, la = (sum(t[lv][c] / t[lv]['pca-seeded'] for lv in LONG) / len(LONG) for t in (before, after))
-            rb, ra = (sum(t[lv][c] / t[lv]['linear'] for lv in RANDOM) / len(RANDOM) for t in (before, after))
+            ratio = lambda t, lv, c, to: t[lv][c] / t[lv][to]
+            lb = sum(ratio(before, lv, c, 'pca-seeded') for lv in LONG) / len(LONG)
+            la = sum(ratio(after, lv, as_option[c], 'pca-seeded') for lv in LONG) / len(LONG)
+            rb = sum(ratio(before, lv, c, 'linear') for lv in RANDOM) / len(RANDOM)
+            ra = sum(ratio(after, lv, as_option[c], 'linear') for lv in RANDOM) / len(RANDOM)
             print(f'{name}, {c}: long gaps {lb:.4f} before, {la:.4f} after ({la / lb:.4f} x); '
                   f'random {rb:.4f} before, {ra:.4f} after ({ra / rb:.4f} x)')
             ok = ok and la <= 1.005 * lb and ra <= 1.005 * rb

@@ -175,6 +175,11 @@ pub struct Solved {
     /// segment's other points are seen, else the solved skeleton's, where its
     /// joint is solved. The kinematic fill.
     pub markers: HashMap<String, Vec<Option<DVec3>>>,
+    /// Per marker, the frames where its place in `markers` is the solved
+    /// skeleton's and no other marker of its segment is seen: nothing there
+    /// measures how the segment turns about its joint centres
+    /// (`kinematic:pinned` leaves them out; docs/solve_pinned_notes.md).
+    pub unmeasured: HashMap<String, Vec<bool>>,
     pub report: SolveReport,
 }
 
@@ -858,28 +863,37 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
         })
         .collect();
     let mut residuals = Vec::new();
-    let mut marker_fk = HashMap::new();
+    let (mut marker_fk, mut unmeasured) = (HashMap::new(), HashMap::new());
     let (mut overall, mut overall_full, mut rigid_full) =
         (Residual::default(), Residual::default(), Residual::default());
+    let owner_of = |ti: usize| match skel.track_sources[ti] {
+        TrackSource::Origin(mj) => skel.joints[mj].parent,
+        _ => None,
+    };
     for &ti in &marker_tracks {
         let tr = &out.tracks[ti];
-        let TrackSource::Origin(mj) = skel.track_sources[ti] else { continue };
-        let owner = skel.joints[mj].parent.expect("a marker hangs from a joint");
+        let Some(owner) = owner_of(ti) else { continue };
+        // where no other marker of its segment is seen, nothing measures how the segment turns
+        // about its joint centres (docs/solve_pinned_notes.md)
+        let mates: Vec<usize> =
+            marker_tracks.iter().copied().filter(|&o| o != ti && owner_of(o) == Some(owner)).collect();
+        let measured = |f: usize| mates.iter().any(|&o| out.tracks[o].valid[f]);
         // the marker from its own segment's pose (three of its other points seen),
         // else from the solved skeleton where its joint is solved
         let posed = t.segments.iter().filter(|sg| sg.markers.contains(&tr.name)).find_map(|sg| {
             let sf = fits.get(&sg.name)?;
             Some((sf.local.get(&tr.name).copied()?, &sf.poses))
         });
+        let from_pose = |f: usize| posed.and_then(|(l, poses)| poses[f].map(|(q, t)| q * l + t));
         marker_fk.insert(
             tr.name.clone(),
             (0..n)
-                .map(|f| {
-                    posed
-                        .and_then(|(l, poses)| poses[f].map(|(q, t)| q * l + t))
-                        .or_else(|| solved[owner][f].then(|| from_y_up(fk[ti][f], up)))
-                })
+                .map(|f| from_pose(f).or_else(|| solved[owner][f].then(|| from_y_up(fk[ti][f], up))))
                 .collect::<Vec<_>>(),
+        );
+        unmeasured.insert(
+            tr.name.clone(),
+            (0..n).map(|f| from_pose(f).is_none() && solved[owner][f] && !measured(f)).collect::<Vec<_>>(),
         );
         let mut r = Residual::default();
         for f in (0..n).filter(|&f| tr.valid[f] && solved[owner][f]) {
@@ -951,7 +965,7 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
         unsolvable,
         gaps,
     };
-    Ok(Solved { take: out, points, markers: marker_fk, report })
+    Ok(Solved { take: out, points, markers: marker_fk, unmeasured, report })
 }
 
 /// The skeleton take as it is exported: the joints only, the markers' fixed

@@ -52,6 +52,10 @@ pub struct Kinematic {
     pub fallback: (String, Arc<dyn FillMethod>),
     /// With joints: how a marker whose segment is not solved is placed.
     pub placement: Placement,
+    /// The solved skeleton places a marker only in frames where another
+    /// marker of its segment is seen ([`crate::domain::solve::Solved::unmeasured`]):
+    /// elsewhere the gap falls back, or with joints goes to the triples.
+    pub pinned: bool,
 }
 
 /// The short-gap threshold: the learned fills' own (16 frames at 120 Hz,
@@ -89,6 +93,17 @@ impl FillMethod for Kinematic {
             _ => None,
         };
         progress.check(0.9)?;
+        // with pinned, the solve's places where nothing measured the segment's turn are left out
+        let pinned_places = solved.as_ref().filter(|_| self.pinned).map(|s| {
+            s.markers
+                .iter()
+                .map(|(name, at)| {
+                    let unmeasured = &s.unmeasured[name];
+                    (name.clone(), at.iter().zip(unmeasured).map(|(p, &u)| p.filter(|_| !u)).collect::<Vec<_>>())
+                })
+                .collect::<std::collections::HashMap<_, _>>()
+        });
+        let places = pinned_places.as_ref().or(solved.as_ref().map(|s| &s.markers));
         let mut fell_back = Vec::new();
         let mut placed = std::collections::HashMap::new();
         let short = super::frames_at(self.short_gap, take.frame_rate);
@@ -99,7 +114,7 @@ impl FillMethod for Kinematic {
                 }
                 continue;
             }
-            let solved_at = solved.as_ref().and_then(|s| s.markers.get(&markers::bare(&take.tracks[g.track].name)));
+            let solved_at = places.and_then(|m| m.get(&markers::bare(&take.tracks[g.track].name)));
             // the joints place the marker where the solve does not (calibrated once per track)
             let unsolved = solved_at.is_none_or(|e| e[g.start.saturating_sub(1)..(g.end() + 1).min(n)].contains(&None));
             let joint_at = match &from_joints {

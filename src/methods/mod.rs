@@ -302,6 +302,13 @@ pub static METHODS: &[MethodInfo] = &[
                        shift out over its run; or switch at once (default nojoin)",
             },
             OptionDoc {
+                syntax: "pinned / nopinned",
+                what: "the solved skeleton places a marker only in frames where another marker of its segment is \
+                       seen (elsewhere nothing measures the segment's turn): the rest falls back, or with joints= \
+                       goes to the triples; or wherever its joint is solved (default nopinned: the rule, do no harm \
+                       for both kinematic and the learned path, missed for kinematic: docs/solve_pinned_notes.md)",
+            },
+            OptionDoc {
                 syntax: "fallback=METHOD",
                 what: "fill the gaps the skeleton cannot place with METHOD, linear interpolation where it leaves one \
                        (default pca-seeded, chosen on marker files other than the sample-26 captures: \
@@ -339,6 +346,7 @@ pub static METHODS: &[MethodInfo] = &[
                 short_gap,
                 fallback,
                 placement,
+                pinned: o.switch("pinned", "nopinned").unwrap_or(false),
             }))
         },
     },
@@ -580,6 +588,7 @@ fn learned(
                 std::sync::Arc::from(build_named(KINEMATIC_FALLBACK, c).map_err(|e| e.to_string())?),
             ),
             placement: Default::default(),
+            pinned: false,
         }),
     };
     Ok(Box::new(Learned { net, partial, markers }))
