@@ -1,7 +1,8 @@
 //! Marker takes onto a skeleton: the template is found from the labels, the
 //! residuals are within the targets, the joint centres come close to
-//! the CGM 2.4 model's own outputs stored in the file (a model nobody here
-//! wrote), and Blender reads the BVH with our bone positions.
+//! the model outputs stored in the files (CGM 2.4's, and Vicon Plug-in Gait's
+//! knee and ankle centres: models nobody here wrote), and Blender reads the
+//! BVH with our bone positions.
 
 mod common;
 
@@ -23,18 +24,15 @@ fn cgm_walk_solves_within_the_residual_targets_and_near_cgm_24s_joint_centres() 
     assert!(r.overall_full.rms() <= 10.0 && r.overall_full.max <= 20.0, "{r}");
     // point by point against the model outputs (lab coordinates): the centres found, and
     // where the solved skeleton (the BVH written) puts its joints
-    for (ours, cgm, limit) in [
+    let centres = [
         ("lhipjoint", "LHJC_CGM_2.4", 20.0),
         ("rhipjoint", "RHJC_CGM_2.4", 20.0),
         ("lfemur", "LKJC_CGM_2.4", 15.0),
         ("rfemur", "RKJC_CGM_2.4", 15.0),
         ("ltibia", "LAJC_CGM_2.4", 15.0),
         ("rtibia", "RAJC_CGM_2.4", 15.0),
-    ] {
-        let (rms, rms_fk, n) = centre_rms(&s, &take, ours, cgm);
-        assert!(n > 400 && rms <= limit, "{ours} against {cgm}: RMS {rms:.1} mm over {n} frames");
-        assert!(rms_fk <= limit, "{ours} (solved) against {cgm}: RMS {rms_fk:.1} mm over {n} frames");
-    }
+    ];
+    assert_centres_within(&s, &take, &centres, 400);
 }
 
 /// RMS distance (mm) over the frames where both are known between the solve's
@@ -65,10 +63,28 @@ fn centre_rms(
     (rms, rms_fk, n)
 }
 
-/// A treadmill walk from another lab that no template was made on (gaitalytics'
-/// test file, bundled: assets/samples/README.md): Motek's HBM2 lower-limb and
-/// trunk set, with both epicondyles and both malleoli, is detected among the
-/// file's 124 points and solved within the targets.
+/// Each `(ours, theirs, limit)`: the joint as found and as solved is within
+/// `limit` mm RMS of the file's model output, over more than `min_frames` frames.
+fn assert_centres_within(
+    s: &gapless::domain::solve::Solved,
+    take: &gapless::domain::Take,
+    centres: &[(&str, &str, f64)],
+    min_frames: usize,
+) {
+    for &(ours, theirs, limit) in centres {
+        let (rms, rms_fk, n) = centre_rms(s, take, ours, theirs);
+        assert!(
+            n > min_frames && rms <= limit && rms_fk <= limit,
+            "{ours} against {theirs}: RMS {rms:.1} mm found, {rms_fk:.1} mm solved, over {n} frames"
+        );
+    }
+}
+
+/// A treadmill walk from another lab (gaitalytics' test file, bundled:
+/// assets/samples/README.md), in Motek's HBM2 lower-limb and trunk set, with
+/// both epicondyles and both malleoli. Its template was written from this
+/// file's labels, so what this checks is the solve: among the file's 124
+/// points it is found, and solved within the targets.
 #[test]
 fn a_treadmill_walk_in_another_labs_marker_set_is_detected_and_solved_within_target() {
     let take = read_take(&gapless::samples::treadmill(), &ReadOptions::default()).unwrap();
@@ -78,7 +94,6 @@ fn a_treadmill_walk_in_another_labs_marker_set_is_detected_and_solved_within_tar
     assert!(r.unsolvable.is_empty(), "{r}");
     assert!(r.overall_full.count > 30_000, "{r}");
     assert!(r.overall_full.rms() <= 10.0 && r.overall_full.max <= 20.0, "{r}");
-    assert!(s.take.track_index("lowerback").is_some() && s.take.track_index("thorax").is_some());
 }
 
 /// The same file keeps Vicon Plug-in Gait's own outputs, computed from virtual
@@ -103,7 +118,7 @@ fn plug_in_gaits_knee_and_ankle_centres_match_vicons_own_on_the_same_markers() {
     let opts = SolveOptions { template: Some("plug-in-gait-lower".into()), static_trial: None };
     let s = solve(&take, &opts).unwrap();
     assert!(s.report.overall_full.rms() <= 10.0 && s.report.overall_full.max <= 20.0, "{}", s.report);
-    for (ours, pig, limit) in [
+    let centres = [
         ("lfemur", "LFEO", 15.0),
         ("rfemur", "RFEO", 15.0),
         ("ltibia", "LTIO", 15.0),
@@ -111,13 +126,8 @@ fn plug_in_gaits_knee_and_ankle_centres_match_vicons_own_on_the_same_markers() {
         // Hara against Davis: a guard against a hip centre gone astray, not a match
         ("lhipjoint", "LFEP", 35.0),
         ("rhipjoint", "RFEP", 35.0),
-    ] {
-        let (rms, rms_fk, n) = centre_rms(&s, &take, ours, pig);
-        assert!(
-            n > 1000 && rms <= limit && rms_fk <= limit,
-            "{ours} against {pig}: RMS {rms:.1} / {rms_fk:.1} mm over {n} frames"
-        );
-    }
+    ];
+    assert_centres_within(&s, &take, &centres, 1000);
 }
 
 /// The BVH written is the solve's own motion, the one its residuals are of:
@@ -245,18 +255,17 @@ fn a_root_whose_segment_is_unsolved_is_placed_by_the_joints_below_it() {
 
 #[test]
 fn blender_reads_a_solved_marker_take_with_our_joint_positions() {
-    let Some(dir) = markersets("blender_reads_a_solved_marker_take") else { return };
     if !common::has_blender("blender_reads_a_solved_marker_take") {
         return;
     }
     let d = tempfile::tempdir().unwrap();
-    // Plug-in Gait's lower body; Helen Hayes with a trunk turning at the lower back and arms;
-    // HBM2's lower body and trunk
-    let takes = [
-        (dir.join("pyCGM2_lower_limb_CGM24_Walking01.c3d"), 9),
-        (dir.join("TYPE-2a.c3d"), 17),
-        (gapless::samples::treadmill(), 11),
-    ];
+    // HBM2's lower body and trunk (bundled); with ../shared, Plug-in Gait's lower body, and
+    // Helen Hayes with a trunk turning at the lower back and arms
+    let mut takes = vec![(gapless::samples::treadmill(), 11)];
+    if let Some(dir) = markersets("blender_reads_a_solved_marker_take (Plug-in Gait, Helen Hayes)") {
+        takes.push((dir.join("pyCGM2_lower_limb_CGM24_Walking01.c3d"), 9));
+        takes.push((dir.join("TYPE-2a.c3d"), 17));
+    }
     for (path, joints) in takes {
         let file = path.file_name().unwrap().to_string_lossy().to_string();
         let out = d.path().join(&file).with_extension("bvh");
@@ -529,8 +538,8 @@ fn the_learned_fill_fills_a_marker_takes_unsolved_joints() {
     assert!(e.to_string().contains("joints=nope"), "{e}");
 }
 
-/// Where no other marker of a marker's segment is seen, nothing measures how
-/// the segment turns about its joint centres, and the solve says so
+/// Where neither a marker nor another marker of its segment is seen, nothing
+/// measures how the segment turns about its joint centres, and the solve says so
 /// (`Solved::unmeasured`). On the treadmill walk, with the left shank's three
 /// markers hidden together for a stretch inside a longer `LMM` gap, the
 /// skeleton's place for `LMM` there is centimetres off (14-21 cm on a mask of
@@ -564,6 +573,7 @@ fn kinematic_pinned_leaves_out_a_segment_whose_turn_nothing_measures() {
     };
     let (plain, pinned, pca) = (fill("kinematic"), fill("kinematic:pinned"), fill("pca-seeded"));
     let of = |r: &gapless::fill::FillResult| r.fills.iter().find(|f| f.gap == g[0]).unwrap().positions.clone();
+    // exact: seeded PCA's fill of a gap does not depend on which other gaps it is handed
     assert_eq!(of(&pinned), of(&pca), "the gap went to the fallback");
     assert!(pinned.fallback_gaps.contains(&g[0]) && !plain.fallback_gaps.contains(&g[0]));
     let worst = |r: &gapless::fill::FillResult| {

@@ -176,8 +176,8 @@ pub struct Solved {
     /// joint is solved. The kinematic fill.
     pub markers: HashMap<String, Vec<Option<DVec3>>>,
     /// Per marker, the frames where its place in `markers` is the solved
-    /// skeleton's and no other marker of its segment is seen: nothing there
-    /// measures how the segment turns about its joint centres
+    /// skeleton's and neither it nor another marker of its segment is seen:
+    /// nothing there measures how the segment turns about its joint centres
     /// (`kinematic:pinned` leaves them out; docs/solve_pinned_notes.md).
     pub unmeasured: HashMap<String, Vec<bool>>,
     pub report: SolveReport,
@@ -873,8 +873,9 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
     for &ti in &marker_tracks {
         let tr = &out.tracks[ti];
         let Some(owner) = owner_of(ti) else { continue };
-        // where no other marker of its segment is seen, nothing measures how the segment turns
-        // about its joint centres (docs/solve_pinned_notes.md)
+        // where neither it nor another marker of its segment is seen, nothing measures how the
+        // segment turns about its joint centres (docs/solve_pinned_notes.md). A marker listed
+        // in two segments has a track in each; the last one's places are the ones kept here.
         let mates: Vec<usize> =
             marker_tracks.iter().copied().filter(|&o| o != ti && owner_of(o) == Some(owner)).collect();
         let measured = |f: usize| mates.iter().any(|&o| out.tracks[o].valid[f]);
@@ -893,7 +894,9 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
         );
         unmeasured.insert(
             tr.name.clone(),
-            (0..n).map(|f| from_pose(f).is_none() && solved[owner][f] && !measured(f)).collect::<Vec<_>>(),
+            (0..n)
+                .map(|f| from_pose(f).is_none() && solved[owner][f] && !tr.valid[f] && !measured(f))
+                .collect::<Vec<_>>(),
         );
         let mut r = Residual::default();
         for f in (0..n).filter(|&f| tr.valid[f] && solved[owner][f]) {

@@ -52,9 +52,10 @@ pub struct Kinematic {
     pub fallback: (String, Arc<dyn FillMethod>),
     /// With joints: how a marker whose segment is not solved is placed.
     pub placement: Placement,
-    /// The solved skeleton places a marker only in frames where another
+    /// The solved skeleton places a marker only in frames where it or another
     /// marker of its segment is seen ([`crate::domain::solve::Solved::unmeasured`]):
-    /// elsewhere the gap falls back, or with joints goes to the triples.
+    /// a gap with another frame in it falls back whole, or with joints those
+    /// frames go to the triples.
     pub pinned: bool,
 }
 
@@ -98,8 +99,8 @@ impl FillMethod for Kinematic {
             s.markers
                 .iter()
                 .map(|(name, at)| {
-                    let unmeasured = &s.unmeasured[name];
-                    (name.clone(), at.iter().zip(unmeasured).map(|(p, &u)| p.filter(|_| !u)).collect::<Vec<_>>())
+                    let unmeasured = |f: usize| s.unmeasured.get(name).is_some_and(|u| u[f]);
+                    (name.clone(), at.iter().enumerate().map(|(f, p)| p.filter(|_| !unmeasured(f))).collect::<Vec<_>>())
                 })
                 .collect::<std::collections::HashMap<_, _>>()
         });

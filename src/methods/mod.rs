@@ -303,10 +303,11 @@ pub static METHODS: &[MethodInfo] = &[
             },
             OptionDoc {
                 syntax: "pinned / nopinned",
-                what: "the solved skeleton places a marker only in frames where another marker of its segment is \
-                       seen (elsewhere nothing measures the segment's turn): the rest falls back, or with joints= \
-                       goes to the triples; or wherever its joint is solved (default nopinned: the rule, do no harm \
-                       for both kinematic and the learned path, missed for kinematic: docs/solve_pinned_notes.md)",
+                what: "the solved skeleton places a marker only in frames where it or another marker of its segment \
+                       is seen (elsewhere nothing measures the segment's turn): a gap with such a frame falls back \
+                       whole, or with joints= those frames go to the triples; or wherever its joint is solved \
+                       (default nopinned: the rule, do no harm for both kinematic and the learned path, missed for \
+                       kinematic: docs/solve_pinned_notes.md)",
             },
             OptionDoc {
                 syntax: "fallback=METHOD",
