@@ -35,44 +35,32 @@ fn cgm_walk_solves_within_the_residual_targets_and_near_cgm_24s_joint_centres() 
     assert_centres_within(&s, &take, &centres, 400);
 }
 
-/// RMS distance (mm) over the frames where both are known between the solve's
-/// joint `ours` and the file's model output `theirs` (lab coordinates): as the
-/// centre was found, and where the solved skeleton (the BVH written) puts it;
-/// with the frame count.
-fn centre_rms(
-    s: &gapless::domain::solve::Solved,
-    take: &gapless::domain::Take,
-    ours: &str,
-    theirs: &str,
-) -> (f64, f64, usize) {
-    let up = take.up_axis();
-    let fk = s.take.skeleton.as_ref().unwrap().track_positions();
-    let i = s.take.track_index(ours).unwrap();
-    let a = &s.take.tracks[i];
-    let b = &take.tracks[take.track_index(theirs).unwrap()];
-    let (mut sq, mut sq_fk, mut n) = (0.0, 0.0, 0);
-    for (f, solved) in fk[i].iter().enumerate() {
-        if a.valid[f] && b.valid[f] {
-            sq += from_y_up(a.positions[f], up).distance_squared(b.positions[f]);
-            sq_fk += from_y_up(*solved, up).distance_squared(b.positions[f]);
-            n += 1;
-        }
-    }
-    let (rms, rms_fk) = ((sq / n.max(1) as f64).sqrt(), (sq_fk / n.max(1) as f64).sqrt());
-    eprintln!("{ours} against {theirs}: RMS {rms:.1} mm found, {rms_fk:.1} mm solved, over {n} frames");
-    (rms, rms_fk, n)
-}
-
-/// Each `(ours, theirs, limit)`: the joint as found and as solved is within
-/// `limit` mm RMS of the file's model output, over more than `min_frames` frames.
+/// Each `(ours, theirs, limit)`: over more than `min_frames` frames where both
+/// are known, the solve's joint `ours` is within `limit` mm RMS of the file's
+/// model output `theirs` (lab coordinates), as the centre was found and where
+/// the solved skeleton (the BVH written) puts it.
 fn assert_centres_within(
     s: &gapless::domain::solve::Solved,
     take: &gapless::domain::Take,
     centres: &[(&str, &str, f64)],
     min_frames: usize,
 ) {
+    let up = take.up_axis();
+    let fk = s.take.skeleton.as_ref().unwrap().track_positions();
     for &(ours, theirs, limit) in centres {
-        let (rms, rms_fk, n) = centre_rms(s, take, ours, theirs);
+        let i = s.take.track_index(ours).unwrap();
+        let a = &s.take.tracks[i];
+        let b = &take.tracks[take.track_index(theirs).unwrap()];
+        let (mut sq, mut sq_fk, mut n) = (0.0, 0.0, 0);
+        for (f, solved) in fk[i].iter().enumerate() {
+            if a.valid[f] && b.valid[f] {
+                sq += from_y_up(a.positions[f], up).distance_squared(b.positions[f]);
+                sq_fk += from_y_up(*solved, up).distance_squared(b.positions[f]);
+                n += 1;
+            }
+        }
+        let (rms, rms_fk) = ((sq / n.max(1) as f64).sqrt(), (sq_fk / n.max(1) as f64).sqrt());
+        eprintln!("{ours} against {theirs}: RMS {rms:.1} mm found, {rms_fk:.1} mm solved, over {n} frames");
         assert!(
             n > min_frames && rms <= limit && rms_fk <= limit,
             "{ours} against {theirs}: RMS {rms:.1} mm found, {rms_fk:.1} mm solved, over {n} frames"

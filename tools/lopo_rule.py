@@ -423,14 +423,13 @@ def pinned(report='docs/solve_pinned'):
     ok = True
     # the after runs name the change as the option it became (the same fills as the build they were first run on)
     as_option = {'kinematic': 'kinematic:pinned', 'rgn-tpr-plus': 'kinematic:joints=rgn-tpr-plus+pinned'}
+    def mean_ratio(t, c, levels, to):
+        return sum(t[lv][c] / t[lv][to] for lv in levels) / len(levels)
     for name in ['markersets', 'sample26']:
         before, after = table(f'{report}_{name}_before.md'), table(f'{report}_{name}_after.md')
         for c in ['kinematic', 'rgn-tpr-plus']:
-            ratio = lambda t, lv, c, to: t[lv][c] / t[lv][to]
-            lb = sum(ratio(before, lv, c, 'pca-seeded') for lv in LONG) / len(LONG)
-            la = sum(ratio(after, lv, as_option[c], 'pca-seeded') for lv in LONG) / len(LONG)
-            rb = sum(ratio(before, lv, c, 'linear') for lv in RANDOM) / len(RANDOM)
-            ra = sum(ratio(after, lv, as_option[c], 'linear') for lv in RANDOM) / len(RANDOM)
+            lb, la = mean_ratio(before, c, LONG, 'pca-seeded'), mean_ratio(after, as_option[c], LONG, 'pca-seeded')
+            rb, ra = mean_ratio(before, c, RANDOM, 'linear'), mean_ratio(after, as_option[c], RANDOM, 'linear')
             print(f'{name}, {c}: long gaps {lb:.4f} before, {la:.4f} after ({la / lb:.4f} x); '
                   f'random {rb:.4f} before, {ra:.4f} after ({ra / rb:.4f} x)')
             ok = ok and la <= 1.005 * lb and ra <= 1.005 * rb

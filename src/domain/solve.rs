@@ -183,6 +183,20 @@ pub struct Solved {
     pub report: SolveReport,
 }
 
+impl Solved {
+    /// [`Solved::markers`] without the frames in [`Solved::unmeasured`]: each
+    /// marker's place only where its segment's turn is measured.
+    pub fn measured_markers(&self) -> HashMap<String, Vec<Option<DVec3>>> {
+        self.markers
+            .iter()
+            .map(|(name, at)| {
+                let unmeasured = |f: usize| self.unmeasured.get(name).is_some_and(|u| u[f]);
+                (name.clone(), at.iter().enumerate().map(|(f, p)| p.filter(|_| !unmeasured(f))).collect())
+            })
+            .collect()
+    }
+}
+
 /// Turn lab coordinates into the skeleton's Y-up ones.
 fn to_y_up(p: DVec3, up: usize) -> DVec3 {
     if up == 2 { DVec3::new(p.x, p.z, -p.y) } else { p }

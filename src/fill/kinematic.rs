@@ -95,15 +95,7 @@ impl FillMethod for Kinematic {
         };
         progress.check(0.9)?;
         // with pinned, the solve's places where nothing measured the segment's turn are left out
-        let pinned_places = solved.as_ref().filter(|_| self.pinned).map(|s| {
-            s.markers
-                .iter()
-                .map(|(name, at)| {
-                    let unmeasured = |f: usize| s.unmeasured.get(name).is_some_and(|u| u[f]);
-                    (name.clone(), at.iter().enumerate().map(|(f, p)| p.filter(|_| !unmeasured(f))).collect::<Vec<_>>())
-                })
-                .collect::<std::collections::HashMap<_, _>>()
-        });
+        let pinned_places = solved.as_ref().filter(|_| self.pinned).map(|s| s.measured_markers());
         let places = pinned_places.as_ref().or(solved.as_ref().map(|s| &s.markers));
         let mut fell_back = Vec::new();
         let mut placed = std::collections::HashMap::new();
