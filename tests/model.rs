@@ -507,6 +507,41 @@ fn mirror_averaging_makes_the_fill_of_a_mirrored_take_the_mirror_of_the_fill() {
     assert!(plain > 10.0 * averaged.max(1e-3), "the network alone is not mirror-symmetric: {plain:.3} mm");
 }
 
+/// With `turns=4` the fill of a take turned a quarter round about the
+/// vertical is the quarter-turned fill of the take: the four turns it
+/// averages are the same four. The network alone is not so.
+#[test]
+fn averaging_over_turns_makes_the_fill_of_a_turned_take_the_turned_fill() {
+    use gapless::fill::fill_quiet;
+    let mut take = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
+    let gaps = gapless::domain::corrupt::corrupt(&mut take, "continuous:500".parse().unwrap(), 2);
+    let quarter = |p: glam::DVec3| glam::DVec3::new(p.z, p.y, -p.x);
+    let mut turned = take.clone();
+    for t in &mut turned.tracks {
+        t.positions.iter_mut().for_each(|p| *p = quarter(*p));
+    }
+    let mut fill = RgnTprFill::load(&gapless::model::shipped_dir()).unwrap();
+    fill.meta.fill.short_gap = 1;
+    let worst = |fill: &RgnTprFill| {
+        let a = fill_quiet(fill, &take, &gaps).unwrap();
+        let b = fill_quiet(fill, &turned, &gaps).unwrap();
+        assert!(!a.fills.is_empty());
+        let mut worst = 0f64;
+        for (fa, fb) in a.fills.iter().zip(&b.fills) {
+            assert_eq!(fa.gap, fb.gap);
+            for (p, q) in fa.positions.iter().zip(&fb.positions) {
+                worst = worst.max(quarter(*p).distance(*q));
+            }
+        }
+        worst
+    };
+    let plain = worst(&fill);
+    fill.meta.fill.turns = 4;
+    let averaged = worst(&fill);
+    assert!(averaged < 0.05, "fills averaged over four turns turn with the take, to 0.05 mm: {averaged:.4} mm");
+    assert!(plain > 10.0 * averaged.max(1e-3), "the network alone does not turn with the take: {plain:.3} mm");
+}
+
 #[test]
 fn the_pca_weight_averages_the_network_with_the_takes_seeded_pca_fill() {
     use gapless::fill::{FillMethod, fill_quiet, pca::Pca};

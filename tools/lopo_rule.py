@@ -32,6 +32,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py auto_length_default # auto protecting the fill the take's probes favour per gap length (docs/auto_length_default_notes.md)
     python3 tools/lopo_rule.py auto_markers_first # auto with the learned path as its default on marker takes (docs/auto_markers_first_notes.md)
     python3 tools/lopo_rule.py auto_measured # auto's default unbeatable on probes it handed to its fallback (docs/auto_measured_notes.md)
+    python3 tools/lopo_rule.py turns # the network's estimate averaged over four turns of the take (docs/lopo_turns_notes.md)
 """
 import sys
 
@@ -147,6 +148,22 @@ def steps():
         print(f'{steps} steps: six-level mean ratio {v:.4f}')
     ratio = scores['30000'] / scores['20000']
     print(f'ratio {ratio:.4f}: ' + ('30,000 steps adopted' if ratio <= 0.97 else '20,000 steps stay'))
+
+
+def turns():
+    """The estimate averaged over four turns about the vertical: adopted if its mean ratio to seeded
+    PCA over the six long-gap levels and both people is at least 2 % lower, and over the four random
+    levels not more than 1 % higher."""
+    col = lambda extra: (lambda net: f"rgn-tpr@{net.replace('/without_', '/people_30k_without_')}"
+                         f":mirror+bones+pca=0.25{extra}")
+    random = [lv for lv in table('docs/lopo_turns_cmu01.md') if lv.startswith('random')]
+    r = {}
+    for levels, name in [(LONG, 'six long-gap levels'), (random, 'four random levels')]:
+        a, b = mean_ratio('lopo_turns', col(''), levels), mean_ratio('lopo_turns', col('+turns=4'), levels)
+        r[name] = b / a
+        print(f'{name}: mean ratio {a:.4f} as shipped, {b:.4f} with turns=4 ({b / a:.4f} x)')
+    ok = r['six long-gap levels'] <= 0.98 and r['four random levels'] <= 1.01
+    print('turns=4 adopted' if ok else 'turns= stays an option (default 1)')
 
 
 def spread():
@@ -447,4 +464,4 @@ if __name__ == '__main__':
      'distal': lambda: proximal('docs/solve_distal'), 'template_layouts_markers': template_layouts_markers,
      'learned_still': learned_still, 'learned_join': learned_join,
      'auto_length_default': auto_length_default, 'auto_markers_first': auto_markers_first,
-     'auto_measured': auto_measured, 'pinned': pinned}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'auto_measured': auto_measured, 'pinned': pinned, 'turns': turns}.get(sys.argv[1] if sys.argv[1:] else '', settings)()

@@ -998,6 +998,9 @@ fn model_description(spec: &methods::MethodSpec, dir: &Path) -> String {
     if fill.mirror_average {
         changes.push("the estimate averaged with that of the left/right-mirrored take".into());
     }
+    if fill.turns > 1 {
+        changes.push(format!("the estimate averaged over {} turns of the take about the vertical", fill.turns));
+    }
     let base = match (c.variant, changes.is_empty()) {
         (Variant::Paper, true) => "the network as the paper writes it".to_string(),
         (Variant::Paper, false) => format!("the paper's network with {}", changes.join(", ")),

@@ -104,6 +104,11 @@ const LEARNED_OPTIONS: &[OptionDoc] = &[
         what: "average with the estimate of the left/right-mirrored take, or not",
     },
     OptionDoc { syntax: "nobones", what: "no bone-length projection after the fill" },
+    OptionDoc {
+        syntax: "turns=K",
+        what: "average the estimates of the take turned about the vertical by 360°/K at a time (default 1; \
+               docs/lopo_turns_notes.md says how it is chosen)",
+    },
 ];
 
 const AUTO_OPTIONS: &[OptionDoc] = &[
@@ -661,6 +666,12 @@ pub fn learned_settings(o: &mut Options, mut s: model::FillSettings) -> Result<m
     }
     if let Some(b) = o.switch("bones", "nobones") {
         s.project_bones = b;
+    }
+    if let Some(k) = o.count("turns")? {
+        if k == 0 {
+            return Err("option 'turns=0': the number of turns is 1 or more".into());
+        }
+        s.turns = k;
     }
     Ok(s)
 }

@@ -113,8 +113,10 @@ impl RgnTprFill {
         let s = stride(take.frame_rate);
         let mut acc = vec![DVec3::ZERO; n * j];
         let mut wsum = vec![0f64; n];
-        // windows: (phase, start in canonical frames, length, mirrored)
+        // windows: (phase, start in canonical frames, length, mirrored, turn about the vertical)
         let mut windows = Vec::new();
+        let turns = self.meta.fill.turns.max(1);
+        let turn = |i: usize| (std::f64::consts::TAU * i as f64 / turns as f64).sin_cos();
         let mirror = super::parts::mirror_map(&self.meta.layout, j);
         for phase in 0..s.min(n) {
             let len = (n - phase).div_ceil(s);
@@ -125,9 +127,11 @@ impl RgnTprFill {
             for st in starts {
                 let touches = (st..(st + t).min(len)).any(|c| need[phase + c * s]);
                 if touches {
-                    windows.push((phase, st, len, false));
-                    if self.meta.fill.mirror_average {
-                        windows.push((phase, st, len, true));
+                    for i in 0..turns {
+                        windows.push((phase, st, len, false, turn(i)));
+                        if self.meta.fill.mirror_average {
+                            windows.push((phase, st, len, true, turn(i)));
+                        }
                     }
                 }
             }
@@ -138,14 +142,16 @@ impl RgnTprFill {
         for (bi, chunk) in windows.chunks(self.batch).enumerate() {
             progress.check(bi as f32 * self.batch as f32 / total as f32)?;
             let (mut xs, mut ms, mut centres) = (Vec::new(), Vec::new(), Vec::new());
-            for &(phase, st, len, flip) in chunk {
+            for &(phase, st, len, flip, (sin, cos)) in chunk {
                 let mut pts = Vec::with_capacity(t * j);
                 let mut m = Vec::with_capacity(t * j);
                 let mut pr = Vec::with_capacity(if prior.is_some() { t * j } else { 0 });
-                // mirrored: left and right swapped, reflected in the vertical Y–Z plane (as in training)
+                // mirrored: left and right swapped, reflected in the vertical Y–Z plane, then
+                // turned about Y (as in training, `data::sample`)
                 let metres = |p: DVec3| {
                     let p = p / 1000.0;
-                    [if flip { -p.x } else { p.x } as f32, p.y as f32, p.z as f32]
+                    let x = if flip { -p.x } else { p.x };
+                    [(cos * x + sin * p.z) as f32, p.y as f32, (-sin * x + cos * p.z) as f32]
                 };
                 for c in st..st + t {
                     for jj in 0..j {
@@ -180,7 +186,7 @@ impl RgnTprFill {
             let m = Tensor::from_vec(ms, (b, t, j), &Device::Cpu).map_err(fail)?;
             let rec = self.model.reconstruct(&x, &m).map_err(fail)?;
             let rec: Vec<f32> = rec.flatten_all().and_then(|r| r.to_vec1()).map_err(fail)?;
-            for (wi, &(phase, st, len, flip)) in chunk.iter().enumerate() {
+            for (wi, &(phase, st, len, flip, (sin, cos))) in chunk.iter().enumerate() {
                 for (k, &w) in hann.iter().enumerate() {
                     let c = st + k;
                     if c >= len {
@@ -191,11 +197,13 @@ impl RgnTprFill {
                     wsum[f] += w;
                     for (jj, &mirrored) in mirror.iter().enumerate() {
                         let o = ((wi * t + k) * j + jj) * 3;
-                        let mut p = DVec3::new(
+                        let q = DVec3::new(
                             (rec[o] + ctr[0]) as f64,
                             (rec[o + 1] + ctr[1]) as f64,
                             (rec[o + 2] + ctr[2]) as f64,
-                        ) * 1000.0;
+                        );
+                        // turned back, then (below) reflected back
+                        let mut p = DVec3::new(cos * q.x - sin * q.z, q.y, sin * q.x + cos * q.z) * 1000.0;
                         let target = if flip {
                             p.x = -p.x;
                             mirrored

@@ -97,6 +97,14 @@ pub struct FillSettings {
     /// estimate of each long gap (0 = the network alone).
     #[serde(default)]
     pub pca_weight: f64,
+    /// Average the estimates of the take turned about the vertical by
+    /// 360°/turns at a time (1 = the take as it stands; docs/lopo_turns_notes.md).
+    #[serde(default = "default_turns")]
+    pub turns: usize,
+}
+
+fn default_turns() -> usize {
+    1
 }
 
 fn default_short_gap() -> usize {
@@ -105,7 +113,13 @@ fn default_short_gap() -> usize {
 
 impl Default for FillSettings {
     fn default() -> Self {
-        FillSettings { short_gap: default_short_gap(), mirror_average: false, project_bones: false, pca_weight: 0.0 }
+        FillSettings {
+            short_gap: default_short_gap(),
+            mirror_average: false,
+            project_bones: false,
+            pca_weight: 0.0,
+            turns: default_turns(),
+        }
     }
 }
 
@@ -124,6 +138,7 @@ impl FillSettings {
             mirror_average: variant == rgn_tpr::Variant::Plus,
             project_bones: variant == rgn_tpr::Variant::Plus,
             pca_weight: if variant == rgn_tpr::Variant::Plus { 0.25 } else { 0.0 },
+            turns: default_turns(),
         }
     }
 }
