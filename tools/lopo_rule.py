@@ -32,6 +32,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py auto_length_default # auto protecting the fill the take's probes favour per gap length (docs/auto_length_default_notes.md)
     python3 tools/lopo_rule.py auto_markers_first # auto with the learned path as its default on marker takes (docs/auto_markers_first_notes.md)
     python3 tools/lopo_rule.py auto_measured # auto's default unbeatable on probes it handed to its fallback (docs/auto_measured_notes.md)
+    python3 tools/lopo_rule.py steps40 # 30,000 steps resumed to 40,000 (docs/lopo_steps40_notes.md)
     python3 tools/lopo_rule.py turns # the network's estimate averaged over four turns of the take (docs/lopo_turns_notes.md)
 """
 import sys
@@ -148,6 +149,18 @@ def steps():
         print(f'{steps} steps: six-level mean ratio {v:.4f}')
     ratio = scores['30000'] / scores['20000']
     print(f'ratio {ratio:.4f}: ' + ('30,000 steps adopted' if ratio <= 0.97 else '20,000 steps stay'))
+
+
+def steps40():
+    """30,000 steps resumed to 40,000: adopted if its mean ratio to seeded PCA over the six long-gap
+    levels and both people is at least 3 % lower."""
+    col = lambda kind: (lambda net: f"rgn-tpr@{net.replace('/without_', kind)}:mirror+bones+pca=0.25")
+    scores = {steps: mean_ratio('lopo_steps40', col(kind), LONG)
+              for steps, kind in [('30000', '/people_30k_without_'), ('40000', '/people_40k_without_')]}
+    for steps, v in scores.items():
+        print(f'{steps} steps: six-level mean ratio {v:.4f}')
+    ratio = scores['40000'] / scores['30000']
+    print(f'ratio {ratio:.4f}: ' + ('40,000 steps adopted' if ratio <= 0.97 else '30,000 steps stay'))
 
 
 def turns():
@@ -464,4 +477,4 @@ if __name__ == '__main__':
      'distal': lambda: proximal('docs/solve_distal'), 'template_layouts_markers': template_layouts_markers,
      'learned_still': learned_still, 'learned_join': learned_join,
      'auto_length_default': auto_length_default, 'auto_markers_first': auto_markers_first,
-     'auto_measured': auto_measured, 'pinned': pinned, 'turns': turns}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'auto_measured': auto_measured, 'pinned': pinned, 'turns': turns, 'steps40': steps40}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
