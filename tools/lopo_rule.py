@@ -33,6 +33,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py auto_markers_first # auto with the learned path as its default on marker takes (docs/auto_markers_first_notes.md)
     python3 tools/lopo_rule.py auto_measured # auto's default unbeatable on probes it handed to its fallback (docs/auto_measured_notes.md)
     python3 tools/lopo_rule.py steps40 # 30,000 steps resumed to 40,000 (docs/lopo_steps40_notes.md)
+    python3 tools/lopo_rule.py refit # the solve's marker offsets measured again in its solved frames (docs/solve_refit_notes.md)
     python3 tools/lopo_rule.py turns # the network's estimate averaged over four turns of the take (docs/lopo_turns_notes.md)
 """
 import sys
@@ -466,6 +467,25 @@ def pinned(report='docs/solve_pinned'):
     print('adopted (if the solve tests pass)' if ok else 'the solve stays as it was')
 
 
+def refit():
+    """The solve's marker offsets measured again in the skeleton's solved frames, without and with, on the
+    markerset files and the sample-26 captures (one run each): adopted if, on both and for both kinematic and
+    rgn-tpr-plus, the six-level long-gap mean ratio to seeded PCA and the four-level random mean ratio to linear
+    are each at most 1.005 x without (docs/solve_refit_notes.md; the residuals and the solve tests too)."""
+    ok = True
+    with_refit = {'kinematic': 'kinematic:refit', 'rgn-tpr-plus': 'kinematic:joints=rgn-tpr-plus+refit'}
+    mean_ratio = lambda t, c, levels, to: sum(t[lv][c] / t[lv][to] for lv in levels) / len(levels)
+    for name in ['markersets', 'sample26']:
+        t = table(f'docs/solve_refit_{name}.md')
+        for c, r in with_refit.items():
+            lb, la = mean_ratio(t, c, LONG, 'pca-seeded'), mean_ratio(t, r, LONG, 'pca-seeded')
+            rb, ra = mean_ratio(t, c, RANDOM, 'linear'), mean_ratio(t, r, RANDOM, 'linear')
+            print(f'{name}, {c}: long gaps {lb:.4f} without, {la:.4f} with ({la / lb:.4f} x); '
+                  f'random {rb:.4f} without, {ra:.4f} with ({ra / rb:.4f} x)')
+            ok = ok and la <= 1.005 * lb and ra <= 1.005 * rb
+    print('the fills allow it' if ok else 'refit stays an option')
+
+
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
      'rounds': rounds, 'bones': bones, 'mean': mean, 'steps': steps,
@@ -477,4 +497,4 @@ if __name__ == '__main__':
      'distal': lambda: proximal('docs/solve_distal'), 'template_layouts_markers': template_layouts_markers,
      'learned_still': learned_still, 'learned_join': learned_join,
      'auto_length_default': auto_length_default, 'auto_markers_first': auto_markers_first,
-     'auto_measured': auto_measured, 'pinned': pinned, 'turns': turns, 'steps40': steps40}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'auto_measured': auto_measured, 'pinned': pinned, 'turns': turns, 'steps40': steps40, 'refit': refit}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
