@@ -103,7 +103,7 @@ fn plug_in_gaits_knee_and_ankle_centres_match_vicons_own_on_the_same_markers() {
             t.kind = gapless::domain::TrackKind::Marker;
         }
     }
-    let opts = SolveOptions { template: Some("plug-in-gait-lower".into()), static_trial: None };
+    let opts = SolveOptions { template: Some("plug-in-gait-lower".into()), ..Default::default() };
     let s = solve(&take, &opts).unwrap();
     assert!(s.report.overall_full.rms() <= 10.0 && s.report.overall_full.max <= 20.0, "{}", s.report);
     let centres = [
@@ -183,7 +183,7 @@ fn a_static_trial_calibrates_the_take() {
     let dir = d.join("c3d/sample26");
     let walk = read_take(&dir.join("Walking_Hybrid_1_1.c3d"), &ReadOptions::default()).unwrap();
     let stand = read_take(&dir.join("Standing_Hybrid_1.c3d"), &ReadOptions::default()).unwrap();
-    let s = solve(&walk, &SolveOptions { template: None, static_trial: Some(stand) }).unwrap();
+    let s = solve(&walk, &SolveOptions { static_trial: Some(stand), ..Default::default() }).unwrap();
     assert!(s.report.calibrated_on.contains("static"));
     assert!(s.report.overall_full.rms() <= 15.0, "{}", s.report);
     // the calibration's residuals are the static trial's markers against its own poses (they

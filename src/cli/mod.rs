@@ -40,6 +40,10 @@ struct SolveArgs {
     /// A static trial to calibrate the marker set on (default: the take's own frames)
     #[arg(long = "static")]
     static_trial: Option<PathBuf>,
+    /// Measure each marker's offset again in the solved skeleton and solve once more: a lower residual, but
+    /// on a take none of the choices saw, worse kinematic fills (docs/solve_refit_notes.md)
+    #[arg(long)]
+    refit: bool,
 }
 
 impl SolveArgs {
@@ -48,7 +52,7 @@ impl SolveArgs {
             Some(p) => Some(read_take(p, read)?),
             None => None,
         };
-        Ok(crate::domain::solve::SolveOptions { template: self.template.clone(), static_trial })
+        Ok(crate::domain::solve::SolveOptions { template: self.template.clone(), static_trial, refit: self.refit })
     }
 }
 

@@ -34,7 +34,7 @@
 
 use super::ik::sync_skeleton_with;
 use super::markers::{self, Fit, Rule, Template, TemplateError};
-use super::skeleton::{Channel, EulerConvention, Joint, Skeleton, TrackSource};
+use super::skeleton::{Channel, EulerConvention, Joint, Pose, Skeleton, TrackSource};
 use super::{Format, LengthUnit, Provenance, Take, Track, TrackKind};
 use glam::{DQuat, DVec3};
 use std::collections::HashMap;
@@ -64,6 +64,9 @@ pub struct SolveOptions {
     pub template: Option<String>,
     /// A static trial to calibrate on; None: the take's own frames.
     pub static_trial: Option<Take>,
+    /// Measure each marker's offset again in the skeleton's solved frames and
+    /// run the IK once more with them (an option: docs/solve_refit_notes.md).
+    pub refit: bool,
 }
 
 /// Residuals of markers, mm.
@@ -844,6 +847,12 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
     };
     // the root placed by every marker and centre below it, not held at the pelvis centre
     sync_skeleton_with(&mut out, true)?;
+    // the offsets came from the segments' rigid fits, poses the joint-constrained skeleton
+    // cannot all take: measured again in its own, then solved once more
+    if opts.refit {
+        refit_marker_offsets(&mut out, &marker_tracks);
+        sync_skeleton_with(&mut out, true)?;
+    }
     // the report
     let skel = out.skeleton.as_ref().expect("built");
     let fk = skel.track_positions();
@@ -983,6 +992,45 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
         gaps,
     };
     Ok(Solved { take: out, points, markers: marker_fk, unmeasured, report })
+}
+
+/// Each marker's offset from its segment's joint, measured again in the solved
+/// skeleton: the mean over the frames where the marker is seen and that joint
+/// and every one above it are found (the frames the report scores).
+fn refit_marker_offsets(take: &mut Take, marker_tracks: &[usize]) {
+    let Some(skel) = take.skeleton.as_ref() else { return };
+    let poses: Vec<Pose> = skel.motion.iter().map(|row| skel.pose(row)).collect();
+    // the hierarchy's joints come first, joint i on track i
+    let solved = |j: usize, f: usize| {
+        let mut k = Some(j);
+        while let Some(i) = k {
+            if !take.tracks[i].valid[f] {
+                return false;
+            }
+            k = skel.joints[i].parent;
+        }
+        true
+    };
+    let mut offsets = Vec::new();
+    for &ti in marker_tracks {
+        let TrackSource::Origin(mj) = skel.track_sources[ti] else { continue };
+        let Some(p) = skel.joints[mj].parent else { continue };
+        let tr = &take.tracks[ti];
+        let (mut sum, mut k) = (DVec3::ZERO, 0usize);
+        for (f, pose) in poses.iter().enumerate() {
+            if tr.valid[f] && solved(p, f) {
+                sum += pose.rotation[p].inverse() * (tr.positions[f] - pose.position[p]);
+                k += 1;
+            }
+        }
+        if k > 0 {
+            offsets.push((mj, sum / k as f64 / skel.unit_mm));
+        }
+    }
+    let skel = take.skeleton.as_mut().expect("checked above");
+    for (mj, o) in offsets {
+        skel.joints[mj].offset = o;
+    }
 }
 
 /// The skeleton take as it is exported: the joints only, the markers' fixed

@@ -57,6 +57,8 @@ pub struct Kinematic {
     /// a gap with another frame in it falls back whole, or with joints those
     /// frames go to the triples.
     pub pinned: bool,
+    /// The solve's `refit` (docs/solve_refit_notes.md).
+    pub refit: bool,
 }
 
 /// The short-gap threshold: the learned fills' own (16 frames at 120 Hz,
@@ -76,7 +78,8 @@ impl FillMethod for Kinematic {
     fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError> {
         progress.check(0.0)?;
         // a take whose skeleton cannot be solved at all goes to the fallback, and says why
-        let solved = solve(take, &SolveOptions { template: self.template.clone(), static_trial: None });
+        let solved =
+            solve(take, &SolveOptions { template: self.template.clone(), static_trial: None, refit: self.refit });
         progress.check(0.8)?;
         let (solved, why) = match solved {
             Ok(s) => (Some(s), None),

@@ -315,6 +315,12 @@ pub static METHODS: &[MethodInfo] = &[
                        kinematic: docs/solve_pinned_notes.md)",
             },
             OptionDoc {
+                syntax: "refit / norefit",
+                what: "the solve measures each marker's offset again in the skeleton's solved frames and solves once \
+                       more, or keeps the offsets of the segments' rigid fits (default norefit: its rule passed, but on \
+                       a take none of the choices saw it made both fills 4 % worse: docs/solve_refit_notes.md)",
+            },
+            OptionDoc {
                 syntax: "fallback=METHOD",
                 what: "fill the gaps the skeleton cannot place with METHOD, linear interpolation where it leaves one \
                        (default pca-seeded, chosen on marker files other than the sample-26 captures: \
@@ -353,6 +359,7 @@ pub static METHODS: &[MethodInfo] = &[
                 fallback,
                 placement,
                 pinned: o.switch("pinned", "nopinned").unwrap_or(false),
+                refit: o.switch("refit", "norefit").unwrap_or(false),
             }))
         },
     },
@@ -595,6 +602,7 @@ fn learned(
             ),
             placement: Default::default(),
             pinned: false,
+            refit: false,
         }),
     };
     Ok(Box::new(Learned { net, partial, markers }))
