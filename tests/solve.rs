@@ -84,6 +84,23 @@ fn a_treadmill_walk_in_another_labs_marker_set_is_detected_and_solved_within_tar
     assert!(r.overall_full.rms() <= 10.0 && r.overall_full.max <= 20.0, "{r}");
 }
 
+/// `refit` measures each marker's offset again in the solved skeleton and
+/// solves once more: the residual it is fitted to goes down, the template
+/// and the frames solved stay the same (docs/solve_refit_notes.md).
+#[test]
+fn refit_lowers_the_solves_residual_on_the_same_frames() {
+    let take = read_take(&gapless::samples::treadmill(), &ReadOptions::default()).unwrap();
+    let plain = solve(&take, &SolveOptions::default()).unwrap().report;
+    let refit = solve(&take, &SolveOptions { refit: true, ..Default::default() }).unwrap().report;
+    assert_eq!((plain.template.as_str(), plain.overall.count), (refit.template.as_str(), refit.overall.count));
+    assert!(
+        refit.overall.rms() < plain.overall.rms() - 0.01,
+        "RMS {:.3} mm with refit, {:.3} without",
+        refit.overall.rms(),
+        plain.overall.rms()
+    );
+}
+
 /// The same file keeps Vicon Plug-in Gait's own outputs, computed from virtual
 /// Plug-in Gait markers (`POINT:MODELED_MARKERS`: RASI, LTHI, LKNE, LANK, …):
 /// the femur and tibia origins LFEO and LTIO are its knee and ankle centres,

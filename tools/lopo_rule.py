@@ -140,28 +140,27 @@ def mean():
     against('lopo_auto_mean', ['+nomean', '+mean'], 0.99, ['mean candidate adopted', 'stays an option'])
 
 
-def steps():
-    """The shipped recipe trained 30,000 steps against 20,000: adopted if its mean ratio to seeded
-    PCA over the six long-gap levels and both people is at least 3 % lower."""
+def longer_run(report, runs):
+    """A longer run of the shipped recipe against a shorter one (`runs`: (steps, folder kind) shorter
+    first): adopted if its mean ratio to seeded PCA over the six long-gap levels and both people is at
+    least 3 % lower."""
     col = lambda kind: (lambda net: f"rgn-tpr@{net.replace('/without_', kind)}:mirror+bones+pca=0.25")
-    scores = {steps: mean_ratio('lopo_steps', col(kind), LONG)
-              for steps, kind in [('20000', '/people_without_'), ('30000', '/people_30k_without_')]}
+    scores = {steps: mean_ratio(report, col(kind), LONG) for steps, kind in runs}
     for steps, v in scores.items():
         print(f'{steps} steps: six-level mean ratio {v:.4f}')
-    ratio = scores['30000'] / scores['20000']
-    print(f'ratio {ratio:.4f}: ' + ('30,000 steps adopted' if ratio <= 0.97 else '20,000 steps stay'))
+    (short, _), (long, _) = runs
+    ratio = scores[long] / scores[short]
+    print(f'ratio {ratio:.4f}: ' + (f'{long} steps adopted' if ratio <= 0.97 else f'{short} steps stay'))
+
+
+def steps():
+    """30,000 steps against 20,000 (docs/lopo_steps_notes.md)."""
+    longer_run('lopo_steps', [('20,000', '/people_without_'), ('30,000', '/people_30k_without_')])
 
 
 def steps40():
-    """30,000 steps resumed to 40,000: adopted if its mean ratio to seeded PCA over the six long-gap
-    levels and both people is at least 3 % lower."""
-    col = lambda kind: (lambda net: f"rgn-tpr@{net.replace('/without_', kind)}:mirror+bones+pca=0.25")
-    scores = {steps: mean_ratio('lopo_steps40', col(kind), LONG)
-              for steps, kind in [('30000', '/people_30k_without_'), ('40000', '/people_40k_without_')]}
-    for steps, v in scores.items():
-        print(f'{steps} steps: six-level mean ratio {v:.4f}')
-    ratio = scores['40000'] / scores['30000']
-    print(f'ratio {ratio:.4f}: ' + ('40,000 steps adopted' if ratio <= 0.97 else '30,000 steps stay'))
+    """30,000 steps resumed to 40,000 (docs/lopo_steps40_notes.md)."""
+    longer_run('lopo_steps40', [('30,000', '/people_30k_without_'), ('40,000', '/people_40k_without_')])
 
 
 def turns():

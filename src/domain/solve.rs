@@ -869,22 +869,8 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
         .collect();
     // a joint is solved in a frame where its centre and every one above it are found:
     // elsewhere the skeleton is not the data's, and its markers are not scored
-    let solved: Vec<Vec<bool>> = (0..t.hierarchy.len())
-        .map(|i| {
-            (0..n)
-                .map(|f| {
-                    let mut k = Some(i);
-                    while let Some(j) = k {
-                        if !out.tracks[j].valid[f] {
-                            return false;
-                        }
-                        k = skel.joints[j].parent;
-                    }
-                    true
-                })
-                .collect()
-        })
-        .collect();
+    let solved: Vec<Vec<bool>> =
+        (0..t.hierarchy.len()).map(|i| (0..n).map(|f| joint_solved(&out, skel, i, f)).collect()).collect();
     let mut residuals = Vec::new();
     let (mut marker_fk, mut unmeasured) = (HashMap::new(), HashMap::new());
     let (mut overall, mut overall_full, mut rigid_full) =
@@ -994,23 +980,26 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
     Ok(Solved { take: out, points, markers: marker_fk, unmeasured, report })
 }
 
+/// Whether a hierarchy joint of a solved take is solved in a frame: its centre
+/// and every one above it found (the hierarchy's joints come first, joint i on
+/// track i).
+fn joint_solved(take: &Take, skel: &Skeleton, joint: usize, f: usize) -> bool {
+    let mut k = Some(joint);
+    while let Some(i) = k {
+        if !take.tracks[i].valid[f] {
+            return false;
+        }
+        k = skel.joints[i].parent;
+    }
+    true
+}
+
 /// Each marker's offset from its segment's joint, measured again in the solved
 /// skeleton: the mean over the frames where the marker is seen and that joint
 /// and every one above it are found (the frames the report scores).
 fn refit_marker_offsets(take: &mut Take, marker_tracks: &[usize]) {
     let Some(skel) = take.skeleton.as_ref() else { return };
     let poses: Vec<Pose> = skel.motion.iter().map(|row| skel.pose(row)).collect();
-    // the hierarchy's joints come first, joint i on track i
-    let solved = |j: usize, f: usize| {
-        let mut k = Some(j);
-        while let Some(i) = k {
-            if !take.tracks[i].valid[f] {
-                return false;
-            }
-            k = skel.joints[i].parent;
-        }
-        true
-    };
     let mut offsets = Vec::new();
     for &ti in marker_tracks {
         let TrackSource::Origin(mj) = skel.track_sources[ti] else { continue };
@@ -1018,7 +1007,7 @@ fn refit_marker_offsets(take: &mut Take, marker_tracks: &[usize]) {
         let tr = &take.tracks[ti];
         let (mut sum, mut k) = (DVec3::ZERO, 0usize);
         for (f, pose) in poses.iter().enumerate() {
-            if tr.valid[f] && solved(p, f) {
+            if tr.valid[f] && joint_solved(take, skel, p, f) {
                 sum += pose.rotation[p].inverse() * (tr.positions[f] - pose.position[p]);
                 k += 1;
             }
