@@ -445,44 +445,41 @@ def auto_measured(report='docs/auto_measured_markersets.md'):
     two_columns(report, ['auto', 'auto:measured'], 'measured', 1.005, 1.005)
 
 
+def no_harm(rows):
+    """The solve's do-no-harm rule over `rows` (label, table without, column, table with, column): each with's
+    six-level long-gap mean ratio to seeded PCA and four-level random mean ratio to linear at most 1.005 x
+    without's."""
+    ok = True
+    mean_ratio = lambda t, c, levels, to: sum(t[lv][c] / t[lv][to] for lv in levels) / len(levels)
+    for label, before, c, after, a in rows:
+        lb, la = mean_ratio(before, c, LONG, 'pca-seeded'), mean_ratio(after, a, LONG, 'pca-seeded')
+        rb, ra = mean_ratio(before, c, RANDOM, 'linear'), mean_ratio(after, a, RANDOM, 'linear')
+        print(f'{label}: long gaps {lb:.4f} without, {la:.4f} with ({la / lb:.4f} x); '
+              f'random {rb:.4f} without, {ra:.4f} with ({ra / rb:.4f} x)')
+        ok = ok and la <= 1.005 * lb and ra <= 1.005 * rb
+    return ok
+
+
 def pinned(report='docs/solve_pinned'):
     """The solved skeleton placing a marker only where another marker of its segment is seen, before and after, on
     the markerset files and the sample-26 captures: adopted if, on both and for both kinematic and rgn-tpr-plus, the
     six-level long-gap mean ratio to seeded PCA and the four-level random mean ratio to linear are each at most
     1.005 x before (docs/solve_pinned_notes.md; the solve's tests must pass too)."""
-    ok = True
     # the after runs name the change as the option it became (the same fills as the build they were first run on)
     as_option = {'kinematic': 'kinematic:pinned', 'rgn-tpr-plus': 'kinematic:joints=rgn-tpr-plus+pinned'}
-    def mean_ratio(t, c, levels, to):
-        return sum(t[lv][c] / t[lv][to] for lv in levels) / len(levels)
-    for name in ['markersets', 'sample26']:
-        before, after = table(f'{report}_{name}_before.md'), table(f'{report}_{name}_after.md')
-        for c in ['kinematic', 'rgn-tpr-plus']:
-            lb, la = mean_ratio(before, c, LONG, 'pca-seeded'), mean_ratio(after, as_option[c], LONG, 'pca-seeded')
-            rb, ra = mean_ratio(before, c, RANDOM, 'linear'), mean_ratio(after, as_option[c], RANDOM, 'linear')
-            print(f'{name}, {c}: long gaps {lb:.4f} before, {la:.4f} after ({la / lb:.4f} x); '
-                  f'random {rb:.4f} before, {ra:.4f} after ({ra / rb:.4f} x)')
-            ok = ok and la <= 1.005 * lb and ra <= 1.005 * rb
-    print('adopted (if the solve tests pass)' if ok else 'the solve stays as it was')
+    rows = [(f'{name}, {c}', table(f'{report}_{name}_before.md'), c, table(f'{report}_{name}_after.md'), o)
+            for name in ['markersets', 'sample26'] for c, o in as_option.items()]
+    print('adopted (if the solve tests pass)' if no_harm(rows) else 'the solve stays as it was')
 
 
 def refit():
     """The solve's marker offsets measured again in the skeleton's solved frames, without and with, on the
-    markerset files and the sample-26 captures (one run each): adopted if, on both and for both kinematic and
-    rgn-tpr-plus, the six-level long-gap mean ratio to seeded PCA and the four-level random mean ratio to linear
-    are each at most 1.005 x without (docs/solve_refit_notes.md; the residuals and the solve tests too)."""
-    ok = True
+    markerset files and the sample-26 captures (one run each): the fills allow it if, on both and for both
+    kinematic and rgn-tpr-plus, no_harm holds (docs/solve_refit_notes.md; the residuals and the solve tests too)."""
     with_refit = {'kinematic': 'kinematic:refit', 'rgn-tpr-plus': 'kinematic:joints=rgn-tpr-plus+refit'}
-    mean_ratio = lambda t, c, levels, to: sum(t[lv][c] / t[lv][to] for lv in levels) / len(levels)
-    for name in ['markersets', 'sample26']:
-        t = table(f'docs/solve_refit_{name}.md')
-        for c, r in with_refit.items():
-            lb, la = mean_ratio(t, c, LONG, 'pca-seeded'), mean_ratio(t, r, LONG, 'pca-seeded')
-            rb, ra = mean_ratio(t, c, RANDOM, 'linear'), mean_ratio(t, r, RANDOM, 'linear')
-            print(f'{name}, {c}: long gaps {lb:.4f} without, {la:.4f} with ({la / lb:.4f} x); '
-                  f'random {rb:.4f} without, {ra:.4f} with ({ra / rb:.4f} x)')
-            ok = ok and la <= 1.005 * lb and ra <= 1.005 * rb
-    print('the fills allow it' if ok else 'refit stays an option')
+    tables = {name: table(f'docs/solve_refit_{name}.md') for name in ['markersets', 'sample26']}
+    rows = [(f'{name}, {c}', t, c, t, r) for name, t in tables.items() for c, r in with_refit.items()]
+    print('the fills allow it' if no_harm(rows) else 'refit stays an option')
 
 
 if __name__ == '__main__':

@@ -40,8 +40,8 @@ struct SolveArgs {
     /// A static trial to calibrate the marker set on (default: the take's own frames)
     #[arg(long = "static")]
     static_trial: Option<PathBuf>,
-    /// Measure each marker's offset again in the solved skeleton and solve once more: a lower residual, but
-    /// on a take none of the choices saw, worse kinematic fills (docs/solve_refit_notes.md)
+    /// Measure each marker's offset again in the solved skeleton and solve once more: a lower residual (as
+    /// kinematic:refit, it filled worse on a take none of the choices saw: docs/solve_refit_notes.md)
     #[arg(long)]
     refit: bool,
 }

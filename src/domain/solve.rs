@@ -875,10 +875,7 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
     let (mut marker_fk, mut unmeasured) = (HashMap::new(), HashMap::new());
     let (mut overall, mut overall_full, mut rigid_full) =
         (Residual::default(), Residual::default(), Residual::default());
-    let owner_of = |ti: usize| match skel.track_sources[ti] {
-        TrackSource::Origin(mj) => skel.joints[mj].parent,
-        _ => None,
-    };
+    let owner_of = |ti: usize| marker_joint(skel, ti).map(|(_, owner)| owner);
     for &ti in &marker_tracks {
         let tr = &out.tracks[ti];
         let Some(owner) = owner_of(ti) else { continue };
@@ -980,6 +977,13 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
     Ok(Solved { take: out, points, markers: marker_fk, unmeasured, report })
 }
 
+/// A marker track's fixed point in the solved skeleton and the joint of the
+/// segment it hangs from.
+fn marker_joint(skel: &Skeleton, track: usize) -> Option<(usize, usize)> {
+    let TrackSource::Origin(mj) = skel.track_sources[track] else { return None };
+    Some((mj, skel.joints[mj].parent?))
+}
+
 /// Whether a hierarchy joint of a solved take is solved in a frame: its centre
 /// and every one above it found (the hierarchy's joints come first, joint i on
 /// track i).
@@ -1002,8 +1006,7 @@ fn refit_marker_offsets(take: &mut Take, marker_tracks: &[usize]) {
     let poses: Vec<Pose> = skel.motion.iter().map(|row| skel.pose(row)).collect();
     let mut offsets = Vec::new();
     for &ti in marker_tracks {
-        let TrackSource::Origin(mj) = skel.track_sources[ti] else { continue };
-        let Some(p) = skel.joints[mj].parent else { continue };
+        let Some((mj, p)) = marker_joint(skel, ti) else { continue };
         let tr = &take.tracks[ti];
         let (mut sum, mut k) = (DVec3::ZERO, 0usize);
         for (f, pose) in poses.iter().enumerate() {
