@@ -34,6 +34,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py auto_measured # auto's default unbeatable on probes it handed to its fallback (docs/auto_measured_notes.md)
     python3 tools/lopo_rule.py steps40 # 30,000 steps resumed to 40,000 (docs/lopo_steps40_notes.md)
     python3 tools/lopo_rule.py refit # the solve's marker offsets measured again in its solved frames (docs/solve_refit_notes.md)
+    python3 tools/lopo_rule.py power # the solve's IK weighing its worst-fitted markers more (docs/solve_power_notes.md)
     python3 tools/lopo_rule.py turns # the network's estimate averaged over four turns of the take (docs/lopo_turns_notes.md)
 """
 import sys
@@ -482,6 +483,17 @@ def refit():
     print('the fills allow it' if no_harm(rows) else 'refit stays an option')
 
 
+def power():
+    """The solve's IK fitting the markers by their distances to the 4th power, without and with, on the markerset
+    files, the sample-26 captures and the treadmill walk (one run each): the fills allow it if, on all three and for
+    both kinematic and rgn-tpr-plus, no_harm holds (docs/solve_power_notes.md; the residuals and the solve tests
+    too)."""
+    with_power = {'kinematic': 'kinematic:power=4', 'rgn-tpr-plus': 'kinematic:joints=rgn-tpr-plus+power=4'}
+    tables = {name: table(f'docs/solve_power_{name}.md') for name in ['markersets', 'sample26', 'treadmill']}
+    rows = [(f'{name}, {c}', t, c, t, r) for name, t in tables.items() for c, r in with_power.items()]
+    print('the fills allow it' if no_harm(rows) else 'power=4 stays an option')
+
+
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
      'rounds': rounds, 'bones': bones, 'mean': mean, 'steps': steps,
@@ -493,4 +505,4 @@ if __name__ == '__main__':
      'distal': lambda: proximal('docs/solve_distal'), 'template_layouts_markers': template_layouts_markers,
      'learned_still': learned_still, 'learned_join': learned_join,
      'auto_length_default': auto_length_default, 'auto_markers_first': auto_markers_first,
-     'auto_measured': auto_measured, 'pinned': pinned, 'turns': turns, 'steps40': steps40, 'refit': refit}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'auto_measured': auto_measured, 'pinned': pinned, 'turns': turns, 'steps40': steps40, 'refit': refit, 'power': power}.get(sys.argv[1] if sys.argv[1:] else '', settings)()

@@ -44,6 +44,10 @@ struct SolveArgs {
     /// kinematic:refit, it filled worse on a take none of the choices saw: docs/solve_refit_notes.md)
     #[arg(long)]
     refit: bool,
+    /// The solve's IK fits the markers by the sum of their distances to this power: 2 is least squares, more
+    /// weighs the worst-fitted markers more, for a lower largest residual (docs/solve_power_notes.md)
+    #[arg(long, value_parser = crate::domain::solve::parse_power, default_value_t = crate::domain::solve::SOLVE_POWER)]
+    power: f64,
 }
 
 impl SolveArgs {
@@ -52,7 +56,12 @@ impl SolveArgs {
             Some(p) => Some(read_take(p, read)?),
             None => None,
         };
-        Ok(crate::domain::solve::SolveOptions { template: self.template.clone(), static_trial, refit: self.refit })
+        Ok(crate::domain::solve::SolveOptions {
+            template: self.template.clone(),
+            static_trial,
+            refit: self.refit,
+            power: self.power,
+        })
     }
 }
 

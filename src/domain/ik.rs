@@ -44,9 +44,22 @@ impl std::fmt::Display for IkReport {
     }
 }
 
+/// The least-squares objective of the IK: every target's squared distance.
+pub const LEAST_SQUARES: f64 = 2.0;
+
+/// Rounds of reweighting for an objective other than least squares.
+const POWER_ROUNDS: usize = 8;
+
 /// Levenberg–Marquardt over the rotation channels of the solved joints
 /// together, and the translation channels of the `unplaced` roots, on every
 /// valid target of their subtrees.
+///
+/// With `power` p > 2, the targets on fixed points (markers hung from a
+/// segment) are fitted by the sum of their distances to the p-th power, which
+/// weighs a marker's error more the farther off it is: a lower worst marker
+/// for a little more RMS. It is reached by iteratively reweighted least
+/// squares, weights |d|^(p-2), with p raised from 2 over the rounds: started
+/// at p itself the reweighting oscillates. Joint-centre targets keep weight 1.
 #[allow(clippy::too_many_arguments)]
 fn refine(
     skel: &Skeleton,
@@ -57,6 +70,7 @@ fn refine(
     joints: &[usize],
     unplaced: &[usize],
     subtree: &[Vec<usize>],
+    power: f64,
 ) {
     let mut vars: Vec<usize> = Vec::new();
     for &j in joints {
@@ -71,11 +85,54 @@ fn refine(
     if vars.is_empty() || tracks.is_empty() {
         return;
     }
+    let mut weights = vec![1.0; tracks.len()];
+    if power == LEAST_SQUARES {
+        return least_squares(skel, take, f, row, &vars, &tracks, &weights, 0.0);
+    }
+    let on_marker: Vec<bool> = tracks
+        .iter()
+        .map(|&t| matches!(skel.track_sources[t], TrackSource::Origin(j) if skel.joints[j].channels.is_empty()))
+        .collect();
+    for round in 0..POWER_ROUNDS {
+        if round > 0 {
+            let p = LEAST_SQUARES + (power - LEAST_SQUARES) * round as f64 / (POWER_ROUNDS - 1) as f64;
+            let pose = skel.pose(row);
+            for (i, &t) in tracks.iter().enumerate().filter(|(i, _)| on_marker[*i]) {
+                // 0.5 mm floor: a marker already on its target keeps a weight
+                let d = skel.track_point(&pose, skel.track_sources[t]).distance(take.tracks[t].positions[f]);
+                weights[i] = d.max(0.5).powf(p - LEAST_SQUARES);
+            }
+            // markers' weights average 1, the joint centres' scale
+            let (sum, count) = weights.iter().zip(&on_marker).filter(|(_, m)| **m).fold((0.0, 0), |(s, c), (w, _)| (s + w, c + 1));
+            if count > 0 {
+                let mean = sum / count as f64;
+                weights.iter_mut().zip(&on_marker).filter(|(_, m)| **m).for_each(|(w, _)| *w /= mean);
+            }
+        }
+        // each round starts where the last ended: stop at a 1e-4 gain (the same
+        // residuals, to 0.1 mm, as running every round to the end, in a quarter of the time)
+        least_squares(skel, take, f, row, &vars, &tracks, &weights, 1e-4);
+    }
+}
+
+/// Levenberg–Marquardt on `vars`, minimising Σ weight·|FK − target|² over
+/// `tracks`; it stops where a step gains less than `tol` of the sum.
+#[allow(clippy::too_many_arguments)]
+fn least_squares(
+    skel: &Skeleton,
+    take: &Take,
+    f: usize,
+    row: &mut [f64],
+    vars: &[usize],
+    tracks: &[usize],
+    weights: &[f64],
+    tol: f64,
+) {
     let err = |row: &[f64]| -> Vec<f64> {
         let pose = skel.pose(row);
         let mut r = Vec::with_capacity(tracks.len() * 3);
-        for &t in &tracks {
-            let d = skel.track_point(&pose, skel.track_sources[t]) - take.tracks[t].positions[f];
+        for (&t, w) in tracks.iter().zip(weights) {
+            let d = (skel.track_point(&pose, skel.track_sources[t]) - take.tracks[t].positions[f]) * w.sqrt();
             r.extend([d.x, d.y, d.z]);
         }
         r
@@ -124,10 +181,10 @@ fn refine(
             let r1 = err(row);
             let e1 = sq(&r1);
             if e1 < e0 {
+                improved = e1 < e0 * (1.0 - tol);
                 r0 = r1;
                 e0 = e1;
                 lambda = (lambda * 0.3).max(1e-9);
-                improved = true;
                 break;
             }
             for (a, &c) in vars.iter().enumerate() {
@@ -229,7 +286,7 @@ pub fn touched_frames(take: &Take) -> Vec<bool> {
 /// Re-solve the skeleton's channels on the frames the take's positions no
 /// longer match. Untouched frames keep their channels exactly.
 pub fn sync_skeleton(take: &mut Take) -> Result<Option<IkReport>, String> {
-    sync_skeleton_with(take, false)
+    sync_skeleton_with(take, false, LEAST_SQUARES)
 }
 
 /// [`sync_skeleton`]; with `free_roots`, every root's translation is solved
@@ -237,7 +294,9 @@ pub fn sync_skeleton(take: &mut Take) -> Result<Option<IkReport>, String> {
 /// root's own track. A skeleton solved from markers wants that: its root's
 /// track is a point the markers were reduced to (the pelvis centre), and
 /// holding the chain to it leaves its error to the markers further down.
-pub fn sync_skeleton_with(take: &mut Take, free_roots: bool) -> Result<Option<IkReport>, String> {
+/// `power` is the markers' objective (see [`refine`]; [`LEAST_SQUARES`] for
+/// every target alike).
+pub fn sync_skeleton_with(take: &mut Take, free_roots: bool, power: f64) -> Result<Option<IkReport>, String> {
     let touched = touched_frames(take);
     if !touched.iter().any(|t| *t) {
         return Ok(None);
@@ -372,7 +431,7 @@ pub fn sync_skeleton_with(take: &mut Take, free_roots: bool) -> Result<Option<Ik
         // joint further down reveals (a hinge knee below a femur) needs the
         // joints solved together: a few Gauss–Newton sweeps over the solved
         // joints, each on the error of all targets in its subtree
-        refine(skel, &offs, take, f, &mut row, &solved_joints, &unplaced, &subtree_tracks);
+        refine(skel, &offs, take, f, &mut row, &solved_joints, &unplaced, &subtree_tracks, power);
         motion[f] = row;
         solved_prev = Some(f);
     }

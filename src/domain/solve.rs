@@ -57,8 +57,12 @@ pub fn rigid_fit(local: &[DVec3], world: &[DVec3]) -> (DQuat, DVec3) {
     (q, cw - q * cl)
 }
 
+/// The power of the markers' distances the solve's IK minimises by default
+/// (docs/solve_power_notes.md).
+pub const SOLVE_POWER: f64 = super::ik::LEAST_SQUARES;
+
 /// Options of a solve.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct SolveOptions {
     /// A template by name; None: detect it from the labels.
     pub template: Option<String>,
@@ -67,6 +71,23 @@ pub struct SolveOptions {
     /// Measure each marker's offset again in the skeleton's solved frames and
     /// run the IK once more with them (an option: docs/solve_refit_notes.md).
     pub refit: bool,
+    /// The IK fits the markers by the sum of their distances to this power: 2
+    /// is least squares, more weighs the worst markers more (docs/solve_power_notes.md).
+    pub power: f64,
+}
+
+/// A power for [`SolveOptions::power`], from text: a number, 2 or more.
+pub fn parse_power(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(p) if p.is_finite() && (super::ik::LEAST_SQUARES..=16.0).contains(&p) => Ok(p),
+        _ => Err("a number from 2 (least squares) to 16".into()),
+    }
+}
+
+impl Default for SolveOptions {
+    fn default() -> Self {
+        SolveOptions { template: None, static_trial: None, refit: false, power: SOLVE_POWER }
+    }
 }
 
 /// Residuals of markers, mm.
@@ -846,12 +867,12 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
         },
     };
     // the root placed by every marker and centre below it, not held at the pelvis centre
-    sync_skeleton_with(&mut out, true)?;
+    sync_skeleton_with(&mut out, true, opts.power)?;
     // the offsets came from the segments' rigid fits, poses the joint-constrained skeleton
     // cannot all take: measured again in its own, then solved once more
     if opts.refit {
         refit_marker_offsets(&mut out, &marker_tracks);
-        sync_skeleton_with(&mut out, true)?;
+        sync_skeleton_with(&mut out, true, opts.power)?;
     }
     // the report
     let skel = out.skeleton.as_ref().expect("built");

@@ -59,6 +59,8 @@ pub struct Kinematic {
     pub pinned: bool,
     /// The solve's `refit` (docs/solve_refit_notes.md).
     pub refit: bool,
+    /// The solve's `power` (docs/solve_power_notes.md).
+    pub power: f64,
 }
 
 /// The short-gap threshold: the learned fills' own (16 frames at 120 Hz,
@@ -79,7 +81,12 @@ impl FillMethod for Kinematic {
         progress.check(0.0)?;
         // a take whose skeleton cannot be solved at all goes to the fallback, and says why
         let solved =
-            solve(take, &SolveOptions { template: self.template.clone(), static_trial: None, refit: self.refit });
+            solve(take, &SolveOptions {
+            template: self.template.clone(),
+            static_trial: None,
+            refit: self.refit,
+            power: self.power,
+        });
         progress.check(0.8)?;
         let (solved, why) = match solved {
             Ok(s) => (Some(s), None),

@@ -321,6 +321,12 @@ pub static METHODS: &[MethodInfo] = &[
                        a take none of the choices saw it made both fills 4 % worse: docs/solve_refit_notes.md)",
             },
             OptionDoc {
+                syntax: "power=P",
+                what: "the solve's IK fits the markers by the sum of their distances to the power P, 2 or more: 2 is \
+                       least squares, more weighs the worst-fitted markers more, for a lower largest residual (default \
+                       2: docs/solve_power_notes.md)",
+            },
+            OptionDoc {
                 syntax: "fallback=METHOD",
                 what: "fill the gaps the skeleton cannot place with METHOD, linear interpolation where it leaves one \
                        (default pca-seeded, chosen on marker files other than the sample-26 captures: \
@@ -360,6 +366,10 @@ pub static METHODS: &[MethodInfo] = &[
                 placement,
                 pinned: o.switch("pinned", "nopinned").unwrap_or(false),
                 refit: o.switch("refit", "norefit").unwrap_or(false),
+                power: match o.text("power") {
+                    None => crate::domain::solve::SOLVE_POWER,
+                    Some(v) => crate::domain::solve::parse_power(&v).map_err(|e| format!("option 'power={v}': {e}"))?,
+                },
             }))
         },
     },
@@ -603,6 +613,7 @@ fn learned(
             placement: Default::default(),
             pinned: false,
             refit: false,
+            power: crate::domain::solve::SOLVE_POWER,
         }),
     };
     Ok(Box::new(Learned { net, partial, markers }))
