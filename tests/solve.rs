@@ -101,6 +101,24 @@ fn refit_lowers_the_solves_residual_on_the_same_frames() {
     );
 }
 
+/// `power` fits the markers by their distances to that power rather than
+/// squared: on the bundled cluster walk the largest residual (frames where
+/// every segment is solvable) comes under the 20 mm, from 24 mm with
+/// least squares, for a little more RMS (docs/solve_power_notes.md).
+#[test]
+fn power_four_weighs_the_worst_markers_more_and_lowers_the_largest_residual() {
+    let take = read_take(&gapless::samples::c3d(), &ReadOptions::default()).unwrap();
+    let at = |power: f64| solve(&take, &SolveOptions { power, ..Default::default() }).unwrap().report;
+    let (squares, fourth) = (at(2.0), at(4.0));
+    assert_eq!(squares.overall_full.count, fourth.overall_full.count);
+    assert!(squares.overall_full.max > 20.0, "least squares: {squares}");
+    assert!(fourth.overall_full.max <= 20.0 && fourth.overall_full.max < squares.overall_full.max - 2.0, "{fourth}");
+    assert!(
+        fourth.overall_full.rms() <= 10.0 && fourth.overall_full.rms() < 1.1 * squares.overall_full.rms(),
+        "{fourth}"
+    );
+}
+
 /// The same file keeps Vicon Plug-in Gait's own outputs, computed from virtual
 /// Plug-in Gait markers (`POINT:MODELED_MARKERS`: RASI, LTHI, LKNE, LANK, …):
 /// the femur and tibia origins LFEO and LTIO are its knee and ankle centres,

@@ -32,7 +32,7 @@ struct ReadArgs {
 }
 
 /// How a marker take becomes a skeleton when it is written as BVH.
-#[derive(clap::Args, Clone, Default)]
+#[derive(clap::Args, Clone)]
 struct SolveArgs {
     /// Marker-set template for a marker take written as BVH (default: detected from the labels)
     #[arg(long)]
@@ -45,7 +45,8 @@ struct SolveArgs {
     #[arg(long)]
     refit: bool,
     /// The solve's IK fits the markers by the sum of their distances to this power: 2 is least squares, more
-    /// weighs the worst-fitted markers more, for a lower largest residual (docs/solve_power_notes.md)
+    /// weighs the worst-fitted markers more, for a lower largest residual (4, the default, was adopted by its
+    /// rule: docs/solve_power_notes.md)
     #[arg(long, value_parser = crate::domain::solve::parse_power, default_value_t = crate::domain::solve::SOLVE_POWER)]
     power: f64,
 }

@@ -103,7 +103,8 @@ fn refine(
                 weights[i] = d.max(0.5).powf(p - LEAST_SQUARES);
             }
             // markers' weights average 1, the joint centres' scale
-            let (sum, count) = weights.iter().zip(&on_marker).filter(|(_, m)| **m).fold((0.0, 0), |(s, c), (w, _)| (s + w, c + 1));
+            let (sum, count) =
+                weights.iter().zip(&on_marker).filter(|(_, m)| **m).fold((0.0, 0), |(s, c), (w, _)| (s + w, c + 1));
             if count > 0 {
                 let mean = sum / count as f64;
                 weights.iter_mut().zip(&on_marker).filter(|(_, m)| **m).for_each(|(w, _)| *w /= mean);

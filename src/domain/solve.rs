@@ -59,7 +59,7 @@ pub fn rigid_fit(local: &[DVec3], world: &[DVec3]) -> (DQuat, DVec3) {
 
 /// The power of the markers' distances the solve's IK minimises by default
 /// (docs/solve_power_notes.md).
-pub const SOLVE_POWER: f64 = super::ik::LEAST_SQUARES;
+pub const SOLVE_POWER: f64 = 4.0;
 
 /// Options of a solve.
 #[derive(Debug, Clone)]

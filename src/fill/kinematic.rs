@@ -80,13 +80,10 @@ impl FillMethod for Kinematic {
     fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError> {
         progress.check(0.0)?;
         // a take whose skeleton cannot be solved at all goes to the fallback, and says why
-        let solved =
-            solve(take, &SolveOptions {
-            template: self.template.clone(),
-            static_trial: None,
-            refit: self.refit,
-            power: self.power,
-        });
+        let solved = solve(
+            take,
+            &SolveOptions { template: self.template.clone(), static_trial: None, refit: self.refit, power: self.power },
+        );
         progress.check(0.8)?;
         let (solved, why) = match solved {
             Ok(s) => (Some(s), None),
