@@ -27,7 +27,9 @@
 //!    rest frame near the middle of the take. Rotations are solved by the IK
 //!    ([`super::ik`]): per joint, least squares over the centre below and
 //!    the markers seen, then Levenberg–Marquardt over the chain, so the
-//!    markers pin the twist that centres alone cannot.
+//!    markers pin the twist that centres alone cannot. The chain fits the
+//!    markers by their distances to the fourth power ([`SolveOptions::power`]),
+//!    which keeps its worst marker nearer (docs/solve_power_notes.md).
 //!
 //! The skeleton take is Y-up (BVH's convention): a Z-up capture (C3D, TRC)
 //! is turned by -90° about X.
