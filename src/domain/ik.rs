@@ -102,7 +102,7 @@ fn refine(
                 let d = skel.track_point(&pose, skel.track_sources[t]).distance(take.tracks[t].positions[f]);
                 weights[i] = d.max(0.5).powf(p - LEAST_SQUARES);
             }
-            // markers' weights average 1, the joint centres' scale
+            // the markers' weights average 1, the joint centres' weight
             let (sum, count) =
                 weights.iter().zip(&on_marker).filter(|(_, m)| **m).fold((0.0, 0), |(s, c), (w, _)| (s + w, c + 1));
             if count > 0 {

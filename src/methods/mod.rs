@@ -325,7 +325,8 @@ pub static METHODS: &[MethodInfo] = &[
                 what: "the solve's IK fits the markers by the sum of their distances to the power P, 2 or more: 2 is \
                        least squares, more weighs the worst-fitted markers more, for a lower largest residual (default \
                        4, adopted by its rule, do no harm to the fills and a lower largest residual on every file: \
-                       docs/solve_power_notes.md; power=2 for least squares)",
+                       docs/solve_power_notes.md; power=2 for least squares; from 6 up the reweighting went unstable on the \
+                       sample-26 walks)",
             },
             OptionDoc {
                 syntax: "fallback=METHOD",
