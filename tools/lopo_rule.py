@@ -473,26 +473,26 @@ def pinned(report='docs/solve_pinned'):
     print('adopted (if the solve tests pass)' if no_harm(rows) else 'the solve stays as it was')
 
 
+def solve_option(report, sets, option, verdict):
+    """A solve option against the solve as it is, in one run per set (docs/{report}_{set}.md, each with the
+    columns kinematic and rgn-tpr-plus and the two with the option): the fills allow it if no_harm holds on every
+    set for both. Prints `verdict` if not."""
+    with_option = {'kinematic': f'kinematic:{option}', 'rgn-tpr-plus': f'kinematic:joints=rgn-tpr-plus+{option}'}
+    tables = {name: table(f'docs/{report}_{name}.md') for name in sets}
+    rows = [(f'{name}, {c}', t, c, t, o) for name, t in tables.items() for c, o in with_option.items()]
+    print('the fills allow it' if no_harm(rows) else verdict)
+
+
 def refit():
-    """The solve's marker offsets measured again in the skeleton's solved frames, without and with, on the
-    markerset files and the sample-26 captures (one run each): the fills allow it if, on both and for both
-    kinematic and rgn-tpr-plus, no_harm holds (docs/solve_refit_notes.md; the residuals and the solve tests too)."""
-    with_refit = {'kinematic': 'kinematic:refit', 'rgn-tpr-plus': 'kinematic:joints=rgn-tpr-plus+refit'}
-    tables = {name: table(f'docs/solve_refit_{name}.md') for name in ['markersets', 'sample26']}
-    rows = [(f'{name}, {c}', t, c, t, r) for name, t in tables.items() for c, r in with_refit.items()]
-    print('the fills allow it' if no_harm(rows) else 'refit stays an option')
+    """The solve's marker offsets measured again in the skeleton's solved frames, on the markerset files and the
+    sample-26 captures (docs/solve_refit_notes.md; the residuals and the solve tests too)."""
+    solve_option('solve_refit', ['markersets', 'sample26'], 'refit', 'refit stays an option')
 
 
 def power():
-    """The solve's IK fitting the markers by their distances to the 4th power, without and with, on the markerset
-    files, the sample-26 captures and the treadmill walk (one run each): the fills allow it if, on all three and for
-    both kinematic and rgn-tpr-plus, no_harm holds (docs/solve_power_notes.md; the residuals and the solve tests
-    too)."""
-    with_power = {'kinematic': 'kinematic:power=4', 'rgn-tpr-plus': 'kinematic:joints=rgn-tpr-plus+power=4'}
-    tables = {name: table(f'docs/solve_power_{name}.md') for name in ['markersets', 'sample26', 'treadmill']}
-    rows = [(f'{name}, {c}', t, c, t, r) for name, t in tables.items() for c, r in with_power.items()]
-    print('the fills allow it' if no_harm(rows) else 'power=4 stays an option')
-
+    """The solve's IK fitting the markers by their distances to the 4th power, on the markerset files, the
+    sample-26 captures and the treadmill walk (docs/solve_power_notes.md; the residuals and the solve tests too)."""
+    solve_option('solve_power', ['markersets', 'sample26', 'treadmill'], 'power=4', 'power=4 stays an option')
 
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,

@@ -89,26 +89,25 @@ fn refine(
     if power == LEAST_SQUARES {
         return least_squares(skel, take, f, row, &vars, &tracks, &weights, 0.0);
     }
-    let on_marker: Vec<bool> = tracks
-        .iter()
-        .map(|&t| matches!(skel.track_sources[t], TrackSource::Origin(j) if skel.joints[j].channels.is_empty()))
+    // the targets on fixed points: a solved skeleton's markers, hung from their segments
+    let markers: Vec<usize> = (0..tracks.len())
+        .filter(
+            |&i| matches!(skel.track_sources[tracks[i]], TrackSource::Origin(j) if skel.joints[j].channels.is_empty()),
+        )
         .collect();
     for round in 0..POWER_ROUNDS {
-        if round > 0 {
+        if round > 0 && !markers.is_empty() {
             let p = LEAST_SQUARES + (power - LEAST_SQUARES) * round as f64 / (POWER_ROUNDS - 1) as f64;
             let pose = skel.pose(row);
-            for (i, &t) in tracks.iter().enumerate().filter(|(i, _)| on_marker[*i]) {
+            for &i in &markers {
                 // 0.5 mm floor: a marker already on its target keeps a weight
+                let t = tracks[i];
                 let d = skel.track_point(&pose, skel.track_sources[t]).distance(take.tracks[t].positions[f]);
                 weights[i] = d.max(0.5).powf(p - LEAST_SQUARES);
             }
             // the markers' weights average 1, the joint centres' weight
-            let (sum, count) =
-                weights.iter().zip(&on_marker).filter(|(_, m)| **m).fold((0.0, 0), |(s, c), (w, _)| (s + w, c + 1));
-            if count > 0 {
-                let mean = sum / count as f64;
-                weights.iter_mut().zip(&on_marker).filter(|(_, m)| **m).for_each(|(w, _)| *w /= mean);
-            }
+            let mean = markers.iter().map(|&i| weights[i]).sum::<f64>() / markers.len() as f64;
+            markers.iter().for_each(|&i| weights[i] /= mean);
         }
         // each round starts where the last ended: stop at a 1e-4 gain (the same
         // residuals, to 0.1 mm, as running every round to the end, in a quarter of the time)

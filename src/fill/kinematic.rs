@@ -38,8 +38,10 @@ use std::sync::Arc;
 
 #[derive(Clone)]
 pub struct Kinematic {
-    /// A template by name (None: detected from the labels).
-    pub template: Option<String>,
+    /// How the take is solved: the template by name (None: detected from the
+    /// labels), `refit` and `power` (docs/solve_refit_notes.md,
+    /// docs/solve_power_notes.md); no static trial.
+    pub solve: SolveOptions,
     /// The fill of the joint centres the solve could not place, and its name
     /// (None: such frames fall back to linear interpolation).
     pub joints: Option<(String, Arc<dyn FillMethod>)>,
@@ -57,10 +59,6 @@ pub struct Kinematic {
     /// a gap with another frame in it falls back whole, or with joints those
     /// frames go to the triples.
     pub pinned: bool,
-    /// The solve's `refit` (docs/solve_refit_notes.md).
-    pub refit: bool,
-    /// The solve's `power` (docs/solve_power_notes.md).
-    pub power: f64,
 }
 
 /// The short-gap threshold: the learned fills' own (16 frames at 120 Hz,
@@ -74,16 +72,13 @@ impl FillMethod for Kinematic {
     }
 
     fn unsuited(&self, take: &Take) -> Option<String> {
-        crate::domain::solve::template_for(take, self.template.as_deref()).err().map(|e| e.to_string())
+        crate::domain::solve::template_for(take, self.solve.template.as_deref()).err().map(|e| e.to_string())
     }
 
     fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError> {
         progress.check(0.0)?;
         // a take whose skeleton cannot be solved at all goes to the fallback, and says why
-        let solved = solve(
-            take,
-            &SolveOptions { template: self.template.clone(), static_trial: None, refit: self.refit, power: self.power },
-        );
+        let solved = solve(take, &self.solve);
         progress.check(0.8)?;
         let (solved, why) = match solved {
             Ok(s) => (Some(s), None),

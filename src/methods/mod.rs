@@ -360,18 +360,22 @@ pub static METHODS: &[MethodInfo] = &[
                 },
                 join: o.switch("join", "nojoin").unwrap_or(chosen.join),
             };
-            Ok(Box::new(fill::kinematic::Kinematic {
+            let solve = crate::domain::solve::SolveOptions {
                 template: o.text("template"),
-                joints,
-                short_gap,
-                fallback,
-                placement,
-                pinned: o.switch("pinned", "nopinned").unwrap_or(false),
                 refit: o.switch("refit", "norefit").unwrap_or(false),
                 power: match o.text("power") {
                     None => crate::domain::solve::SOLVE_POWER,
                     Some(v) => crate::domain::solve::parse_power(&v).map_err(|e| format!("option 'power={v}': {e}"))?,
                 },
+                static_trial: None,
+            };
+            Ok(Box::new(fill::kinematic::Kinematic {
+                solve,
+                joints,
+                short_gap,
+                fallback,
+                placement,
+                pinned: o.switch("pinned", "nopinned").unwrap_or(false),
             }))
         },
     },
@@ -605,7 +609,7 @@ fn learned(
     let markers = match c.layout_only {
         true => None,
         false => Some(fill::kinematic::Kinematic {
-            template: None,
+            solve: Default::default(),
             joints: Some((partial.name().to_string(), partial.clone() as std::sync::Arc<dyn FillMethod>)),
             short_gap: partial.meta.fill.short_gap,
             fallback: (
@@ -614,8 +618,6 @@ fn learned(
             ),
             placement: Default::default(),
             pinned: false,
-            refit: false,
-            power: crate::domain::solve::SOLVE_POWER,
         }),
     };
     Ok(Box::new(Learned { net, partial, markers }))
