@@ -79,6 +79,12 @@ pub struct Auto {
     /// they cannot show another beating it. It gets the default and no
     /// expected error.
     pub measured_default: bool,
+    /// With `measured_default`, only the gaps of such a class that the
+    /// default places itself on the real take (does not hand to its
+    /// fallback there) count as unprobed: where it hands the real gap to its
+    /// fallback too, its probes measured what it fills. Costs one more run of
+    /// the default, on those classes' gaps (docs/auto_placed_notes.md).
+    pub measured_where_placed: bool,
     pub seed: u64,
     /// Candidates that could not be used, and why (reported in the notes).
     pub skipped: Vec<String>,
@@ -560,6 +566,27 @@ impl Auto {
             let handicap = |c: usize| if c == kept { errors[c] } else { errors[c] * (1.0 + self.margin) };
             (0..k).filter(|&c| errors[c].is_finite()).min_by(|&a, &b| handicap(a).total_cmp(&handicap(b)))
         };
+        // with measured_where_placed, the gaps of those classes that the default hands to its
+        // fallback on the real take too: there its probes measured what it fills, so they count
+        let mut placed_by_fallback = std::collections::HashSet::new();
+        if self.measured_default && self.measured_where_placed {
+            let suspect: Vec<Gap> = gaps
+                .iter()
+                .copied()
+                .filter(|g| {
+                    let t = &pooled[&class(g)];
+                    unmeasured(t, protected(g, &t.rmse()))
+                })
+                .collect();
+            if !suspect.is_empty() {
+                match run_all(&candidates[..1], take, &[suspect], cancel).pop() {
+                    Some(Ok(r)) => placed_by_fallback.extend(r.fallback_gaps),
+                    Some(Err(FillError::Cancelled)) => return Err(FillError::Cancelled),
+                    // a default that fails there fills none of them: they are chosen from their probes
+                    Some(Err(_)) | None => placed_by_fallback.extend(gaps.iter().copied()),
+                }
+            }
+        }
         // then fill each candidate's gaps on the real take
         let mut choices = Vec::with_capacity(gaps.len());
         let mut by_fallback = 0;
@@ -568,7 +595,7 @@ impl Auto {
             let key = class(g);
             let errors = pooled[&key].rmse();
             let kept = protected(g, &errors);
-            let best = if unmeasured(&pooled[&key], kept) {
+            let best = if unmeasured(&pooled[&key], kept) && !placed_by_fallback.contains(g) {
                 by_fallback += 1;
                 None
             } else {
@@ -685,6 +712,7 @@ mod tests {
             places: 1,
             length_default: false,
             measured_default: false,
+            measured_where_placed: false,
             seed: 1,
             skipped: vec![],
         }
@@ -772,6 +800,43 @@ mod tests {
         assert_eq!(r.choices[0].method, "all-to-fallback", "the default");
         assert_eq!(r.choices[0].expected_error_cm, None, "its probes measured the fallback: no expected error");
         assert!(r.notes.iter().any(|n| n.contains("handed to its fallback")), "{:?}", r.notes);
+    }
+
+    /// Linear interpolation that says it handed every gap to its fallback but those starting at `placed`.
+    struct PlacesOnly(usize);
+
+    impl FillMethod for PlacesOnly {
+        fn name(&self) -> &'static str {
+            "places-only"
+        }
+        fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError> {
+            let mut r = crate::fill::interp::Linear.fill(take, gaps, progress)?;
+            r.fallback_gaps = gaps.iter().copied().filter(|g| g.start != self.0).collect();
+            Ok(r)
+        }
+    }
+
+    #[test]
+    fn placed_keeps_the_default_only_where_it_places_the_real_gap_itself() {
+        let take = wave_missing(600, 1, 200..220);
+        let gaps = find_gaps(&take);
+        let mut a = auto();
+        a.measured_default = true;
+        a.measured_where_placed = true;
+        // it hands the real gap to its fallback too: the probes measured what it fills, so they count
+        a.candidates[0] = ("all-to-fallback".into(), Box::new(AllToFallback));
+        let r = fill_quiet(&a, &take, &gaps).unwrap();
+        assert_eq!(r.choices[0].method, "spline", "chosen from its probes");
+        assert!(r.choices[0].expected_error_cm.is_some());
+        // it places the real gap itself (only the probes went to its fallback): the default, no expected error
+        a.candidates[0] = ("places-only".into(), Box::new(PlacesOnly(200)));
+        let r = fill_quiet(&a, &take, &gaps).unwrap();
+        assert_eq!(r.choices[0].method, "places-only", "the default");
+        assert_eq!(r.choices[0].expected_error_cm, None);
+        // and without placed, measured keeps the default in both cases
+        a.measured_where_placed = false;
+        a.candidates[0] = ("all-to-fallback".into(), Box::new(AllToFallback));
+        assert_eq!(fill_quiet(&a, &take, &gaps).unwrap().choices[0].method, "all-to-fallback");
     }
 
     #[test]

@@ -194,6 +194,13 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
                with no expected error, as those probes measured the fallback (default nomeasured; \
                docs/auto_measured_notes.md)",
     },
+    OptionDoc {
+        syntax: "placed / noplaced",
+        what: "as measured, but only for the gaps the default places itself on the real take (does not hand to its \
+               fallback there; one more run of the default finds them): where it hands the real gap to its fallback \
+               too, its probes measured what it fills, and the gap is chosen from them (default noplaced; \
+               docs/auto_placed_notes.md says how it is chosen)",
+    },
     OptionDoc { syntax: "nolearned", what: "leave the learned fill out of the candidates" },
     OptionDoc { syntax: "learned=DIR", what: "the learned candidate from model folder DIR instead of rgn-tpr-plus" },
 ];
@@ -430,7 +437,9 @@ pub static METHODS: &[MethodInfo] = &[
             let length_default = o.switch("lengthdefault", "nolengthdefault").unwrap_or(false);
             // docs/auto_markers_first_notes.md
             let markers_first = o.switch("markersfirst", "nomarkersfirst").unwrap_or(true);
-            let measured_default = o.switch("measured", "nomeasured").unwrap_or(false);
+            // docs/auto_placed_notes.md: `placed` is `measured` kept to the gaps the default places itself
+            let measured_where_placed = o.switch("placed", "noplaced").unwrap_or(false);
+            let measured_default = o.switch("measured", "nomeasured").unwrap_or(false) || measured_where_placed;
             let mut candidates = Vec::new();
             let mut skipped = Vec::new();
             let names = AUTO_CANDIDATES.map(|name| match (&dir, name) {
@@ -501,6 +510,7 @@ pub static METHODS: &[MethodInfo] = &[
                 places,
                 length_default,
                 measured_default,
+                measured_where_placed,
                 seed: 1,
                 skipped,
             }))
