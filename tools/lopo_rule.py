@@ -36,6 +36,8 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py refit # the solve's marker offsets measured again in its solved frames (docs/solve_refit_notes.md)
     python3 tools/lopo_rule.py power # the solve's IK weighing its worst-fitted markers more (docs/solve_power_notes.md)
     python3 tools/lopo_rule.py turns # the network's estimate averaged over four turns of the take (docs/lopo_turns_notes.md)
+    python3 tools/lopo_rule.py auto_placed # auto:measured only on gaps the default places itself (docs/auto_placed_notes.md)
+    python3 tools/lopo_rule.py learned_bridge # the learned path's triple stretches bridged to the solve (docs/learned_markers_bridge_notes.md)
 """
 import sys
 
@@ -346,6 +348,7 @@ def two_columns(report, cols, name, long_factor, random_factor):
     ok = lng[b] <= long_factor * lng[a] and rnd[b] <= random_factor * rnd[a]
     print(f'{name}: long gaps {lng[b] / lng[a]:.4f} x, random {rnd[b] / rnd[a]:.4f} x the first column (as now): '
           + ('adopted' if ok else 'stays an option'))
+    return ok
 
 
 def learned_stiller(report='docs/learned_markers_stiller_choice.md'):
@@ -412,6 +415,18 @@ def learned_join(markersets='docs/learned_markers_join_choice.md', sample26='doc
         two_columns(report, cols, 'join', 1.005, 1.005)
 
 
+def learned_bridge(report='docs/learned_markers_bridge'):
+    """The learned path bridging the stretches it places from triples to the solve, the solve's runs left as they
+    are (docs/learned_markers_bridge_notes.md): adopted if at most 1.005 x the path as now over the long-gap levels and
+    under random masks on each of the markerset files, the sample-26 captures and the treadmill walk (do no harm)."""
+    cols = ['kinematic:joints=rgn-tpr-plus', 'kinematic:joints=rgn-tpr-plus+bridge']
+    ok = True
+    for s in ['markersets', 'sample26', 'treadmill']:
+        print(f'-- {s}:')
+        ok = two_columns(f'{report}_{s}.md', cols, 'bridge', 1.005, 1.005) and ok
+    print('all three sets: ' + ('adopted' if ok else 'stays an option'))
+
+
 def auto_length_default():
     """auto protecting, on long gaps, the candidate best on the take's probes of that length class: adopted if its
     long-gap score is at most 0.99 x auto's as now and its random score at most 1.005 x (docs/auto_length_default_notes.md).
@@ -444,6 +459,17 @@ def auto_measured(report='docs/auto_measured_markersets.md'):
     markerset files: adopted if at most 1.005 x auto as now over the long-gap levels and under random masks (do no
     harm; docs/auto_measured_notes.md). The sample-26 run, docs/auto_measured_sample26.md, is not part of it."""
     two_columns(report, ['auto', 'auto:measured'], 'measured', 1.005, 1.005)
+
+
+def auto_placed(report='docs/auto_placed'):
+    """auto:measured kept to the gaps the default places itself on the real take, on the three markerset files and
+    the treadmill walk: adopted if on each at most 1.005 x auto as now over the long-gap levels and under random masks
+    (do no harm; docs/auto_placed_notes.md). The sample-26 run, docs/auto_placed_sample26.md, is not part of it."""
+    ok = True
+    for s in ['markersets', 'treadmill']:
+        print(f'{s}:')
+        ok = two_columns(f'{report}_{s}.md', ['auto', 'auto:placed'], 'placed', 1.005, 1.005) and ok
+    print('both sets: ' + ('adopted' if ok else 'stays an option'))
 
 
 def no_harm(rows):
@@ -505,4 +531,5 @@ if __name__ == '__main__':
      'distal': lambda: proximal('docs/solve_distal'), 'template_layouts_markers': template_layouts_markers,
      'learned_still': learned_still, 'learned_join': learned_join,
      'auto_length_default': auto_length_default, 'auto_markers_first': auto_markers_first,
-     'auto_measured': auto_measured, 'pinned': pinned, 'turns': turns, 'steps40': steps40, 'refit': refit, 'power': power}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'auto_measured': auto_measured, 'pinned': pinned, 'turns': turns, 'steps40': steps40, 'refit': refit, 'power': power,
+     'auto_placed': auto_placed, 'learned_bridge': learned_bridge}.get(sys.argv[1] if sys.argv[1:] else '', settings)()

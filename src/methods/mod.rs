@@ -314,6 +314,13 @@ pub static METHODS: &[MethodInfo] = &[
                        shift out over its run; or switch at once (default nojoin)",
             },
             OptionDoc {
+                syntax: "bridge / nobridge",
+                what: "with joints=, leave the solve's runs of a gap as they are and shift each stretch the solve does \
+                       not place (its triples joined as join joins them) to meet the solve at its ends, the shift \
+                       varying linearly across it; instead of join (default nobridge; \
+                       docs/learned_markers_bridge_notes.md says how it is chosen)",
+            },
+            OptionDoc {
                 syntax: "pinned / nopinned",
                 what: "the solved skeleton places a marker only in frames where it or another marker of its segment \
                        is seen (elsewhere nothing measures the segment's turn): a gap with such a frame falls back \
@@ -366,6 +373,7 @@ pub static METHODS: &[MethodInfo] = &[
                     },
                 },
                 join: o.switch("join", "nojoin").unwrap_or(chosen.join),
+                bridge: o.switch("bridge", "nobridge").unwrap_or(chosen.bridge),
             };
             let solve = crate::domain::solve::SolveOptions {
                 template: o.text("template"),
