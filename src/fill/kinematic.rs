@@ -135,7 +135,9 @@ impl FillMethod for Kinematic {
             let positions = match frames {
                 Some(frames) => {
                     let (sources, mut p): (Vec<usize>, Vec<DVec3>) = frames.into_iter().unzip();
-                    if self.placement.join {
+                    if self.placement.bridge {
+                        bridge_sources(&mut p, &sources, |k, source| by_source(g.start + k, source));
+                    } else if self.placement.join {
                         join_sources(&mut p, &sources, |k, source| by_source(g.start + k, source));
                     }
                     // meet the observed samples at the ends, where the skeleton is solved there too
@@ -415,6 +417,10 @@ pub struct Placement {
     /// Where the source of a gap's positions changes inside it, the later
     /// source meets the earlier one and eases back to itself over its run.
     pub join: bool,
+    /// The solve's runs are left as they are; each stretch of a gap the solve
+    /// does not place (its triples joined as `join` joins them) is shifted to
+    /// meet the solve at its ends, the shift varying linearly across it.
+    pub bridge: bool,
 }
 
 impl Default for Placement {
@@ -423,7 +429,7 @@ impl Default for Placement {
     /// a triple within 10 mm, the RMS target for a marker on its solved segment,
     /// with seeded PCA as the fallback (docs/learned_markers_still_notes.md).
     fn default() -> Placement {
-        Placement { neighbours: true, stiller: true, still: Some(STILL_MM), join: false }
+        Placement { neighbours: true, stiller: true, still: Some(STILL_MM), join: false, bridge: false }
     }
 }
 
@@ -470,6 +476,41 @@ fn join_sources(p: &mut [DVec3], sources: &[usize], value: impl Fn(usize, usize)
         let len = (b - a) as f64;
         for (i, q) in p[a..b].iter_mut().enumerate() {
             *q += jump * ((len - i as f64) / len);
+        }
+        a = b;
+    }
+}
+
+/// `bridge`: the runs of `p` from source 0 (the solve) are kept; each
+/// stretch between them (triples) is joined within itself as
+/// [`join_sources`] joins, then shifted to meet the solve at each end where
+/// the solve is next to it (`value(k, source)`: that source's estimate at
+/// frame k), the shift varying linearly across the stretch and nothing at
+/// the gap's own ends (matched to the samples seen afterwards).
+fn bridge_sources(p: &mut [DVec3], sources: &[usize], value: impl Fn(usize, usize) -> Option<DVec3>) {
+    let n = p.len();
+    let mut a = 0;
+    while a < n {
+        if sources[a] == 0 {
+            a += 1;
+            continue;
+        }
+        let b = (a..n).find(|&k| sources[k] == 0).unwrap_or(n);
+        join_sources(&mut p[a..b], &sources[a..b], |k, source| value(a + k, source));
+        // the solve at `edge` against the stretch's source there, else against the solve carried
+        // one frame on (`beyond` the frame past the edge, away from the stretch) to `inside`
+        let offset = |p: &[DVec3], edge: usize, inside: usize, beyond: Option<usize>| match value(edge, sources[inside]) {
+            Some(v) => p[edge] - v,
+            None => match beyond.filter(|&f| sources[f] == 0) {
+                Some(f) => 2.0 * p[edge] - p[f] - p[inside],
+                None => p[edge] - p[inside],
+            },
+        };
+        let e0 = if a > 0 { offset(p, a - 1, a, a.checked_sub(2)) } else { DVec3::ZERO };
+        let e1 = if b < n { offset(p, b, b - 1, (b + 1 < n).then_some(b + 1)) } else { DVec3::ZERO };
+        let len = (b - a) as f64;
+        for (i, q) in p[a..b].iter_mut().enumerate() {
+            *q += e0.lerp(e1, (i + 1) as f64 / (len + 1.0));
         }
         a = b;
     }
@@ -524,12 +565,12 @@ mod tests {
         // joints in a line: no triple of them has a frame, so they place nothing
         assert!(
             joints
-                .marker(&take, 3, Placement { neighbours: false, stiller: false, still: None, join: false })
+                .marker(&take, 3, Placement { neighbours: false, stiller: false, still: None, join: false, bridge: false })
                 .is_none_or(|p| p.iter().all(|x| x.is_none()))
         );
         // with the other markers, exactly where it is
         let placed = joints
-            .marker(&take, 3, Placement { neighbours: true, stiller: false, still: None, join: false })
+            .marker(&take, 3, Placement { neighbours: true, stiller: false, still: None, join: false, bridge: false })
             .expect("the neighbours give it a frame");
         for f in 100..160 {
             let p = placed[f].expect("every neighbour is seen");
@@ -538,7 +579,7 @@ mod tests {
         // where a neighbour is missing too, another triple places it
         take.tracks[0].valid[120..140].fill(false);
         let placed =
-            joints.marker(&take, 3, Placement { neighbours: true, stiller: false, still: None, join: false }).unwrap();
+            joints.marker(&take, 3, Placement { neighbours: true, stiller: false, still: None, join: false, bridge: false }).unwrap();
         assert!((100..160).all(|f| placed[f].is_some_and(|p| p.distance(truth[f]) < 1e-6)));
     }
 
@@ -564,7 +605,7 @@ mod tests {
         for j in &mut joints.joints {
             j[120..140].fill(None);
         }
-        let how = |stiller| Placement { neighbours: true, stiller, still: None, join: false };
+        let how = |stiller| Placement { neighbours: true, stiller, still: None, join: false, bridge: false };
         let loose_too = joints.marker(&take, 3, how(false)).unwrap();
         let kept = joints.marker(&take, 3, how(true)).unwrap();
         assert!((120..140).all(|f| loose_too[f].is_some()), "a loose triple places it without stiller");
@@ -583,7 +624,7 @@ mod tests {
         }
         loose.valid[100..160].fill(false);
         take.tracks.push(loose);
-        let how = |still| Placement { neighbours: true, stiller: true, still, join: false };
+        let how = |still| Placement { neighbours: true, stiller: true, still, join: false, bridge: false };
         let any = joints.marker(&take, 4, how(None)).expect("a loose triple places it without a bound");
         assert!((100..160).all(|f| any[f].is_some()));
         assert!(joints.marker(&take, 4, how(Some(10.0))).is_none(), "no triple is within 10 mm");
@@ -591,6 +632,31 @@ mod tests {
         take.tracks[3].valid[100..160].fill(false);
         let rigid = joints.marker(&take, 3, how(Some(10.0))).expect("its neighbours keep it still");
         assert!((100..160).all(|f| rigid[f].is_some()));
+    }
+
+    #[test]
+    fn bridge_keeps_the_solve_and_shifts_the_triples_to_meet_it() {
+        // the solve (source 0) true, a triple (1) 6 mm off along x, the marker moving 1 mm a frame:
+        // solve, triple over frames 10..20, solve again
+        let truth = |k: usize| DVec3::new(k as f64, 0.0, 0.0);
+        let value = |k: usize, s: usize| Some(truth(k) + DVec3::new(if s == 1 { 6.0 } else { 0.0 }, 0.0, 0.0));
+        let sources: Vec<usize> = (0..30).map(|k| usize::from((10..20).contains(&k))).collect();
+        let mut p: Vec<DVec3> = (0..30).map(|k| value(k, sources[k]).unwrap()).collect();
+        bridge_sources(&mut p, &sources, value);
+        for k in (0..10).chain(20..30) {
+            assert_eq!(p[k], truth(k), "the solve's runs are left as they are (frame {k})");
+        }
+        // the triple's constant 6 mm is taken off at both ends, so the whole stretch meets the solve
+        for (k, q) in p.iter().enumerate().take(20).skip(10) {
+            assert!((*q - truth(k)).length() < 1e-9, "frame {k}: {q}");
+        }
+        // a triple run at the gap's start is shifted only towards the solve after it
+        let sources: Vec<usize> = (0..20).map(|k| usize::from(k < 10)).collect();
+        let mut p: Vec<DVec3> = (0..20).map(|k| value(k, sources[k]).unwrap()).collect();
+        bridge_sources(&mut p, &sources, value);
+        assert!((p[0].x - (6.0 - 6.0 / 11.0)).abs() < 1e-9, "next to nothing at the gap's end: {}", p[0]);
+        assert!((p[9].x - 9.0 - 6.0 / 11.0).abs() < 1e-9, "within a share of the solve next to it: {}", p[9]);
+        assert_eq!(p[10], truth(10));
     }
 
     #[test]
