@@ -499,7 +499,8 @@ fn bridge_sources(p: &mut [DVec3], sources: &[usize], value: impl Fn(usize, usiz
         join_sources(&mut p[a..b], &sources[a..b], |k, source| value(a + k, source));
         // the solve at `edge` against the stretch's source there, else against the solve carried
         // one frame on (`beyond` the frame past the edge, away from the stretch) to `inside`
-        let offset = |p: &[DVec3], edge: usize, inside: usize, beyond: Option<usize>| match value(edge, sources[inside]) {
+        let offset = |p: &[DVec3], edge: usize, inside: usize, beyond: Option<usize>| match value(edge, sources[inside])
+        {
             Some(v) => p[edge] - v,
             None => match beyond.filter(|&f| sources[f] == 0) {
                 Some(f) => 2.0 * p[edge] - p[f] - p[inside],
@@ -565,7 +566,11 @@ mod tests {
         // joints in a line: no triple of them has a frame, so they place nothing
         assert!(
             joints
-                .marker(&take, 3, Placement { neighbours: false, stiller: false, still: None, join: false, bridge: false })
+                .marker(
+                    &take,
+                    3,
+                    Placement { neighbours: false, stiller: false, still: None, join: false, bridge: false }
+                )
                 .is_none_or(|p| p.iter().all(|x| x.is_none()))
         );
         // with the other markers, exactly where it is
@@ -578,8 +583,9 @@ mod tests {
         }
         // where a neighbour is missing too, another triple places it
         take.tracks[0].valid[120..140].fill(false);
-        let placed =
-            joints.marker(&take, 3, Placement { neighbours: true, stiller: false, still: None, join: false, bridge: false }).unwrap();
+        let placed = joints
+            .marker(&take, 3, Placement { neighbours: true, stiller: false, still: None, join: false, bridge: false })
+            .unwrap();
         assert!((100..160).all(|f| placed[f].is_some_and(|p| p.distance(truth[f]) < 1e-6)));
     }
 
