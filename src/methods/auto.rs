@@ -773,16 +773,16 @@ mod tests {
         assert_eq!(chosen(&a, &take, &gaps), both, "the spline is better over 20 frames of this curve");
     }
 
-    /// Linear interpolation that says it handed every gap to its fallback.
-    struct AllToFallback;
+    /// Linear interpolation that says it handed every gap to its fallback but one starting at `.0`, if any.
+    struct FallsBack(Option<usize>);
 
-    impl FillMethod for AllToFallback {
+    impl FillMethod for FallsBack {
         fn name(&self) -> &'static str {
-            "all-to-fallback"
+            "falls-back"
         }
         fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError> {
             let mut r = crate::fill::interp::Linear.fill(take, gaps, progress)?;
-            r.fallback_gaps = gaps.to_vec();
+            r.fallback_gaps = gaps.iter().copied().filter(|g| Some(g.start) != self.0).collect();
             Ok(r)
         }
     }
@@ -793,27 +793,13 @@ mod tests {
         let take = wave_missing(600, 1, 200..220);
         let gaps = find_gaps(&take);
         let mut a = auto();
-        a.candidates[0] = ("all-to-fallback".into(), Box::new(AllToFallback));
+        a.candidates[0] = ("all-to-fallback".into(), Box::new(FallsBack(None)));
         assert_eq!(chosen(&a, &take, &gaps), [(20, "spline".to_string())]);
         a.measured_default = true;
         let r = fill_quiet(&a, &take, &gaps).unwrap();
         assert_eq!(r.choices[0].method, "all-to-fallback", "the default");
         assert_eq!(r.choices[0].expected_error_cm, None, "its probes measured the fallback: no expected error");
         assert!(r.notes.iter().any(|n| n.contains("handed to its fallback")), "{:?}", r.notes);
-    }
-
-    /// Linear interpolation that says it handed every gap to its fallback but those starting at `placed`.
-    struct PlacesOnly(usize);
-
-    impl FillMethod for PlacesOnly {
-        fn name(&self) -> &'static str {
-            "places-only"
-        }
-        fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError> {
-            let mut r = crate::fill::interp::Linear.fill(take, gaps, progress)?;
-            r.fallback_gaps = gaps.iter().copied().filter(|g| g.start != self.0).collect();
-            Ok(r)
-        }
     }
 
     #[test]
@@ -824,18 +810,18 @@ mod tests {
         a.measured_default = true;
         a.measured_where_placed = true;
         // it hands the real gap to its fallback too: the probes measured what it fills, so they count
-        a.candidates[0] = ("all-to-fallback".into(), Box::new(AllToFallback));
+        a.candidates[0] = ("all-to-fallback".into(), Box::new(FallsBack(None)));
         let r = fill_quiet(&a, &take, &gaps).unwrap();
         assert_eq!(r.choices[0].method, "spline", "chosen from its probes");
         assert!(r.choices[0].expected_error_cm.is_some());
         // it places the real gap itself (only the probes went to its fallback): the default, no expected error
-        a.candidates[0] = ("places-only".into(), Box::new(PlacesOnly(200)));
+        a.candidates[0] = ("places-only".into(), Box::new(FallsBack(Some(200))));
         let r = fill_quiet(&a, &take, &gaps).unwrap();
         assert_eq!(r.choices[0].method, "places-only", "the default");
         assert_eq!(r.choices[0].expected_error_cm, None);
         // and without placed, measured keeps the default in both cases
         a.measured_where_placed = false;
-        a.candidates[0] = ("all-to-fallback".into(), Box::new(AllToFallback));
+        a.candidates[0] = ("all-to-fallback".into(), Box::new(FallsBack(None)));
         assert_eq!(fill_quiet(&a, &take, &gaps).unwrap().choices[0].method, "all-to-fallback");
     }
 
