@@ -119,6 +119,32 @@ fn power_four_weighs_the_worst_markers_more_and_lowers_the_largest_residual() {
     );
 }
 
+/// The IK's Jacobian poses a joint and those below it, not the whole
+/// skeleton, for each channel it nudges: on the solved bundled walk, every
+/// channel nudged at every 50th frame gives the pose of the whole skeleton to
+/// the last bit (so the solve's results are unchanged by it).
+#[test]
+fn posing_below_one_joint_is_the_whole_pose_to_the_last_bit() {
+    let take = read_take(&gapless::samples::c3d(), &ReadOptions::default()).unwrap();
+    let solved = solve(&take, &SolveOptions::default()).unwrap();
+    let skel = solved.take.skeleton.as_ref().expect("a skeleton");
+    let offsets = skel.channel_offsets();
+    let mut nudged = 0;
+    for row in skel.motion.iter().step_by(50) {
+        let base = skel.pose(row);
+        for (j, joint) in skel.joints.iter().enumerate() {
+            for k in 0..joint.channels.len() {
+                let mut r = row.clone();
+                r[offsets[j] + k] += 1e-4;
+                let (whole, below) = (skel.pose(&r), skel.pose_from(&r, &offsets, &base, j));
+                assert!(whole.rotation == below.rotation && whole.position == below.position, "joint {j}, channel {k}");
+                nudged += 1;
+            }
+        }
+    }
+    assert!(nudged > 100, "{nudged} channels nudged");
+}
+
 /// The same file keeps Vicon Plug-in Gait's own outputs, computed from virtual
 /// Plug-in Gait markers (`POINT:MODELED_MARKERS`: RASI, LTHI, LKNE, LANK, …):
 /// the femur and tibia origins LFEO and LTIO are its knee and ankle centres,

@@ -128,15 +128,18 @@ fn least_squares(
     weights: &[f64],
     tol: f64,
 ) {
-    let err = |row: &[f64]| -> Vec<f64> {
-        let pose = skel.pose(row);
+    let residuals = |pose: &super::skeleton::Pose| -> Vec<f64> {
         let mut r = Vec::with_capacity(tracks.len() * 3);
         for (&t, w) in tracks.iter().zip(weights) {
-            let d = (skel.track_point(&pose, skel.track_sources[t]) - take.tracks[t].positions[f]) * w.sqrt();
+            let d = (skel.track_point(pose, skel.track_sources[t]) - take.tracks[t].positions[f]) * w.sqrt();
             r.extend([d.x, d.y, d.z]);
         }
         r
     };
+    let err = |row: &[f64]| residuals(&skel.pose(row));
+    // each variable's joint: a column of the Jacobian poses only that joint and those below it
+    let offsets = skel.channel_offsets();
+    let joint_of = |c: usize| offsets.partition_point(|&o| o <= c) - 1;
     let sq = |r: &[f64]| r.iter().map(|v| v * v).sum::<f64>();
     let n = vars.len();
     let mut r0 = err(row);
@@ -147,25 +150,34 @@ fn least_squares(
             break;
         }
         let h = 1e-4;
+        let base = skel.pose(row);
         let cols: Vec<Vec<f64>> = vars
             .iter()
             .map(|&c| {
                 let old = row[c];
                 row[c] = old + h;
-                let r = err(row);
+                let r = residuals(&skel.pose_from(row, &offsets, &base, joint_of(c)));
                 row[c] = old;
                 r.iter().zip(&r0).map(|(a, b)| (a - b) / h).collect()
             })
             .collect();
+        // a column is zero outside its joint's subtree: the products sum over its other entries
+        // only (in the same order, so the same sums: a zero term leaves a sum as it is)
+        let nonzero: Vec<Vec<usize>> = cols.iter().map(|c| (0..c.len()).filter(|&i| c[i] != 0.0).collect()).collect();
         let mut jtj = vec![vec![0.0; n]; n];
         let mut jtr = vec![0.0; n];
         for a in 0..n {
+            let ca = &cols[a];
             for b in a..n {
-                let v: f64 = cols[a].iter().zip(&cols[b]).map(|(x, y)| x * y).sum();
+                let cb = &cols[b];
+                // over the shorter list: the entries where both are nonzero, in order
+                let (nz, other) =
+                    if nonzero[a].len() <= nonzero[b].len() { (&nonzero[a], cb) } else { (&nonzero[b], ca) };
+                let v: f64 = nz.iter().filter(|&&i| other[i] != 0.0).map(|&i| ca[i] * cb[i]).sum();
                 jtj[a][b] = v;
                 jtj[b][a] = v;
             }
-            jtr[a] = -cols[a].iter().zip(&r0).map(|(x, y)| x * y).sum::<f64>();
+            jtr[a] = -nonzero[a].iter().map(|&i| ca[i] * r0[i]).sum::<f64>();
         }
         let mut improved = false;
         for _ in 0..8 {

@@ -209,6 +209,34 @@ impl Skeleton {
         Pose { rotation, position }
     }
 
+    /// Forward kinematics for `row` where only the channels of joint `from`
+    /// differ from the row that gave `base` (`offsets`: [`Self::channel_offsets`]):
+    /// `from` and the joints below it are computed again, the rest copied.
+    /// The same arithmetic in the same order as [`Self::pose`], so the same
+    /// pose to the last bit, for a numerical Jacobian at a fraction of the cost.
+    pub fn pose_from(&self, row: &[f64], offsets: &[usize], base: &Pose, from: usize) -> Pose {
+        let mut out = base.clone();
+        let mut moved = vec![false; self.joints.len()];
+        // parents come before their children, so the joints below `from` follow it
+        for i in from..self.joints.len() {
+            let j = &self.joints[i];
+            if i != from && !j.parent.is_some_and(|p| moved[p]) {
+                continue;
+            }
+            moved[i] = true;
+            let vals = &row[offsets[i]..offsets[i] + j.channels.len()];
+            let lr = self.local_rotation(i, vals);
+            let lt = self.local_translation(i, vals) * self.unit_mm;
+            let (pr, pp) = match j.parent {
+                Some(p) => (out.rotation[p], out.position[p]),
+                None => (DQuat::IDENTITY, DVec3::ZERO),
+            };
+            out.rotation[i] = (pr * lr).normalize();
+            out.position[i] = pp + pr * lt;
+        }
+        out
+    }
+
     /// World position of a track's point in a pose (millimetres).
     pub fn track_point(&self, pose: &Pose, source: TrackSource) -> DVec3 {
         match source {
