@@ -130,13 +130,17 @@ fn posing_below_one_joint_is_the_whole_pose_to_the_last_bit() {
     let skel = solved.take.skeleton.as_ref().expect("a skeleton");
     let offsets = skel.channel_offsets();
     let mut nudged = 0;
+    let (mut below, mut moved) = (skel.pose(&skel.motion[0]), Vec::new());
     for row in skel.motion.iter().step_by(50) {
-        let base = skel.pose(row);
+        let base = skel.posed(row);
+        let whole = skel.pose(row);
+        assert!(base.pose.rotation == whole.rotation && base.pose.position == whole.position);
         for (j, joint) in skel.joints.iter().enumerate() {
             for k in 0..joint.channels.len() {
                 let mut r = row.clone();
                 r[offsets[j] + k] += 1e-4;
-                let (whole, below) = (skel.pose(&r), skel.pose_from(&r, &offsets, &base, j));
+                skel.pose_from(&r, &offsets, &base, j, &mut below, &mut moved);
+                let whole = skel.pose(&r);
                 assert!(whole.rotation == below.rotation && whole.position == below.position, "joint {j}, channel {k}");
                 nudged += 1;
             }

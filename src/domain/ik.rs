@@ -150,15 +150,27 @@ fn least_squares(
             break;
         }
         let h = 1e-4;
-        let base = skel.pose(row);
+        let base = skel.posed(row);
+        let (mut nudged, mut moved) = (base.pose.clone(), Vec::new());
         let cols: Vec<Vec<f64>> = vars
             .iter()
             .map(|&c| {
                 let old = row[c];
                 row[c] = old + h;
-                let r = residuals(&skel.pose_from(row, &offsets, &base, joint_of(c)));
+                skel.pose_from(row, &offsets, &base, joint_of(c), &mut nudged, &mut moved);
                 row[c] = old;
-                r.iter().zip(&r0).map(|(a, b)| (a - b) / h).collect()
+                // a point its joint's pose does not move: (x - x) / h, exactly 0
+                let mut col = vec![0.0; tracks.len() * 3];
+                for (i, (&t, w)) in tracks.iter().zip(weights).enumerate() {
+                    let source = skel.track_sources[t];
+                    if moved[Skeleton::track_joint(source)] {
+                        let d = (skel.track_point(&nudged, source) - take.tracks[t].positions[f]) * w.sqrt();
+                        for (k, v) in [d.x, d.y, d.z].into_iter().enumerate() {
+                            col[3 * i + k] = (v - r0[3 * i + k]) / h;
+                        }
+                    }
+                }
+                col
             })
             .collect();
         // a column is zero outside its joint's subtree: the products sum over its other entries

@@ -116,6 +116,14 @@ pub struct Pose {
     pub position: Vec<DVec3>,
 }
 
+/// A pose with the local transforms it was composed from ([`Skeleton::posed`]).
+#[derive(Debug, Clone)]
+pub struct Posed {
+    /// Each joint's local rotation and translation (mm).
+    pub local: Vec<(DQuat, DVec3)>,
+    pub pose: Pose,
+}
+
 impl Skeleton {
     pub fn channel_count(&self) -> usize {
         self.joints.iter().map(|j| j.channels.len()).sum()
@@ -192,31 +200,54 @@ impl Skeleton {
 
     /// Forward kinematics for one motion row (millimetres).
     pub fn pose(&self, row: &[f64]) -> Pose {
-        let offsets = self.channel_offsets();
-        let mut rotation = Vec::with_capacity(self.joints.len());
-        let mut position = Vec::with_capacity(self.joints.len());
-        for (i, j) in self.joints.iter().enumerate() {
-            let vals = &row[offsets[i]..offsets[i] + j.channels.len()];
-            let lr = self.local_rotation(i, vals);
-            let lt = self.local_translation(i, vals) * self.unit_mm;
-            let (pr, pp) = match j.parent {
-                Some(p) => (rotation[p], position[p]),
-                None => (DQuat::IDENTITY, DVec3::ZERO),
-            };
-            rotation.push((pr * lr).normalize());
-            position.push(pp + pr * lt);
-        }
-        Pose { rotation, position }
+        self.posed(row).pose
     }
 
-    /// Forward kinematics for `row` where only the channels of joint `from`
+    /// Forward kinematics for one motion row, with every joint's local
+    /// rotation and translation (mm) kept for [`Self::pose_from`].
+    pub fn posed(&self, row: &[f64]) -> Posed {
+        let offsets = self.channel_offsets();
+        let local: Vec<(DQuat, DVec3)> = self
+            .joints
+            .iter()
+            .enumerate()
+            .map(|(i, j)| {
+                let vals = &row[offsets[i]..offsets[i] + j.channels.len()];
+                (self.local_rotation(i, vals), self.local_translation(i, vals) * self.unit_mm)
+            })
+            .collect();
+        let mut pose = Pose { rotation: Vec::with_capacity(local.len()), position: Vec::with_capacity(local.len()) };
+        for (j, (lr, lt)) in self.joints.iter().zip(&local) {
+            let (pr, pp) = match j.parent {
+                Some(p) => (pose.rotation[p], pose.position[p]),
+                None => (DQuat::IDENTITY, DVec3::ZERO),
+            };
+            pose.rotation.push((pr * *lr).normalize());
+            pose.position.push(pp + pr * *lt);
+        }
+        Posed { local, pose }
+    }
+
+    /// Into `out`, the pose of `row` where only the channels of joint `from`
     /// differ from the row that gave `base` (`offsets`: [`Self::channel_offsets`]):
-    /// `from` and the joints below it are computed again, the rest copied.
-    /// The same arithmetic in the same order as [`Self::pose`], so the same
-    /// pose to the last bit, for a numerical Jacobian at a fraction of the cost.
-    pub fn pose_from(&self, row: &[f64], offsets: &[usize], base: &Pose, from: usize) -> Pose {
-        let mut out = base.clone();
-        let mut moved = vec![false; self.joints.len()];
+    /// `from`'s local transform is computed again and the joints below it
+    /// composed again, the rest copied. The same arithmetic in the same order
+    /// as [`Self::pose`], so the same pose to the last bit, for a numerical
+    /// Jacobian at a fraction of the cost. `moved` says which joints were
+    /// composed again (the others are `base`'s).
+    pub fn pose_from(
+        &self,
+        row: &[f64],
+        offsets: &[usize],
+        base: &Posed,
+        from: usize,
+        out: &mut Pose,
+        moved: &mut Vec<bool>,
+    ) {
+        out.rotation.clone_from(&base.pose.rotation);
+        out.position.clone_from(&base.pose.position);
+        moved.clear();
+        moved.resize(self.joints.len(), false);
         // parents come before their children, so the joints below `from` follow it
         for i in from..self.joints.len() {
             let j = &self.joints[i];
@@ -224,9 +255,12 @@ impl Skeleton {
                 continue;
             }
             moved[i] = true;
-            let vals = &row[offsets[i]..offsets[i] + j.channels.len()];
-            let lr = self.local_rotation(i, vals);
-            let lt = self.local_translation(i, vals) * self.unit_mm;
+            let (lr, lt) = if i == from {
+                let vals = &row[offsets[i]..offsets[i] + j.channels.len()];
+                (self.local_rotation(i, vals), self.local_translation(i, vals) * self.unit_mm)
+            } else {
+                base.local[i]
+            };
             let (pr, pp) = match j.parent {
                 Some(p) => (out.rotation[p], out.position[p]),
                 None => (DQuat::IDENTITY, DVec3::ZERO),
@@ -234,7 +268,13 @@ impl Skeleton {
             out.rotation[i] = (pr * lr).normalize();
             out.position[i] = pp + pr * lt;
         }
-        out
+    }
+
+    /// The joint whose pose places a track's point.
+    pub fn track_joint(source: TrackSource) -> usize {
+        match source {
+            TrackSource::Origin(j) | TrackSource::EndSite(j) => j,
+        }
     }
 
     /// World position of a track's point in a pose (millimetres).
