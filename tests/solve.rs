@@ -134,14 +134,18 @@ fn posing_below_one_joint_is_the_whole_pose_to_the_last_bit() {
     for row in skel.motion.iter().step_by(50) {
         let base = skel.posed(row);
         let whole = skel.pose(row);
-        assert!(base.pose.rotation == whole.rotation && base.pose.position == whole.position);
+        assert!(base.pose.rotation == whole.rotation && base.pose.position == whole.position, "posed is pose");
         for (j, joint) in skel.joints.iter().enumerate() {
             for k in 0..joint.channels.len() {
                 let mut r = row.clone();
                 r[offsets[j] + k] += 1e-4;
                 skel.pose_from(&r, &offsets, &base, j, &mut below, &mut moved);
                 let whole = skel.pose(&r);
-                assert!(whole.rotation == below.rotation && whole.position == below.position, "joint {j}, channel {k}");
+                let bits = |p: &gapless::domain::skeleton::Pose| -> Vec<u64> {
+                    let r = p.rotation.iter().flat_map(|q| q.to_array());
+                    r.chain(p.position.iter().flat_map(|v| v.to_array())).map(f64::to_bits).collect()
+                };
+                assert!(bits(&whole) == bits(&below), "joint {j}, channel {k}");
                 nudged += 1;
             }
         }

@@ -173,8 +173,8 @@ fn least_squares(
                 col
             })
             .collect();
-        // a column is zero outside its joint's subtree: the products sum over its other entries
-        // only (in the same order, so the same sums: a zero term leaves a sum as it is)
+        // a column is zero outside its joint's subtree: the products sum over the entries where
+        // both columns are nonzero, in the same order (a zero term leaves a nonzero sum as it is)
         let nonzero: Vec<Vec<usize>> = cols.iter().map(|c| (0..c.len()).filter(|&i| c[i] != 0.0).collect()).collect();
         let mut jtj = vec![vec![0.0; n]; n];
         let mut jtr = vec![0.0; n];
@@ -185,11 +185,16 @@ fn least_squares(
                 // over the shorter list: the entries where both are nonzero, in order
                 let (nz, other) =
                     if nonzero[a].len() <= nonzero[b].len() { (&nonzero[a], cb) } else { (&nonzero[b], ca) };
-                let v: f64 = nz.iter().filter(|&&i| other[i] != 0.0).map(|&i| ca[i] * cb[i]).sum();
+                let mut both = nz.iter().filter(|&&i| other[i] != 0.0).peekable();
+                // (with no entry nonzero in both, the sum over all of them: its zero's sign as before)
+                let v: f64 = match both.peek() {
+                    Some(_) => both.map(|&i| ca[i] * cb[i]).sum(),
+                    None => ca.iter().zip(cb).map(|(x, y)| x * y).sum(),
+                };
                 jtj[a][b] = v;
                 jtj[b][a] = v;
             }
-            jtr[a] = -nonzero[a].iter().map(|&i| ca[i] * r0[i]).sum::<f64>();
+            jtr[a] = -ca.iter().zip(&r0).map(|(x, y)| x * y).sum::<f64>();
         }
         let mut improved = false;
         for _ in 0..8 {

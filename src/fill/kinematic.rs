@@ -496,12 +496,14 @@ fn bridge_sources(p: &mut [DVec3], sources: &[usize], value: impl Fn(usize, usiz
             continue;
         }
         let b = (a..n).find(|&k| sources[k] == 0).unwrap_or(n);
+        let raw = p[a..b].to_vec();
         join_sources(&mut p[a..b], &sources[a..b], |k, source| value(a + k, source));
-        // the solve at `edge` against the stretch's source there, else against the solve carried
-        // one frame on (`beyond` the frame past the edge, away from the stretch) to `inside`
+        // the solve at `edge` against the stretch as joined there: its source's estimate at the
+        // edge with the join's shift at `inside` (the frame next to it); else against the solve
+        // carried one frame on (`beyond` the frame past the edge, away from the stretch) to `inside`
         let offset = |p: &[DVec3], edge: usize, inside: usize, beyond: Option<usize>| match value(edge, sources[inside])
         {
-            Some(v) => p[edge] - v,
+            Some(v) => p[edge] - (v + (p[inside] - raw[inside - a])),
             None => match beyond.filter(|&f| sources[f] == 0) {
                 Some(f) => 2.0 * p[edge] - p[f] - p[inside],
                 None => p[edge] - p[inside],
@@ -655,6 +657,16 @@ mod tests {
         // the triple's constant 6 mm is taken off at both ends, so the whole stretch meets the solve
         for (k, q) in p.iter().enumerate().take(20).skip(10) {
             assert!((*q - truth(k)).length() < 1e-9, "frame {k}: {q}");
+        }
+        // two triples in one stretch (the second 3 mm further, for one frame at its end): joined to
+        // each other, then the whole stretch meets the solve at both ends
+        let value = |k: usize, s: usize| Some(truth(k) + DVec3::new([0.0, 6.0, 9.0][s], 0.0, 0.0));
+        let sources: Vec<usize> =
+            (0..30).map(|k| if k == 19 { 2 } else { usize::from((10..20).contains(&k)) }).collect();
+        let mut p: Vec<DVec3> = (0..30).map(|k| value(k, sources[k]).unwrap()).collect();
+        bridge_sources(&mut p, &sources, value);
+        for k in 9..21 {
+            assert!((p[k].x - p[k - 1].x - 1.0).abs() < 1e-9, "frame {k}: {} then {}", p[k - 1], p[k]);
         }
         // a triple run at the gap's start is shifted only towards the solve after it
         let sources: Vec<usize> = (0..20).map(|k| usize::from(k < 10)).collect();

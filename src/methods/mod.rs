@@ -447,7 +447,7 @@ pub static METHODS: &[MethodInfo] = &[
             let markers_first = o.switch("markersfirst", "nomarkersfirst").unwrap_or(true);
             // docs/auto_placed_notes.md: `placed` is `measured` kept to the gaps the default places itself
             let measured_where_placed = o.switch("placed", "noplaced").unwrap_or(false);
-            let measured_default = o.switch("measured", "nomeasured").unwrap_or(false) || measured_where_placed;
+            let measured_default = o.switch("measured", "nomeasured").unwrap_or(measured_where_placed);
             let mut candidates = Vec::new();
             let mut skipped = Vec::new();
             let names = AUTO_CANDIDATES.map(|name| match (&dir, name) {
