@@ -22,7 +22,8 @@ def bare(label):
 
 
 def main(template, files):
-    segments = [s for s in json.load(open(template))['segments'] if len(s['markers']) >= 3]
+    with open(template) as f:
+        segments = [s for s in json.load(f)['segments'] if len(s['markers']) >= 3]
     print('| file | ' + ' | '.join(s['name'] for s in segments) + ' |')
     print('|---|' + '---|' * len(segments))
     for path in files:
