@@ -273,11 +273,14 @@ pub fn solve_dense(mut m: Vec<Vec<f64>>, mut g: Vec<f64>) -> Vec<f64> {
         if d.abs() < 1e-300 {
             continue;
         }
-        for r in c + 1..n {
-            let f = m[r][c] / d;
+        let (upper, lower) = m.split_at_mut(c + 1);
+        let pivot = &upper[c];
+        for (r, row) in (c + 1..n).zip(lower.iter_mut()) {
+            let f = row[c] / d;
             if f != 0.0 {
-                for k in c..n {
-                    m[r][k] -= f * m[c][k];
+                // the pivot row and this one as slices: the same operations, without the indexing
+                for (x, p) in row[c..n].iter_mut().zip(&pivot[c..n]) {
+                    *x -= f * p;
                 }
                 g[r] -= f * g[c];
             }
