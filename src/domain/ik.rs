@@ -128,13 +128,13 @@ fn least_squares(
     weights: &[f64],
     tol: f64,
 ) {
+    // target i's weighted distance vector in a pose
+    let residual = |pose: &super::skeleton::Pose, i: usize| {
+        let t = tracks[i];
+        (skel.track_point(pose, skel.track_sources[t]) - take.tracks[t].positions[f]) * weights[i].sqrt()
+    };
     let residuals = |pose: &super::skeleton::Pose| -> Vec<f64> {
-        let mut r = Vec::with_capacity(tracks.len() * 3);
-        for (&t, w) in tracks.iter().zip(weights) {
-            let d = (skel.track_point(pose, skel.track_sources[t]) - take.tracks[t].positions[f]) * w.sqrt();
-            r.extend([d.x, d.y, d.z]);
-        }
-        r
+        (0..tracks.len()).flat_map(|i| residual(pose, i).to_array()).collect()
     };
     let err = |row: &[f64]| residuals(&skel.pose(row));
     // each variable's joint: a column of the Jacobian poses only that joint and those below it
@@ -161,11 +161,9 @@ fn least_squares(
                 row[c] = old;
                 // a point its joint's pose does not move: (x - x) / h, exactly 0
                 let mut col = vec![0.0; tracks.len() * 3];
-                for (i, (&t, w)) in tracks.iter().zip(weights).enumerate() {
-                    let source = skel.track_sources[t];
-                    if moved[Skeleton::track_joint(source)] {
-                        let d = (skel.track_point(&nudged, source) - take.tracks[t].positions[f]) * w.sqrt();
-                        for (k, v) in [d.x, d.y, d.z].into_iter().enumerate() {
+                for (i, &t) in tracks.iter().enumerate() {
+                    if moved[skel.track_sources[t].joint()] {
+                        for (k, v) in residual(&nudged, i).to_array().into_iter().enumerate() {
                             col[3 * i + k] = (v - r0[3 * i + k]) / h;
                         }
                     }
@@ -356,7 +354,7 @@ pub fn sync_skeleton_with(take: &mut Take, free_roots: bool, power: f64) -> Resu
         .map(|j| {
             (0..skel.track_sources.len())
                 .filter(|&t| {
-                    let (TrackSource::Origin(mut k) | TrackSource::EndSite(mut k)) = skel.track_sources[t];
+                    let mut k = skel.track_sources[t].joint();
                     if matches!(skel.track_sources[t], TrackSource::Origin(_)) {
                         match skel.joints[k].parent {
                             Some(p) => k = p,

@@ -96,6 +96,15 @@ pub enum TrackSource {
     EndSite(usize),
 }
 
+impl TrackSource {
+    /// The joint whose pose places the point.
+    pub fn joint(self) -> usize {
+        match self {
+            TrackSource::Origin(j) | TrackSource::EndSite(j) => j,
+        }
+    }
+}
+
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Skeleton {
     pub joints: Vec<Joint>,
@@ -267,13 +276,6 @@ impl Skeleton {
             };
             out.rotation[i] = (pr * lr).normalize();
             out.position[i] = pp + pr * lt;
-        }
-    }
-
-    /// The joint whose pose places a track's point.
-    pub fn track_joint(source: TrackSource) -> usize {
-        match source {
-            TrackSource::Origin(j) | TrackSource::EndSite(j) => j,
         }
     }
 

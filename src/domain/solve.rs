@@ -1067,7 +1067,7 @@ pub fn joints_only(solved: &Take) -> Take {
     let mut tracks = Vec::new();
     let mut sources = Vec::new();
     for (t, s) in out.tracks.iter().zip(&skel.track_sources) {
-        let (TrackSource::Origin(j) | TrackSource::EndSite(j)) = *s;
+        let j = s.joint();
         if let Some(nj) = new_index[j] {
             tracks.push(t.clone());
             sources.push(match s {

@@ -135,10 +135,11 @@ impl FillMethod for Kinematic {
             let positions = match frames {
                 Some(frames) => {
                     let (sources, mut p): (Vec<usize>, Vec<DVec3>) = frames.into_iter().unzip();
-                    if self.placement.bridge {
-                        bridge_sources(&mut p, &sources, |k, source| by_source(g.start + k, source));
-                    } else if self.placement.join {
-                        join_sources(&mut p, &sources, |k, source| by_source(g.start + k, source));
+                    let value = |k: usize, source: usize| by_source(g.start + k, source);
+                    match self.placement.switch {
+                        Switch::AtOnce => {}
+                        Switch::Join => join_sources(&mut p, &sources, value),
+                        Switch::Bridge => bridge_sources(&mut p, &sources, value),
                     }
                     // meet the observed samples at the ends, where the skeleton is solved there too
                     let t = &take.tracks[g.track];
@@ -414,13 +415,23 @@ pub struct Placement {
     /// RMS of the marker's calibrated place in its frame, mm) or stiller;
     /// None: any triple.
     pub still: Option<f64>,
-    /// Where the source of a gap's positions changes inside it, the later
-    /// source meets the earlier one and eases back to itself over its run.
-    pub join: bool,
-    /// The solve's runs are left as they are; each stretch of a gap the solve
-    /// does not place (its triples joined as `join` joins them) is shifted to
-    /// meet the solve at its ends, the shift varying linearly across it.
-    pub bridge: bool,
+    /// What the fill does where the source of a gap's positions changes inside it.
+    pub switch: Switch,
+}
+
+/// Where the source of a gap's positions changes inside it (the solve to a
+/// triple, one triple to another).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Switch {
+    /// The fill steps to the new source at once.
+    AtOnce,
+    /// The later source meets the earlier one and eases back to itself over
+    /// its run ([`join_sources`]).
+    Join,
+    /// The solve's runs are left as they are; each stretch the solve does not
+    /// place (its triples joined as `Join` joins them) is shifted to meet the
+    /// solve at its ends, the shift varying linearly across it ([`bridge_sources`]).
+    Bridge,
 }
 
 impl Default for Placement {
@@ -429,7 +440,7 @@ impl Default for Placement {
     /// a triple within 10 mm, the RMS target for a marker on its solved segment,
     /// with seeded PCA as the fallback (docs/learned_markers_still_notes.md).
     fn default() -> Placement {
-        Placement { neighbours: true, stiller: true, still: Some(STILL_MM), join: false, bridge: false }
+        Placement { neighbours: true, stiller: true, still: Some(STILL_MM), switch: Switch::AtOnce }
     }
 }
 
@@ -568,16 +579,12 @@ mod tests {
         // joints in a line: no triple of them has a frame, so they place nothing
         assert!(
             joints
-                .marker(
-                    &take,
-                    3,
-                    Placement { neighbours: false, stiller: false, still: None, join: false, bridge: false }
-                )
+                .marker(&take, 3, Placement { neighbours: false, stiller: false, still: None, switch: Switch::AtOnce })
                 .is_none_or(|p| p.iter().all(|x| x.is_none()))
         );
         // with the other markers, exactly where it is
         let placed = joints
-            .marker(&take, 3, Placement { neighbours: true, stiller: false, still: None, join: false, bridge: false })
+            .marker(&take, 3, Placement { neighbours: true, stiller: false, still: None, switch: Switch::AtOnce })
             .expect("the neighbours give it a frame");
         for f in 100..160 {
             let p = placed[f].expect("every neighbour is seen");
@@ -586,7 +593,7 @@ mod tests {
         // where a neighbour is missing too, another triple places it
         take.tracks[0].valid[120..140].fill(false);
         let placed = joints
-            .marker(&take, 3, Placement { neighbours: true, stiller: false, still: None, join: false, bridge: false })
+            .marker(&take, 3, Placement { neighbours: true, stiller: false, still: None, switch: Switch::AtOnce })
             .unwrap();
         assert!((100..160).all(|f| placed[f].is_some_and(|p| p.distance(truth[f]) < 1e-6)));
     }
@@ -613,7 +620,7 @@ mod tests {
         for j in &mut joints.joints {
             j[120..140].fill(None);
         }
-        let how = |stiller| Placement { neighbours: true, stiller, still: None, join: false, bridge: false };
+        let how = |stiller| Placement { neighbours: true, stiller, still: None, switch: Switch::AtOnce };
         let loose_too = joints.marker(&take, 3, how(false)).unwrap();
         let kept = joints.marker(&take, 3, how(true)).unwrap();
         assert!((120..140).all(|f| loose_too[f].is_some()), "a loose triple places it without stiller");
@@ -632,7 +639,7 @@ mod tests {
         }
         loose.valid[100..160].fill(false);
         take.tracks.push(loose);
-        let how = |still| Placement { neighbours: true, stiller: true, still, join: false, bridge: false };
+        let how = |still| Placement { neighbours: true, stiller: true, still, switch: Switch::AtOnce };
         let any = joints.marker(&take, 4, how(None)).expect("a loose triple places it without a bound");
         assert!((100..160).all(|f| any[f].is_some()));
         assert!(joints.marker(&take, 4, how(Some(10.0))).is_none(), "no triple is within 10 mm");

@@ -372,8 +372,12 @@ pub static METHODS: &[MethodInfo] = &[
                         _ => return Err(format!("option 'still={v}': a distance in mm, 0 or more, or any")),
                     },
                 },
-                join: o.switch("join", "nojoin").unwrap_or(chosen.join),
-                bridge: o.switch("bridge", "nobridge").unwrap_or(chosen.bridge),
+                switch: match (o.switch("bridge", "nobridge"), o.switch("join", "nojoin")) {
+                    (Some(true), _) => fill::kinematic::Switch::Bridge,
+                    (_, Some(true)) => fill::kinematic::Switch::Join,
+                    (Some(false), _) | (_, Some(false)) => fill::kinematic::Switch::AtOnce,
+                    (None, None) => chosen.switch,
+                },
             };
             let solve = crate::domain::solve::SolveOptions {
                 template: o.text("template"),
