@@ -570,6 +570,42 @@ fn the_pca_weight_averages_the_network_with_the_takes_seeded_pca_fill() {
     assert!(e.msg.contains("from 0 to 1"), "{e}");
 }
 
+/// `with=DIR` averages two networks' estimates before the rest of the fill:
+/// without the PCA weight, mirror averaging and bone projection what is left
+/// (the blend at the gap's ends, the moving average) is affine in the
+/// estimate, so the pair's fill is the mean of the two networks' fills.
+#[test]
+fn a_second_network_is_averaged_with_the_first() {
+    use gapless::fill::fill_quiet;
+    use gapless::methods::by_name as method_by_name;
+    let mut take = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
+    let gaps = gapless::domain::corrupt::corrupt(&mut take, "continuous:500".parse().unwrap(), 3);
+    let long: Vec<_> = gaps.iter().copied().filter(|g| g.len > 16 && g.is_interior(take.frames())).collect();
+    assert!(!long.is_empty());
+    let (a, b) = (gapless::model::shipped_plus_dir(), gapless::model::shipped_plus_markers_dir());
+    let run = |name: String| fill_quiet(method_by_name(&name).unwrap().as_ref(), &take, &long).unwrap().fills;
+    let plain = "pca=0+nomirror+nobones";
+    let fa = run(format!("rgn-tpr@{}:{plain}", a.display()));
+    let fb = run(format!("rgn-tpr@{}:{plain}", b.display()));
+    let pair = run(format!("rgn-tpr@{}:{plain}+with={}", a.display(), b.display()));
+    let (mut worst, mut apart) = (0f64, 0f64);
+    for ((x, y), p) in fa.iter().zip(&fb).zip(&pair) {
+        assert_eq!((x.gap, y.gap), (p.gap, p.gap));
+        for k in 0..p.positions.len() {
+            worst = worst.max(p.positions[k].distance((x.positions[k] + y.positions[k]) * 0.5));
+            apart = apart.max(x.positions[k].distance(y.positions[k]));
+        }
+    }
+    assert!(worst < 0.01, "the pair's fill is the mean of the two fills, to 0.01 mm: {worst:.4} mm");
+    assert!(apart > 1.0, "the two networks disagree (by {apart:.3} mm), so the test can tell them apart");
+    // another configuration (the paper's network), or no model there: an error naming the folder's file
+    let paper = gapless::model::shipped_dir();
+    let e = method_by_name(&format!("rgn-tpr@{}:with={}", a.display(), paper.display())).err().unwrap();
+    assert!(e.msg.contains("configuration or layout differs") && e.msg.contains("rgn_tpr.json"), "{e}");
+    let e = method_by_name(&format!("rgn-tpr@{}:with=/no/such/model", a.display())).err().unwrap();
+    assert!(e.msg.contains("/no/such/model"), "{e}");
+}
+
 #[test]
 fn the_affine_attention_and_masked_relu_ops_match_candles_forms_and_their_gradients() {
     use candle_core::{D, Var};

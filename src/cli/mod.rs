@@ -1015,6 +1015,9 @@ fn model_description(spec: &methods::MethodSpec, dir: &Path) -> String {
     if fill.turns > 1 {
         changes.push(format!("the estimate averaged over {} turns of the take about the vertical", fill.turns));
     }
+    if let Some(other) = &fill.with {
+        changes.push(format!("the estimate averaged with that of the network in {}", other.display()));
+    }
     let base = match (c.variant, changes.is_empty()) {
         (Variant::Paper, true) => "the network as the paper writes it".to_string(),
         (Variant::Paper, false) => format!("the paper's network with {}", changes.join(", ")),

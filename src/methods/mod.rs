@@ -109,6 +109,11 @@ const LEARNED_OPTIONS: &[OptionDoc] = &[
         what: "average the estimates of the take turned about the vertical by 360°/K at a time (default 1; \
                docs/lopo_turns_notes.md says how it is chosen)",
     },
+    OptionDoc {
+        syntax: "with=DIR",
+        what: "average the estimates with those of the network in model folder DIR, of the same configuration \
+               (docs/lopo_ensemble_notes.md)",
+    },
 ];
 
 const AUTO_OPTIONS: &[OptionDoc] = &[
@@ -613,6 +618,7 @@ fn learned(
     let load = |dir: &std::path::Path, o: &mut Options| -> Result<model::fill::RgnTprFill, String> {
         let mut m = model::fill::RgnTprFill::load(dir).map_err(|e| e.to_string())?;
         m.meta.fill = learned_settings(o, m.meta.fill.clone())?;
+        m.load_partner().map_err(|e| e.to_string())?;
         if let Some(s) = c.smooth {
             m.smooth = s;
         }
@@ -717,6 +723,9 @@ pub fn learned_settings(o: &mut Options, mut s: model::FillSettings) -> Result<m
             return Err("option 'turns=0': the number of turns is 1 or more".into());
         }
         s.turns = k;
+    }
+    if let Some(dir) = o.text("with") {
+        s.with = Some(PathBuf::from(dir));
     }
     Ok(s)
 }

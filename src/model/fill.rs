@@ -29,6 +29,8 @@ pub const MIN_PARTIAL_TRACKS: usize = 9;
 
 pub struct RgnTprFill {
     model: RgnTpr,
+    /// The network of `meta.fill.with`, averaged with `model`, and its folder.
+    partner: Option<(std::path::PathBuf, RgnTpr)>,
     /// The model folder's metadata; `meta.fill` says how the network is used
     /// (short gaps to linear, mirror averaging, bone projection).
     pub meta: ModelMeta,
@@ -42,6 +44,17 @@ impl RgnTprFill {
     /// Load weights and metadata from a model folder (the shipped one is
     /// [`super::shipped_dir`]).
     pub fn load(dir: &Path) -> Result<RgnTprFill, ModelError> {
+        let (model, mut meta) = Self::network(dir)?;
+        if let Some(other) = meta.fill.with.as_mut().filter(|p| p.is_relative()) {
+            *other = dir.join(&*other);
+        }
+        let mut fill = RgnTprFill { model, partner: None, meta, smooth: 5, batch: 32 };
+        fill.load_partner()?;
+        Ok(fill)
+    }
+
+    /// A model folder's network and metadata.
+    fn network(dir: &Path) -> Result<(RgnTpr, ModelMeta), ModelError> {
         let files = ModelFiles::in_dir(dir);
         let meta = ModelMeta::load(dir)?;
         let dev = Device::Cpu;
@@ -50,12 +63,36 @@ impl RgnTprFill {
         let vb = VarBuilder::from_tensors(tensors, DType::F32, &dev);
         let model = RgnTpr::load(vb, &meta.config, &meta.layout)
             .map_err(|e| ModelError::new(&files.weights, format!("weights do not fit the model: {e}")))?;
-        Ok(RgnTprFill { model, meta, smooth: 5, batch: 32 })
+        Ok((model, meta))
+    }
+
+    /// Load the network of `meta.fill.with` (none: drop any), which must have
+    /// this one's configuration and layout; its own `with` is not followed.
+    pub fn load_partner(&mut self) -> Result<(), ModelError> {
+        let Some(dir) = self.meta.fill.with.clone() else {
+            self.partner = None;
+            return Ok(());
+        };
+        if self.partner.as_ref().is_some_and(|(d, _)| *d == dir) {
+            return Ok(());
+        }
+        let (model, meta) = Self::network(&dir)?;
+        if meta.config != self.meta.config
+            || meta.layout != self.meta.layout
+            || meta.track_names != self.meta.track_names
+        {
+            return Err(ModelError::new(
+                &ModelFiles::in_dir(&dir).meta,
+                "this network's configuration or layout differs from the one it is to be averaged with",
+            ));
+        }
+        self.partner = Some((dir, model));
+        Ok(())
     }
 
     /// A fill from a model in memory (adapt-to-take).
     pub fn from_model(model: RgnTpr, meta: ModelMeta) -> RgnTprFill {
-        RgnTprFill { model, meta, smooth: 5, batch: 32 }
+        RgnTprFill { model, partner: None, meta, smooth: 5, batch: 32 }
     }
 
     /// Track index of each model joint (None: the take lacks it), or why the
@@ -184,7 +221,11 @@ impl RgnTprFill {
             let b = chunk.len();
             let x = Tensor::from_vec(xs, (b, t, j, 3), &Device::Cpu).map_err(fail)?;
             let m = Tensor::from_vec(ms, (b, t, j), &Device::Cpu).map_err(fail)?;
-            let rec = self.model.reconstruct(&x, &m).map_err(fail)?;
+            let mut rec = self.model.reconstruct(&x, &m).map_err(fail)?;
+            if let Some((_, other)) = &self.partner {
+                rec =
+                    (rec + other.reconstruct(&x, &m).map_err(fail)?).and_then(|r| r.affine(0.5, 0.0)).map_err(fail)?;
+            }
             let rec: Vec<f32> = rec.flatten_all().and_then(|r| r.to_vec1()).map_err(fail)?;
             for (wi, &(phase, st, len, flip, (sin, cos))) in chunk.iter().enumerate() {
                 for (k, &w) in hann.iter().enumerate() {

@@ -101,6 +101,13 @@ pub struct FillSettings {
     /// 360°/turns at a time (1 = the take as it stands; docs/lopo_turns_notes.md).
     #[serde(default = "default_turns")]
     pub turns: usize,
+    /// Another model folder of the same configuration and layout whose
+    /// estimate of every window is averaged with this one's, before the rest
+    /// of the fill (docs/lopo_ensemble_notes.md). In a folder's metadata a
+    /// relative path is relative to that folder; in a method name
+    /// (`with=DIR`), to where the command runs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub with: Option<PathBuf>,
 }
 
 fn default_turns() -> usize {
@@ -119,6 +126,7 @@ impl Default for FillSettings {
             project_bones: false,
             pca_weight: 0.0,
             turns: default_turns(),
+            with: None,
         }
     }
 }
@@ -139,6 +147,7 @@ impl FillSettings {
             project_bones: variant == rgn_tpr::Variant::Plus,
             pca_weight: if variant == rgn_tpr::Variant::Plus { 0.25 } else { 0.0 },
             turns: default_turns(),
+            with: None,
         }
     }
 }
