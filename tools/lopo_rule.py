@@ -38,6 +38,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py turns # the network's estimate averaged over four turns of the take (docs/lopo_turns_notes.md)
     python3 tools/lopo_rule.py auto_placed # auto:measured only on gaps the default places itself (docs/auto_placed_notes.md)
     python3 tools/lopo_rule.py learned_bridge # the learned path's triple stretches bridged to the solve (docs/learned_markers_bridge_notes.md)
+    python3 tools/lopo_rule.py ensemble # two networks of the plus recipe averaged (docs/lopo_ensemble_notes.md)
 """
 import sys
 
@@ -180,6 +181,25 @@ def turns():
         print(f'{name}: mean ratio {a:.4f} as shipped, {b:.4f} with turns=4 ({b / a:.4f} x)')
     ok = r['six long-gap levels'] <= 0.98 and r['four random levels'] <= 1.01
     print('turns=4 adopted' if ok else 'turns= stays an option (default 1)')
+
+
+def ensemble():
+    """The seed-1 and seed-2 networks averaged (with=): adopted if their mean ratio to seeded PCA over
+    the six long-gap levels and both people is at least 3 % lower than the seed-1 network's alone, and
+    over the four random levels not more than 1 % higher. The seed-2 network alone is printed too."""
+    seed2 = lambda net: net.replace('/without_', '/people_seed2_without_')
+    one = lambda net: f"rgn-tpr@{net.replace('/without_', '/people_without_')}:mirror+bones+pca=0.25"
+    cols = {'seed 1': one, 'seed 2': lambda net: f'rgn-tpr@{seed2(net)}:mirror+bones+pca=0.25',
+            'both': lambda net: f'{one(net)}+with={seed2(net)}'}
+    random = [lv for lv in table('docs/lopo_ensemble_cmu01.md') if lv.startswith('random')]
+    r = {}
+    for levels, name in [(LONG, 'six long-gap levels'), (random, 'four random levels')]:
+        m = {k: mean_ratio('lopo_ensemble', c, levels) for k, c in cols.items()}
+        r[name] = m['both'] / m['seed 1']
+        print(f"{name}: mean ratio {m['seed 1']:.4f} seed 1, {m['seed 2']:.4f} seed 2, {m['both']:.4f} both "
+              f"({r[name]:.4f} x seed 1)")
+    ok = r['six long-gap levels'] <= 0.97 and r['four random levels'] <= 1.01
+    print('the average of two networks adopted' if ok else 'with= stays an option')
 
 
 def spread():
@@ -532,4 +552,5 @@ if __name__ == '__main__':
      'learned_still': learned_still, 'learned_join': learned_join,
      'auto_length_default': auto_length_default, 'auto_markers_first': auto_markers_first,
      'auto_measured': auto_measured, 'pinned': pinned, 'turns': turns, 'steps40': steps40, 'refit': refit, 'power': power,
-     'auto_placed': auto_placed, 'learned_bridge': learned_bridge}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'auto_placed': auto_placed, 'learned_bridge': learned_bridge,
+     'ensemble': ensemble}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
