@@ -1,0 +1,156 @@
+//! Plug-in Gait full body on real motion: no full-body Plug-in Gait capture
+//! is at hand, so its markers are placed on the bones of the bundled CMU walk
+//! (real motion, its skeleton's joint centres known exactly) where the
+//! Plug-in Gait guide puts them, each riding the bone under it, and the
+//! marker take is solved as a user's would be.
+
+use gapless::domain::solve::{SolveOptions, from_y_up, solve};
+use gapless::domain::{Take, Track};
+use gapless::io::{ReadOptions, read_take};
+use glam::DVec3;
+
+/// Where each marker sits in the skeleton's rest pose (mm, Y up, the body's
+/// left +X, forward +Z), and the bone it rides.
+struct Placement {
+    label: &'static str,
+    bone: &'static str,
+    rest: DVec3,
+}
+
+/// The full-body set on the CMU skeleton's rest pose (`joint(name)`: where a
+/// bone ends, `start(name)`: where it starts, `across(bone, dir)`: a unit
+/// direction square to the bone, the nearest to `dir`).
+fn plug_in_gait(
+    joint: &dyn Fn(&str) -> DVec3,
+    start: &dyn Fn(&str) -> DVec3,
+    across: &dyn Fn(&str, DVec3) -> DVec3,
+) -> Vec<Placement> {
+    let (x, y, z) = (DVec3::X, DVec3::Y, DVec3::Z);
+    let mut out = Vec::new();
+    let mut put = |label, bone, rest| out.push(Placement { label, bone, rest });
+    // the pelvis: ASIS and PSIS placed so that Harrington et al. 2007's regression
+    // (lateral 0.33 PW + 7.3, down 0.30 PW + 10.9, back 0.24 PD + 9.9 from mid-ASIS)
+    // gives back the skeleton's hip centres
+    let (lh, rh) = (joint("lhipjoint"), joint("rhipjoint"));
+    let mid = (lh + rh) * 0.5;
+    let pw = ((lh.x - rh.x) * 0.5 - 7.3) / 0.33;
+    let pd = 160.0;
+    let asis = mid + y * (0.30 * pw + 10.9) + z * (0.24 * pd + 9.9);
+    put("LASI", "root", asis + x * pw * 0.5);
+    put("RASI", "root", asis - x * pw * 0.5);
+    put("LPSI", "root", asis - z * pd + x * 45.0);
+    put("RPSI", "root", asis - z * pd - x * 45.0);
+    for (s, side) in [("L", 1.0), ("R", -1.0)] {
+        let b = |n: &str| format!("{}{n}", s.to_lowercase());
+        let name = |n: &str| -> &'static str { Box::leak(format!("{s}{n}").into_boxed_str()) };
+        let bone = |n: &str| -> &'static str { Box::leak(b(n).into_boxed_str()) };
+        let (hip, knee, ankle) = (joint(&b("hipjoint")), joint(&b("femur")), joint(&b("tibia")));
+        // knee and ankle markers square to the bone, half the default knee width (100 mm)
+        // and ankle width (70 mm) plus the marker radius (7 mm) out; the wands in the plane
+        // they make with the bone, as the guide asks
+        let thigh_out = across(&b("femur"), x * side);
+        let shank_out = across(&b("tibia"), x * side);
+        put(name("KNE"), bone("femur"), knee + thigh_out * 57.0);
+        put(name("THI"), bone("femur"), hip.lerp(knee, 0.6) + thigh_out * 75.0);
+        put(name("ANK"), bone("tibia"), ankle + shank_out * 42.0);
+        put(name("TIB"), bone("tibia"), knee.lerp(ankle, 0.6) + shank_out * 60.0);
+        put(name("HEE"), bone("foot"), ankle - y * 45.0 - z * 65.0);
+        put(name("TOE"), bone("foot"), joint(&b("foot")) + y * 15.0);
+        // the head band, the acromion above the shoulder, the arm's markers
+        put(name("FHD"), "head", start("head") + DVec3::new(60.0 * side, 60.0, 85.0));
+        put(name("BHD"), "head", start("head") + DVec3::new(60.0 * side, 60.0, -95.0));
+        let (shoulder, elbow, wrist) = (joint(&b("clavicle")), joint(&b("humerus")), joint(&b("radius")));
+        put(name("SHO"), bone("clavicle"), shoulder + y * 45.0);
+        put(name("UPA"), bone("humerus"), shoulder.lerp(elbow, 0.5) - z * 50.0);
+        put(name("ELB"), bone("humerus"), elbow - z * 40.0);
+        put(name("FRM"), bone("radius"), elbow.lerp(wrist, 0.5) - y * 40.0);
+        put(name("WRA"), bone("wrist"), wrist + z * 30.0);
+        put(name("WRB"), bone("wrist"), wrist - z * 30.0);
+        put(name("FIN"), bone("hand"), joint(&b("hand")) + y * 15.0);
+    }
+    // the trunk: C7 and the jugular notch about the neck's base, the xiphoid and
+    // the right scapula on the chest, T10 on the back below it
+    let neck = joint("thorax");
+    put("C7", "thorax", neck + y * 40.0 - z * 70.0);
+    put("CLAV", "thorax", neck + y * 20.0 + z * 70.0);
+    put("STRN", "thorax", neck - y * 150.0 + z * 100.0);
+    put("RBAK", "thorax", neck - y * 70.0 - z * 95.0 - x * 80.0);
+    put("T10", "upperback", joint("upperback") - y * 30.0 - z * 95.0);
+    out
+}
+
+/// The bundled CMU walk as a Plug-in Gait full-body marker take (lab
+/// coordinates, Z up, as a C3D is read), and the walk itself.
+fn marker_take() -> (Take, Take) {
+    let cmu = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
+    let sk = cmu.skeleton.as_ref().unwrap();
+    let joint_of = |name: &str| sk.joints.iter().position(|j| j.name == name).unwrap_or_else(|| panic!("{name}"));
+    let rest = sk.pose(&vec![0.0; sk.motion[0].len()]);
+    let track = |name: &str| cmu.track_index(name).unwrap();
+    let joint = |name: &str| sk.track_point(&rest, sk.track_sources[track(name)]);
+    let start = |name: &str| rest.position[joint_of(name)];
+    let across = |bone: &str, dir: DVec3| {
+        let axis = (joint(bone) - start(bone)).normalize();
+        (dir - axis * dir.dot(axis)).normalize()
+    };
+    let placements = plug_in_gait(&joint, &start, &across);
+    let n = cmu.frames();
+    let mut take = Take {
+        frame_rate: cmu.frame_rate,
+        tracks: Vec::new(),
+        skeleton: None,
+        provenance: gapless::domain::Provenance {
+            path: "plug-in-gait-full-on-02_01.c3d".into(),
+            format: gapless::domain::Format::C3d,
+            ..cmu.provenance.clone()
+        },
+    };
+    let poses: Vec<_> = sk.motion.iter().map(|row| sk.pose(row)).collect();
+    for p in &placements {
+        let j = joint_of(p.bone);
+        // the marker's place in its bone's frame, from the rest pose
+        let local = rest.rotation[j].inverse() * (p.rest - rest.position[j]);
+        let mut t = Track::new(p.label, n);
+        for (f, pose) in poses.iter().enumerate() {
+            t.positions[f] = from_y_up(pose.position[j] + pose.rotation[j] * local, 2);
+            t.valid[f] = true;
+        }
+        take.tracks.push(t);
+    }
+    (take, cmu)
+}
+
+#[test]
+fn a_plug_in_gait_full_body_take_on_real_motion_solves_within_target_with_the_leg_centres_found() {
+    let (take, cmu) = marker_take();
+    let s = solve(&take, &SolveOptions::default()).unwrap();
+    let r = &s.report;
+    eprintln!("{r}");
+    assert_eq!(r.template, "plug-in-gait-full");
+    assert!(r.unsolvable.is_empty(), "{r}");
+    // every marker rides one bone, but segments span several (the forearm's wrist bar
+    // turns with the wrist, T10 bends with the back): the residual targets still hold
+    assert!(r.overall_full.rms() <= 10.0 && r.overall_full.max <= 20.0, "{r}");
+    // the skeleton's joints against the CMU skeleton's own (Y up both)
+    let fk = s.take.skeleton.as_ref().unwrap().track_positions();
+    let rms = |name: &str| {
+        let ours = &fk[s.take.track_index(name).unwrap()];
+        let theirs = &cmu.tracks[cmu.track_index(name).unwrap()].positions;
+        (ours.iter().zip(theirs).map(|(a, b)| a.distance_squared(*b)).sum::<f64>() / ours.len() as f64).sqrt()
+    };
+    let mut line = String::new();
+    for name in ["lhipjoint", "rhipjoint", "lfemur", "rfemur", "ltibia", "rtibia", "lclavicle", "lhumerus", "lradius"] {
+        line += &format!("{name} {:.1} mm, ", rms(name));
+    }
+    eprintln!("joint centres against the CMU skeleton's (RMS): {line}");
+    for (name, limit) in [
+        ("lhipjoint", 20.0),
+        ("rhipjoint", 20.0),
+        ("lfemur", 15.0),
+        ("rfemur", 15.0),
+        ("ltibia", 15.0),
+        ("rtibia", 15.0),
+    ] {
+        assert!(rms(name) <= limit, "{name}: {:.1} mm from the CMU skeleton's joint ({line})", rms(name));
+    }
+}
