@@ -2,32 +2,49 @@
 //! is at hand, so its markers are placed on the bones of the bundled CMU walk
 //! (real motion, its skeleton's joint centres known exactly) where the
 //! Plug-in Gait guide puts them, each riding the bone under it, and the
-//! marker take is solved as a user's would be.
+//! marker take is solved as a user's would be. The arms' markers sit where
+//! Plug-in Gait's constructions (as pyCGM and pyCGM2 write them) expect them
+//! around each joint; the joint centres are then found by those
+//! constructions, with the thorax, wand and arm plane of each frame, and
+//! compared with the skeleton's own.
 
 use gapless::domain::solve::{SolveOptions, from_y_up, solve};
 use gapless::domain::{Take, Track};
 use gapless::io::{ReadOptions, read_take};
 use glam::DVec3;
 
-/// Where each marker sits in the skeleton's rest pose (mm, Y up, the body's
-/// left +X, forward +Z), and the bone it rides.
+/// Where each marker sits (mm, Y up) in the skeleton's rest pose (the body's
+/// left +X, forward +Z) or in a frame of the walk, and the bone it rides.
 struct Placement {
     label: &'static str,
     bone: &'static str,
-    rest: DVec3,
+    at: DVec3,
+    frame: Option<usize>,
 }
+
+/// The subject measurements of Plug-in Gait's arms the markers are placed
+/// with (the template's defaults, as the take carries none).
+const SHOULDER_OFFSET: f64 = 40.0;
+const ELBOW_WIDTH: f64 = 74.0;
+const WRIST_WIDTH: f64 = 55.0;
+const HAND_THICKNESS: f64 = 34.0;
+const RADIUS: f64 = 7.0;
 
 /// The full-body set on the CMU skeleton's rest pose (`joint(name)`: where a
 /// bone ends, `start(name)`: where it starts, `across(bone, dir)`: a unit
-/// direction square to the bone, the nearest to `dir`).
+/// direction square to the bone, the nearest to `dir`; `flexed(side)`: the
+/// frame where that elbow bends most, its elbow there and the normal of the
+/// arm's plane, shoulder × wrist about the elbow).
 fn plug_in_gait(
     joint: &dyn Fn(&str) -> DVec3,
     start: &dyn Fn(&str) -> DVec3,
     across: &dyn Fn(&str, DVec3) -> DVec3,
+    flexed: &dyn Fn(&str) -> (usize, DVec3, DVec3),
 ) -> Vec<Placement> {
     let (x, y, z) = (DVec3::X, DVec3::Y, DVec3::Z);
     let mut out = Vec::new();
-    let mut put = |label, bone, rest| out.push(Placement { label, bone, rest });
+    let mut put = |label, bone, at| out.push(Placement { label, bone, at, frame: None });
+    let mut elbows = Vec::new();
     // the pelvis: ASIS and PSIS placed so that Harrington et al. 2007's regression
     // (lateral 0.33 PW + 7.3, down 0.30 PW + 10.9, back 0.24 PD + 9.9 from mid-ASIS)
     // gives back the skeleton's hip centres
@@ -56,17 +73,24 @@ fn plug_in_gait(
         put(name("TIB"), bone("tibia"), knee.lerp(ankle, 0.6) + shank_out * 60.0);
         put(name("HEE"), bone("foot"), ankle - y * 45.0 - z * 65.0);
         put(name("TOE"), bone("foot"), joint(&b("foot")) + y * 15.0);
-        // the head band, the acromion above the shoulder, the arm's markers
+        // the head band; the arms as Plug-in Gait's constructions expect them, with the
+        // arms out and palms down: the acromion marker the shoulder offset plus the
+        // radius above the joint, the elbow marker on the flexion axis (the normal of the
+        // arm's plane, outwards) half the elbow width plus the radius out, the wrist bar
+        // across the wrist (thumb forward) on its back, half the wrist's thickness plus
+        // the radius up, the hand marker on the back of the hand
         put(name("FHD"), "head", start("head") + DVec3::new(60.0 * side, 60.0, 85.0));
         put(name("BHD"), "head", start("head") + DVec3::new(60.0 * side, 60.0, -95.0));
         let (shoulder, elbow, wrist) = (joint(&b("clavicle")), joint(&b("humerus")), joint(&b("radius")));
-        put(name("SHO"), bone("clavicle"), shoulder + y * 45.0);
+        put(name("SHO"), bone("clavicle"), shoulder + y * (SHOULDER_OFFSET + RADIUS));
         put(name("UPA"), bone("humerus"), shoulder.lerp(elbow, 0.5) - z * 50.0);
-        put(name("ELB"), bone("humerus"), elbow - z * 40.0);
+        let (frame, bent, normal) = flexed(s);
+        elbows.push((name("ELB"), bone("humerus"), bent + normal * side * (ELBOW_WIDTH / 2.0 + RADIUS), frame));
         put(name("FRM"), bone("radius"), elbow.lerp(wrist, 0.5) - y * 40.0);
-        put(name("WRA"), bone("wrist"), wrist + z * 30.0);
-        put(name("WRB"), bone("wrist"), wrist - z * 30.0);
-        put(name("FIN"), bone("hand"), joint(&b("hand")) + y * 15.0);
+        let back = wrist + y * (WRIST_WIDTH / 2.0 + RADIUS);
+        put(name("WRA"), bone("wrist"), back + z * 30.0);
+        put(name("WRB"), bone("wrist"), back - z * 30.0);
+        put(name("FIN"), bone("hand"), joint(&b("hand")) + y * (HAND_THICKNESS / 2.0 + RADIUS));
     }
     // the trunk: C7 and the jugular notch about the neck's base, the xiphoid and
     // the right scapula on the chest, T10 on the back below it
@@ -76,6 +100,7 @@ fn plug_in_gait(
     put("STRN", "thorax", neck - y * 150.0 + z * 100.0);
     put("RBAK", "thorax", neck - y * 70.0 - z * 95.0 - x * 80.0);
     put("T10", "upperback", joint("upperback") - y * 30.0 - z * 95.0);
+    out.extend(elbows.into_iter().map(|(label, bone, at, f)| Placement { label, bone, at, frame: Some(f) }));
     out
 }
 
@@ -93,7 +118,16 @@ fn marker_take() -> (Take, Take) {
         let axis = (joint(bone) - start(bone)).normalize();
         (dir - axis * dir.dot(axis)).normalize()
     };
-    let placements = plug_in_gait(&joint, &start, &across);
+    let at = |name: &str, f: usize| cmu.tracks[track(name)].positions[f];
+    let flexed = |side: &str| {
+        let s = side.to_lowercase();
+        let (sh, el, wr) = (format!("{s}clavicle"), format!("{s}humerus"), format!("{s}radius"));
+        let bend = |f: usize| (at(&sh, f) - at(&el, f)).angle_between(at(&wr, f) - at(&el, f));
+        let f = (0..cmu.frames()).min_by(|a, b| bend(*a).total_cmp(&bend(*b))).unwrap();
+        let normal = (at(&sh, f) - at(&el, f)).cross(at(&wr, f) - at(&el, f)).normalize();
+        (f, at(&el, f), normal)
+    };
+    let placements = plug_in_gait(&joint, &start, &across, &flexed);
     let n = cmu.frames();
     let mut take = Take {
         frame_rate: cmu.frame_rate,
@@ -108,8 +142,9 @@ fn marker_take() -> (Take, Take) {
     let poses: Vec<_> = sk.motion.iter().map(|row| sk.pose(row)).collect();
     for p in &placements {
         let j = joint_of(p.bone);
-        // the marker's place in its bone's frame, from the rest pose
-        let local = rest.rotation[j].inverse() * (p.rest - rest.position[j]);
+        // the marker's place in its bone's frame, from the pose it was placed in
+        let pose = p.frame.map_or(&rest, |f| &poses[f]);
+        let local = pose.rotation[j].inverse() * (p.at - pose.position[j]);
         let mut t = Track::new(p.label, n);
         for (f, pose) in poses.iter().enumerate() {
             t.positions[f] = from_y_up(pose.position[j] + pose.rotation[j] * local, 2);
@@ -121,7 +156,7 @@ fn marker_take() -> (Take, Take) {
 }
 
 #[test]
-fn a_plug_in_gait_full_body_take_on_real_motion_solves_within_target_with_the_leg_centres_found() {
+fn a_plug_in_gait_full_body_take_on_real_motion_solves_within_target_near_the_skeletons_joints() {
     let (take, cmu) = marker_take();
     let s = solve(&take, &SolveOptions::default()).unwrap();
     let r = &s.report;
@@ -139,18 +174,15 @@ fn a_plug_in_gait_full_body_take_on_real_motion_solves_within_target_with_the_le
         (ours.iter().zip(theirs).map(|(a, b)| a.distance_squared(*b)).sum::<f64>() / ours.len() as f64).sqrt()
     };
     let mut line = String::new();
-    for name in ["lhipjoint", "rhipjoint", "lfemur", "rfemur", "ltibia", "rtibia", "lclavicle", "lhumerus", "lradius"] {
+    let arms = ["lclavicle", "rclavicle", "lhumerus", "rhumerus", "lradius", "rradius", "lhand", "rhand"];
+    for name in ["lhipjoint", "rhipjoint", "lfemur", "rfemur", "ltibia", "rtibia"].iter().chain(&arms) {
         line += &format!("{name} {:.1} mm, ", rms(name));
     }
     eprintln!("joint centres against the CMU skeleton's (RMS): {line}");
-    for (name, limit) in [
-        ("lhipjoint", 20.0),
-        ("rhipjoint", 20.0),
-        ("lfemur", 15.0),
-        ("rfemur", 15.0),
-        ("ltibia", 15.0),
-        ("rtibia", 15.0),
-    ] {
+    // the hips, knees and ankles within the targets for CGM 2.4's; the arms'
+    // centres (at their markers they would be 40-90 mm off) within 20 mm
+    let legs = [("lhipjoint", 20.0), ("rhipjoint", 20.0), ("lfemur", 15.0), ("rfemur", 15.0), ("ltibia", 15.0)];
+    for (name, limit) in legs.into_iter().chain([("rtibia", 15.0)]).chain(arms.map(|a| (a, 20.0))) {
         assert!(rms(name) <= limit, "{name}: {:.1} mm from the CMU skeleton's joint ({line})", rms(name));
     }
 }

@@ -32,6 +32,23 @@ pub enum Rule {
     /// proximal centre, the wand and the marker, half the joint's width (plus
     /// the marker radius) from the marker, square to the proximal centre.
     Chord(Chord),
+    /// Plug-in Gait's shoulder centre: the chord from the acromion marker to
+    /// the thorax's origin (the jugular-notch marker moved back by the marker
+    /// radius) in the plane of the thorax's shoulder wand, the shoulder
+    /// offset plus the marker radius below the marker.
+    #[serde(rename = "plug_in_gait_shoulder")]
+    PigShoulder(PigShoulder),
+    /// Plug-in Gait's elbow centre: the chord from the elbow marker to the
+    /// shoulder centre, half the elbow width plus the marker radius inwards,
+    /// along the normal of the arm's plane (shoulder centre, elbow marker,
+    /// wrist-bar midpoint).
+    #[serde(rename = "plug_in_gait_elbow")]
+    PigElbow(PigArm),
+    /// Plug-in Gait's wrist centre: the wrist-bar midpoint moved half the
+    /// wrist thickness plus the marker radius, square to the bar and the
+    /// forearm.
+    #[serde(rename = "plug_in_gait_wrist")]
+    PigWrist(PigArm),
     /// SCoRE (Ehrig et al. 2006, J Biomech 39:2798): the point that moves
     /// least between this segment and the `distal` one over the take.
     Score(Score),
@@ -75,6 +92,43 @@ pub struct Chord {
 
 fn default_radius() -> f64 {
     7.0
+}
+
+/// The markers and measurement of [`Rule::PigShoulder`] (pyCGM's
+/// `findshoulderJC`, pyCGM2's `_torso_calibrate`: the same geometry).
+#[derive(Debug, Clone, Deserialize)]
+pub struct PigShoulder {
+    /// `left` or `right`.
+    pub side: String,
+    /// The acromion marker (`LSHO`).
+    pub marker: String,
+    /// The thorax's markers: C7, T10, CLAV, STRN, in that order.
+    pub thorax: [String; 4],
+    /// The subject measurement with the shoulder offset (`LShoulderOffset`).
+    pub offset: String,
+    pub default_offset_mm: f64,
+    #[serde(default = "default_radius")]
+    pub marker_radius_mm: f64,
+}
+
+/// The points and measurement of [`Rule::PigElbow`] and [`Rule::PigWrist`]
+/// (pyCGM's `elbowJointCenter`, pyCGM2's `_upperArm_calibrate` and
+/// `_foreArm_calibrate`).
+#[derive(Debug, Clone, Deserialize)]
+pub struct PigArm {
+    pub side: String,
+    /// The centre above: the shoulder's for the elbow, the elbow's for the wrist.
+    pub proximal: String,
+    /// The elbow marker (`LELB`; the elbow only).
+    #[serde(default)]
+    pub marker: Option<String>,
+    /// The wrist bar's thumb-side and little-finger-side markers (`LWRA`, `LWRB`).
+    pub wrist: [String; 2],
+    /// The subject measurement with the joint's width (`LElbowWidth`, `LWristWidth`).
+    pub width: String,
+    pub default_width_mm: f64,
+    #[serde(default = "default_radius")]
+    pub marker_radius_mm: f64,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -138,6 +192,10 @@ impl Template {
                 Rule::Mean(v) => v.iter().map(|s| s.as_str()).collect(),
                 Rule::Chord(c) => vec![&c.proximal, &c.wand, &c.marker],
                 Rule::Harrington(h) => vec![&h.lasi, &h.rasi],
+                Rule::PigShoulder(r) => r.thorax.iter().chain([&r.marker]).map(|s| s.as_str()).collect(),
+                Rule::PigElbow(r) | Rule::PigWrist(r) => {
+                    r.wrist.iter().chain([&r.proximal]).chain(&r.marker).map(|s| s.as_str()).collect()
+                }
                 Rule::Score(s) if !seg(&s.distal) => {
                     return bad(format!("point {}: unknown segment {}", p.name, s.distal));
                 }

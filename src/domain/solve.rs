@@ -300,24 +300,72 @@ fn by_rule(rule: &Rule, take: &Take, m: &Markers, f: usize, p: &HashMap<String, 
         Rule::Chord(c) => {
             let (prox, wand, mk) = (get(&c.proximal)?, get(&c.wand)?, m.at(&c.marker, f)?);
             let width = subject(take, &c.width).unwrap_or(c.default_width_mm);
-            let d = width / 2.0 + c.marker_radius_mm;
-            let along = mk - prox;
-            let l = along.length();
-            if l <= d {
+            chord(wand, prox, mk, width / 2.0 + c.marker_radius_mm)
+        }
+        Rule::PigShoulder(r) => {
+            let [c7, t10, clav, strn] = [0, 1, 2, 3].map(|i| m.at(&r.thorax[i], f));
+            let (c7, t10, clav, strn, sho) = (c7?, t10?, clav?, strn?, m.at(&r.marker, f)?);
+            // the thorax: z down the trunk, x forward square to it
+            let z = ((strn + t10) - (clav + c7)).normalize_or_zero();
+            let y = z.cross((clav + strn) - (c7 + t10)).normalize_or_zero();
+            let x = y.cross(z).normalize_or_zero();
+            let origin = clav - x * r.marker_radius_mm;
+            // the wand, square to the thorax's forward axis and to the line to the marker
+            let wand = origin + x.cross((sho - origin).normalize_or_zero()).normalize_or_zero() * side(&r.side);
+            let offset = subject(take, &r.offset).unwrap_or(r.default_offset_mm);
+            chord(wand, origin, sho, offset + r.marker_radius_mm)
+        }
+        Rule::PigElbow(r) => {
+            let (sjc, elb) = (get(&r.proximal)?, m.at(r.marker.as_deref()?, f)?);
+            let mid = (m.at(&r.wrist[0], f)? + m.at(&r.wrist[1], f)?) * 0.5;
+            // the arm plane's normal; nearly straight, the plane (and so the centre) is not known
+            let (a, b) = (sjc - elb, mid - elb);
+            let normal = a.cross(b);
+            if normal.length() < MIN_ARM_SINE * a.length() * b.length() {
                 return None;
             }
-            let u = along / l;
-            // in the plane of the three, on the side away from the wand
-            let w = wand - prox;
-            let v = -(w - u * w.dot(u)).normalize_or_zero();
-            // square to the proximal centre: on the circle over prox–marker
-            let cos = d / l;
-            let sin = (1.0 - cos * cos).max(0.0).sqrt();
-            Some(mk + d * (-u * cos + v * sin))
+            let width = subject(take, &r.width).unwrap_or(r.default_width_mm);
+            chord(elb + normal.normalize() * side(&r.side), sjc, elb, width / 2.0 + r.marker_radius_mm)
+        }
+        Rule::PigWrist(r) => {
+            let (wra, wrb, ejc) = (m.at(&r.wrist[0], f)?, m.at(&r.wrist[1], f)?, get(&r.proximal)?);
+            let mid = (wra + wrb) * 0.5;
+            let across = (ejc - mid).cross(wra - wrb).normalize_or_zero();
+            let width = subject(take, &r.width).unwrap_or(r.default_width_mm);
+            (across != DVec3::ZERO).then(|| mid - across * side(&r.side) * (width / 2.0 + r.marker_radius_mm))
         }
         Rule::Score(_) => None,
     }
 }
+
+/// Plug-in Gait's chord function (pyCGM's `findJointC`): the point `d` from
+/// the marker `mk`, square to the proximal centre `prox` (on the circle over
+/// prox–marker), in the plane of the three with the wand, on the side away
+/// from the wand. None when the marker is not more than `d` from `prox`.
+fn chord(wand: DVec3, prox: DVec3, mk: DVec3, d: f64) -> Option<DVec3> {
+    let along = mk - prox;
+    let l = along.length();
+    if l <= d {
+        return None;
+    }
+    let u = along / l;
+    let w = wand - prox;
+    let v = -(w - u * w.dot(u)).normalize_or_zero();
+    let cos = d / l;
+    let sin = (1.0 - cos * cos).max(0.0).sqrt();
+    Some(mk + d * (-u * cos + v * sin))
+}
+
+/// +1 for the left side, −1 for the right: Plug-in Gait's arm constructions
+/// mirror each other.
+fn side(name: &str) -> f64 {
+    if name == "right" { -1.0 } else { 1.0 }
+}
+
+/// The elbow's centre is left unknown in frames where the shoulder centre,
+/// the elbow marker and the wrist bar are this nearly in a line (the sine of
+/// the angle at the elbow marker: about 3°).
+const MIN_ARM_SINE: f64 = 0.05;
 
 /// A segment's calibrated points and the pose of each frame.
 #[derive(Default)]
