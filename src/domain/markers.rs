@@ -193,6 +193,9 @@ impl Template {
                 Rule::Chord(c) => vec![&c.proximal, &c.wand, &c.marker],
                 Rule::Harrington(h) => vec![&h.lasi, &h.rasi],
                 Rule::PigShoulder(r) => r.thorax.iter().chain([&r.marker]).map(|s| s.as_str()).collect(),
+                Rule::PigElbow(r) if r.marker.is_none() => {
+                    return bad(format!("point {}: plug_in_gait_elbow needs the elbow's \"marker\"", p.name));
+                }
                 Rule::PigElbow(r) | Rule::PigWrist(r) => {
                     r.wrist.iter().chain([&r.proximal]).chain(&r.marker).map(|s| s.as_str()).collect()
                 }
@@ -371,5 +374,27 @@ mod tests {
         assert!(fit.missing.is_empty() && fit.unused.is_empty(), "{fit:?}");
         let e = detect(all, &["LASI", "RASI", "FOO"]).err().unwrap();
         assert!(e.file.is_none() && e.msg.contains("closest") && e.msg.contains("LKNE"), "{e}");
+    }
+
+    #[test]
+    fn an_arm_rule_missing_a_marker_or_naming_an_unknown_one_is_a_broken_template() {
+        let text = std::fs::read_to_string(templates_dir().join("plug-in-gait-full.json")).unwrap();
+        let broken = |from: &str, to: &str| {
+            assert!(text.contains(from));
+            let t: Template = serde_json::from_str(&text.replacen(from, to, 1)).unwrap();
+            t.check().err().unwrap()
+        };
+        let e = broken(r#""marker": "LELB", "#, "");
+        assert!(e.contains("LEJC") && e.contains("elbow"), "{e}");
+        let e = broken(
+            r#""wrist": ["RWRA", "RWRB"], "width": "RWristWidth""#,
+            r#""wrist": ["RWRA", "RWRX"], "width": "RWristWidth""#,
+        );
+        assert!(e.contains("RWJC") && e.contains("RWRX"), "{e}");
+        let e = broken(
+            r#""thorax": ["C7", "T10", "CLAV", "STRN"], "offset": "RShoulderOffset""#,
+            r#""thorax": ["C7", "T11", "CLAV", "STRN"], "offset": "RShoulderOffset""#,
+        );
+        assert!(e.contains("RSJC") && e.contains("T11"), "{e}");
     }
 }

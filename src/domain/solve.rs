@@ -341,7 +341,8 @@ fn by_rule(rule: &Rule, take: &Take, m: &Markers, f: usize, p: &HashMap<String, 
 /// Plug-in Gait's chord function (pyCGM's `findJointC`): the point `d` from
 /// the marker `mk`, square to the proximal centre `prox` (on the circle over
 /// prox–marker), in the plane of the three with the wand, on the side away
-/// from the wand. None when the marker is not more than `d` from `prox`.
+/// from the wand. None when the marker is not more than `d` from `prox`, or
+/// the wand lies on their line.
 fn chord(wand: DVec3, prox: DVec3, mk: DVec3, d: f64) -> Option<DVec3> {
     let along = mk - prox;
     let l = along.length();
@@ -350,7 +351,8 @@ fn chord(wand: DVec3, prox: DVec3, mk: DVec3, d: f64) -> Option<DVec3> {
     }
     let u = along / l;
     let w = wand - prox;
-    let v = -(w - u * w.dot(u)).normalize_or_zero();
+    // a wand on the line (or not known) gives no plane
+    let v = -(w - u * w.dot(u)).try_normalize()?;
     let cos = d / l;
     let sin = (1.0 - cos * cos).max(0.0).sqrt();
     Some(mk + d * (-u * cos + v * sin))
