@@ -542,14 +542,21 @@ fn averaging_over_turns_makes_the_fill_of_a_turned_take_the_turned_fill() {
     assert!(plain > 10.0 * averaged.max(1e-3), "the network alone does not turn with the take: {plain:.3} mm");
 }
 
+/// The bundled CMU take with a continuous:500 mask (`seed`), and its gaps
+/// longer than the learned fills' interpolated ones, inside the take.
+fn long_interior_gaps(seed: u64) -> (gapless::domain::Take, Vec<gapless::domain::Gap>) {
+    let mut take = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
+    let gaps = gapless::domain::corrupt::corrupt(&mut take, "continuous:500".parse().unwrap(), seed);
+    let long: Vec<_> = gaps.iter().copied().filter(|g| g.len > 16 && g.is_interior(take.frames())).collect();
+    assert!(!long.is_empty());
+    (take, long)
+}
+
 #[test]
 fn the_pca_weight_averages_the_network_with_the_takes_seeded_pca_fill() {
     use gapless::fill::{FillMethod, fill_quiet, pca::Pca};
     use gapless::methods::by_name as method_by_name;
-    let mut take = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
-    let gaps = gapless::domain::corrupt::corrupt(&mut take, "continuous:500".parse().unwrap(), 5);
-    let long: Vec<_> = gaps.iter().copied().filter(|g| g.len > 16 && g.is_interior(take.frames())).collect();
-    assert!(!long.is_empty());
+    let (take, long) = long_interior_gaps(5);
     let run = |m: &dyn FillMethod| fill_quiet(m, &take, &long).unwrap().fills;
     let net = run(method_by_name("rgn-tpr:pca=0").unwrap().as_ref());
     let pca = run(&Pca::seeded());
@@ -578,10 +585,7 @@ fn the_pca_weight_averages_the_network_with_the_takes_seeded_pca_fill() {
 fn a_second_network_is_averaged_with_the_first() {
     use gapless::fill::fill_quiet;
     use gapless::methods::by_name as method_by_name;
-    let mut take = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
-    let gaps = gapless::domain::corrupt::corrupt(&mut take, "continuous:500".parse().unwrap(), 3);
-    let long: Vec<_> = gaps.iter().copied().filter(|g| g.len > 16 && g.is_interior(take.frames())).collect();
-    assert!(!long.is_empty());
+    let (take, long) = long_interior_gaps(3);
     let (a, b) = (gapless::model::shipped_plus_dir(), gapless::model::shipped_plus_markers_dir());
     let run = |name: String| fill_quiet(method_by_name(&name).unwrap().as_ref(), &take, &long).unwrap().fills;
     let plain = "pca=0+nomirror+nobones";
