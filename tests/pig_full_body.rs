@@ -186,3 +186,33 @@ fn a_plug_in_gait_full_body_take_on_real_motion_solves_within_target_near_the_sk
         assert!(rms(name) <= limit, "{name}: {:.1} mm from the CMU skeleton's joint ({line})", rms(name));
     }
 }
+
+/// The subject's measurements, where the file carries them (C3D
+/// `PROCESSING`), take the place of the template's defaults: a shoulder
+/// offset 20 mm larger puts the shoulder centre 20 mm further from the
+/// acromion marker, a wider elbow moves only the elbow centre.
+#[test]
+fn the_files_own_arm_measurements_replace_the_defaults() {
+    let (take, _) = marker_take();
+    let found = |take: &Take, point: &str| {
+        let s = solve(take, &SolveOptions::default()).unwrap();
+        s.points[point].iter().map(|p| p.unwrap_or(DVec3::NAN)).collect::<Vec<_>>()
+    };
+    let mut measured = take.clone();
+    measured.provenance.subject.insert("LShoulderOffset".into(), SHOULDER_OFFSET + 20.0);
+    let mean_shift = |a: &[DVec3], b: &[DVec3]| {
+        let d: Vec<f64> = a.iter().zip(b).map(|(p, q)| p.distance(*q)).filter(|d| d.is_finite()).collect();
+        assert!(d.len() > 100);
+        d.iter().sum::<f64>() / d.len() as f64
+    };
+    let label = |t: &Take, m: &str| t.tracks[t.track_index(m).unwrap()].positions.clone();
+    let (before, after) = (found(&take, "LSJC"), found(&measured, "LSJC"));
+    let sho = label(&take, "LSHO");
+    let dist = |c: &[DVec3]| mean_shift(c, &sho);
+    let moved = dist(&after) - dist(&before);
+    assert!((moved - 20.0).abs() < 2.0, "the shoulder centre moved {moved:.1} mm further from the marker");
+    assert!(mean_shift(&found(&take, "RSJC"), &found(&measured, "RSJC")) < 0.01, "the right shoulder stays");
+    measured.provenance.subject.insert("lelbowwidth".into(), ELBOW_WIDTH + 20.0);
+    let elbow = mean_shift(&found(&take, "LEJC"), &found(&measured, "LEJC"));
+    assert!(elbow > 5.0, "a wider elbow (named in another case) moves its centre: {elbow:.1} mm");
+}
