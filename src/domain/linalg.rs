@@ -40,8 +40,8 @@ pub fn symmetric_eigen(a: Vec<Vec<f64>>) -> (Vec<f64>, Vec<Vec<f64>>) {
         return symmetric_eigen_jacobi(a);
     }
     let (mut d, mut e) = (vec![0.0; n], vec![0.0; n]);
-    tridiagonalise(&mut v, &mut d, &mut e, n);
-    if !tridiagonal_ql(&mut v, &mut d, &mut e, n) {
+    tridiagonalise(&mut v, &mut d, &mut e, n, true);
+    if !tridiagonal_ql(&mut v, &mut d, &mut e, n, true) {
         return symmetric_eigen_jacobi(a);
     }
     let mut order: Vec<usize> = (0..n).collect();
@@ -51,10 +51,29 @@ pub fn symmetric_eigen(a: Vec<Vec<f64>>) -> (Vec<f64>, Vec<Vec<f64>>) {
     (vals, vecs)
 }
 
+/// The eigenvalues of a symmetric matrix alone, sorted descending: to the
+/// last bit those of [`symmetric_eigen`], whose reduction and QL steps it
+/// takes without accumulating the eigenvectors (about a quarter of the work).
+pub fn symmetric_eigenvalues(a: &[Vec<f64>]) -> Vec<f64> {
+    let n = a.len();
+    let mut v: Vec<f64> = a.iter().flat_map(|r| r.iter().copied()).collect();
+    if n == 0 || v.len() != n * n || v.iter().any(|x| !x.is_finite()) {
+        return symmetric_eigen(a.to_vec()).0;
+    }
+    let (mut d, mut e) = (vec![0.0; n], vec![0.0; n]);
+    tridiagonalise(&mut v, &mut d, &mut e, n, false);
+    if !tridiagonal_ql(&mut v, &mut d, &mut e, n, false) {
+        return symmetric_eigen_jacobi(a.to_vec()).0;
+    }
+    d.sort_by(|x, y| y.total_cmp(x));
+    d.into_iter().map(|x| x.max(0.0)).collect()
+}
+
 /// Householder reduction of the symmetric v (n × n, row-major) to
 /// tridiagonal form: d the diagonal, e the sub-diagonal (e[0] = 0), v the
-/// accumulated orthogonal transformation (tred2).
-fn tridiagonalise(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
+/// accumulated orthogonal transformation (tred2); without `accumulate`, v
+/// is left as the reduction leaves it.
+fn tridiagonalise(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize, accumulate: bool) {
     for j in 0..n {
         d[j] = v[(n - 1) * n + j];
     }
@@ -111,6 +130,14 @@ fn tridiagonalise(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
         }
         d[i] = h;
     }
+    if !accumulate {
+        // the diagonal, which the accumulation below moves into d by way of v's last row
+        for j in 0..n {
+            d[j] = v[j * n + j];
+        }
+        e[0] = 0.0;
+        return;
+    }
     // accumulate the transformations
     for i in 0..n - 1 {
         v[(n - 1) * n + i] = v[i * n + i];
@@ -139,10 +166,11 @@ fn tridiagonalise(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) {
     e[0] = 0.0;
 }
 
-/// Eigenvalues (into d) and eigenvectors (v's columns) of the tridiagonal
-/// matrix from [`tridiagonalise`] by the implicit QL algorithm (tql2).
+/// Eigenvalues (into d) and, with `vectors`, eigenvectors (v's columns) of
+/// the tridiagonal matrix from [`tridiagonalise`] by the implicit QL
+/// algorithm (tql2; the values do not depend on the vectors).
 /// false if an eigenvalue has not converged in 60 iterations.
-fn tridiagonal_ql(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) -> bool {
+fn tridiagonal_ql(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize, vectors: bool) -> bool {
     for i in 1..n {
         e[i - 1] = e[i];
     }
@@ -192,10 +220,12 @@ fn tridiagonal_ql(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize) -> bool
                     c = p / r;
                     p = c * d[i] - s * g;
                     d[i + 1] = h + s * (c * g + s * d[i]);
-                    for k in 0..n {
-                        let h = v[k * n + i + 1];
-                        v[k * n + i + 1] = s * v[k * n + i] + c * h;
-                        v[k * n + i] = c * v[k * n + i] - s * h;
+                    if vectors {
+                        for k in 0..n {
+                            let h = v[k * n + i + 1];
+                            v[k * n + i + 1] = s * v[k * n + i] + c * h;
+                            v[k * n + i] = c * v[k * n + i] - s * h;
+                        }
                     }
                 }
                 p = -s * s2 * c3 * el1 * e[l] / dl1;
@@ -330,6 +360,20 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn the_eigenvalues_alone_are_those_of_the_whole_decomposition_to_the_last_bit() {
+        for (n, r, seed) in [(1, 1, 1), (2, 2, 2), (7, 7, 3), (20, 5, 4), (93, 93, 5), (93, 40, 6), (60, 60, 7)] {
+            let a = covariance(n, r, seed);
+            let whole = symmetric_eigen(a.clone()).0;
+            let alone = symmetric_eigenvalues(&a);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&alone), bits(&whole), "n={n}, rank {r}");
+        }
+        let mut a = covariance(4, 4, 8);
+        a[1][1] = f64::INFINITY;
+        assert_eq!(symmetric_eigenvalues(&a).len(), 4, "non-finite input falls back as the whole one does");
     }
 
     #[test]

@@ -83,7 +83,7 @@
 
 use super::interp::{Linear, linear_or_hold};
 use super::{FillError, FillMethod, FillResult, GapFill, Progress};
-use crate::domain::linalg::symmetric_eigen;
+use crate::domain::linalg::{symmetric_eigen, symmetric_eigenvalues};
 use crate::domain::{Gap, Take, mask_gaps};
 use glam::DVec3;
 
@@ -189,7 +189,7 @@ impl Sums {
 
 /// The eigenvalues of N's covariance, for its component count.
 fn vals_n_of(cov: &[Vec<f64>]) -> Vec<f64> {
-    symmetric_eigen(cov.to_vec()).0
+    symmetric_eigenvalues(cov)
 }
 
 /// Every track's interior gaps filled linearly and its edge gaps held; a
