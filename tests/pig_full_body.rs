@@ -8,6 +8,8 @@
 //! constructions, with the thorax, wand and arm plane of each frame, and
 //! compared with the skeleton's own.
 
+mod common;
+
 use gapless::domain::solve::{SolveOptions, from_y_up, solve};
 use gapless::domain::{Take, Track};
 use gapless::io::{ReadOptions, read_take};
@@ -215,4 +217,26 @@ fn the_files_own_arm_measurements_replace_the_defaults() {
     measured.provenance.subject.insert("lelbowwidth".into(), ELBOW_WIDTH + 20.0);
     let elbow = mean_shift(&found(&take, "LEJC"), &found(&measured, "LEJC"));
     assert!(elbow > 5.0, "a wider elbow (named in another case) moves its centre: {elbow:.1} mm");
+}
+
+/// As a user would: the full-body take written as a C3D, `gapless convert`
+/// finds its template and writes the BVH, and Blender's importer reads it
+/// with the bones where our forward kinematics puts them.
+#[test]
+fn a_full_body_c3d_converts_to_a_bvh_blender_reads() {
+    if !common::has_blender("a_full_body_c3d_converts_to_a_bvh_blender_reads") {
+        return;
+    }
+    let (take, _) = marker_take();
+    let d = tempfile::tempdir().unwrap();
+    let (c3d, bvh) = (d.path().join("full_body.c3d"), d.path().join("full_body.bvh"));
+    gapless::io::write_take(&c3d, &take).unwrap();
+    let o = common::gapless().arg("convert").arg(&c3d).arg("-o").arg(&bvh).output().unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.contains("marker set: plug-in-gait-full") && out.contains("overall: RMS"), "{out}");
+    let solved = read_take(&bvh, &ReadOptions::default()).unwrap();
+    let (n, joints) = (solved.frames(), solved.skeleton.as_ref().unwrap().joints.len());
+    assert_eq!(n, take.frames());
+    assert!(common::blender_matches_our_fk(&bvh, &[0, n / 2, n - 1]) >= 3 * joints, "{joints} joints");
 }
