@@ -18,8 +18,8 @@ use glam::DVec3;
 /// Where each marker sits (mm, Y up) in the skeleton's rest pose (the body's
 /// left +X, forward +Z) or in a frame of the walk, and the bone it rides.
 struct Placement {
-    label: &'static str,
-    bone: &'static str,
+    label: String,
+    bone: String,
     at: DVec3,
     frame: Option<usize>,
 }
@@ -45,7 +45,9 @@ fn plug_in_gait(
 ) -> Vec<Placement> {
     let (x, y, z) = (DVec3::X, DVec3::Y, DVec3::Z);
     let mut out = Vec::new();
-    let mut put = |label, bone, at| out.push(Placement { label, bone, at, frame: None });
+    let mut put = |label: &str, bone: &str, at| {
+        out.push(Placement { label: label.to_string(), bone: bone.to_string(), at, frame: None })
+    };
     let mut elbows = Vec::new();
     // the pelvis: ASIS and PSIS placed so that Harrington et al. 2007's regression
     // (lateral 0.33 PW + 7.3, down 0.30 PW + 10.9, back 0.24 PD + 9.9 from mid-ASIS)
@@ -61,38 +63,37 @@ fn plug_in_gait(
     put("RPSI", "root", asis - z * pd - x * 45.0);
     for (s, side) in [("L", 1.0), ("R", -1.0)] {
         let b = |n: &str| format!("{}{n}", s.to_lowercase());
-        let name = |n: &str| -> &'static str { Box::leak(format!("{s}{n}").into_boxed_str()) };
-        let bone = |n: &str| -> &'static str { Box::leak(b(n).into_boxed_str()) };
+        let name = |n: &str| format!("{s}{n}");
         let (hip, knee, ankle) = (joint(&b("hipjoint")), joint(&b("femur")), joint(&b("tibia")));
         // knee and ankle markers square to the bone, half the default knee width (100 mm)
         // and ankle width (70 mm) plus the marker radius (7 mm) out; the wands in the plane
         // they make with the bone, as the guide asks
         let thigh_out = across(&b("femur"), x * side);
         let shank_out = across(&b("tibia"), x * side);
-        put(name("KNE"), bone("femur"), knee + thigh_out * 57.0);
-        put(name("THI"), bone("femur"), hip.lerp(knee, 0.6) + thigh_out * 75.0);
-        put(name("ANK"), bone("tibia"), ankle + shank_out * 42.0);
-        put(name("TIB"), bone("tibia"), knee.lerp(ankle, 0.6) + shank_out * 60.0);
-        put(name("HEE"), bone("foot"), ankle - y * 45.0 - z * 65.0);
-        put(name("TOE"), bone("foot"), joint(&b("foot")) + y * 15.0);
+        put(&name("KNE"), &b("femur"), knee + thigh_out * 57.0);
+        put(&name("THI"), &b("femur"), hip.lerp(knee, 0.6) + thigh_out * 75.0);
+        put(&name("ANK"), &b("tibia"), ankle + shank_out * 42.0);
+        put(&name("TIB"), &b("tibia"), knee.lerp(ankle, 0.6) + shank_out * 60.0);
+        put(&name("HEE"), &b("foot"), ankle - y * 45.0 - z * 65.0);
+        put(&name("TOE"), &b("foot"), joint(&b("foot")) + y * 15.0);
         // the head band; the arms as Plug-in Gait's constructions expect them, with the
         // arms out and palms down: the acromion marker the shoulder offset plus the
         // radius above the joint, the elbow marker on the flexion axis (the normal of the
         // arm's plane, outwards) half the elbow width plus the radius out, the wrist bar
         // across the wrist (thumb forward) on its back, half the wrist's thickness plus
         // the radius up, the hand marker on the back of the hand
-        put(name("FHD"), "head", start("head") + DVec3::new(60.0 * side, 60.0, 85.0));
-        put(name("BHD"), "head", start("head") + DVec3::new(60.0 * side, 60.0, -95.0));
+        put(&name("FHD"), "head", start("head") + DVec3::new(60.0 * side, 60.0, 85.0));
+        put(&name("BHD"), "head", start("head") + DVec3::new(60.0 * side, 60.0, -95.0));
         let (shoulder, elbow, wrist) = (joint(&b("clavicle")), joint(&b("humerus")), joint(&b("radius")));
-        put(name("SHO"), bone("clavicle"), shoulder + y * (SHOULDER_OFFSET + RADIUS));
-        put(name("UPA"), bone("humerus"), shoulder.lerp(elbow, 0.5) - z * 50.0);
+        put(&name("SHO"), &b("clavicle"), shoulder + y * (SHOULDER_OFFSET + RADIUS));
+        put(&name("UPA"), &b("humerus"), shoulder.lerp(elbow, 0.5) - z * 50.0);
         let (frame, bent, normal) = flexed(s);
-        elbows.push((name("ELB"), bone("humerus"), bent + normal * side * (ELBOW_WIDTH / 2.0 + RADIUS), frame));
-        put(name("FRM"), bone("radius"), elbow.lerp(wrist, 0.5) - y * 40.0);
+        elbows.push((name("ELB"), b("humerus"), bent + normal * side * (ELBOW_WIDTH / 2.0 + RADIUS), frame));
+        put(&name("FRM"), &b("radius"), elbow.lerp(wrist, 0.5) - y * 40.0);
         let back = wrist + y * (WRIST_WIDTH / 2.0 + RADIUS);
-        put(name("WRA"), bone("wrist"), back + z * 30.0);
-        put(name("WRB"), bone("wrist"), back - z * 30.0);
-        put(name("FIN"), bone("hand"), joint(&b("hand")) + y * (HAND_THICKNESS / 2.0 + RADIUS));
+        put(&name("WRA"), &b("wrist"), back + z * 30.0);
+        put(&name("WRB"), &b("wrist"), back - z * 30.0);
+        put(&name("FIN"), &b("hand"), joint(&b("hand")) + y * (HAND_THICKNESS / 2.0 + RADIUS));
     }
     // the trunk: C7 and the jugular notch about the neck's base, the xiphoid and
     // the right scapula on the chest, T10 on the back below it
@@ -143,11 +144,11 @@ fn marker_take() -> (Take, Take) {
     };
     let poses: Vec<_> = sk.motion.iter().map(|row| sk.pose(row)).collect();
     for p in &placements {
-        let j = joint_of(p.bone);
+        let j = joint_of(&p.bone);
         // the marker's place in its bone's frame, from the pose it was placed in
         let pose = p.frame.map_or(&rest, |f| &poses[f]);
         let local = pose.rotation[j].inverse() * (p.at - pose.position[j]);
-        let mut t = Track::new(p.label, n);
+        let mut t = Track::new(p.label.as_str(), n);
         for (f, pose) in poses.iter().enumerate() {
             t.positions[f] = from_y_up(pose.position[j] + pose.rotation[j] * local, 2);
             t.valid[f] = true;

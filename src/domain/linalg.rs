@@ -34,16 +34,7 @@ pub fn symmetric_eigen(a: Vec<Vec<f64>>) -> (Vec<f64>, Vec<Vec<f64>>) {
     if n == 0 {
         return (Vec::new(), Vec::new());
     }
-    // v: row-major n × n, d: diagonal, e: off-diagonal
-    let mut v: Vec<f64> = a.iter().flat_map(|r| r.iter().copied()).collect();
-    if v.len() != n * n || v.iter().any(|x| !x.is_finite()) {
-        return symmetric_eigen_jacobi(a);
-    }
-    let (mut d, mut e) = (vec![0.0; n], vec![0.0; n]);
-    tridiagonalise(&mut v, &mut d, &mut e, n, true);
-    if !tridiagonal_ql(&mut v, &mut d, &mut e, n, true) {
-        return symmetric_eigen_jacobi(a);
-    }
+    let Some((d, v)) = householder_ql(&a, true) else { return symmetric_eigen_jacobi(a) };
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&i, &k| d[k].total_cmp(&d[i]));
     let vals = order.iter().map(|&i| d[i].max(0.0)).collect();
@@ -55,18 +46,28 @@ pub fn symmetric_eigen(a: Vec<Vec<f64>>) -> (Vec<f64>, Vec<Vec<f64>>) {
 /// last bit those of [`symmetric_eigen`], whose reduction and QL steps it
 /// takes without accumulating the eigenvectors (about a quarter of the work).
 pub fn symmetric_eigenvalues(a: &[Vec<f64>]) -> Vec<f64> {
-    let n = a.len();
-    let mut v: Vec<f64> = a.iter().flat_map(|r| r.iter().copied()).collect();
-    if n == 0 || v.len() != n * n || v.iter().any(|x| !x.is_finite()) {
-        return symmetric_eigen(a.to_vec()).0;
+    if a.is_empty() {
+        return Vec::new();
     }
-    let (mut d, mut e) = (vec![0.0; n], vec![0.0; n]);
-    tridiagonalise(&mut v, &mut d, &mut e, n, false);
-    if !tridiagonal_ql(&mut v, &mut d, &mut e, n, false) {
-        return symmetric_eigen_jacobi(a.to_vec()).0;
-    }
+    let Some((mut d, _)) = householder_ql(a, false) else { return symmetric_eigen_jacobi(a.to_vec()).0 };
     d.sort_by(|x, y| y.total_cmp(x));
     d.into_iter().map(|x| x.max(0.0)).collect()
+}
+
+/// The reduction and QL steps on a non-empty `a`: its eigenvalues, unsorted,
+/// and (with `vectors`) the eigenvectors as the columns of the row-major n × n
+/// matrix beside them. None for non-finite input or where QL does not
+/// converge (the callers then fall back to Jacobi).
+fn householder_ql(a: &[Vec<f64>], vectors: bool) -> Option<(Vec<f64>, Vec<f64>)> {
+    let n = a.len();
+    // v: row-major n × n, d: diagonal, e: off-diagonal
+    let mut v: Vec<f64> = a.iter().flat_map(|r| r.iter().copied()).collect();
+    if v.len() != n * n || v.iter().any(|x| !x.is_finite()) {
+        return None;
+    }
+    let (mut d, mut e) = (vec![0.0; n], vec![0.0; n]);
+    tridiagonalise(&mut v, &mut d, &mut e, n, vectors);
+    tridiagonal_ql(&mut v, &mut d, &mut e, n, vectors).then_some((d, v))
 }
 
 /// Householder reduction of the symmetric v (n × n, row-major) to

@@ -216,15 +216,8 @@ impl Skeleton {
     /// rotation and translation (mm) kept for [`Self::pose_from`].
     pub fn posed(&self, row: &[f64]) -> Posed {
         let offsets = self.channel_offsets();
-        let local: Vec<(DQuat, DVec3)> = self
-            .joints
-            .iter()
-            .enumerate()
-            .map(|(i, j)| {
-                let vals = &row[offsets[i]..offsets[i] + j.channels.len()];
-                (self.local_rotation(i, vals), self.local_translation(i, vals) * self.unit_mm)
-            })
-            .collect();
+        let local: Vec<(DQuat, DVec3)> =
+            (0..self.joints.len()).map(|i| self.local_transform(i, row, &offsets)).collect();
         let mut pose = Pose { rotation: Vec::with_capacity(local.len()), position: Vec::with_capacity(local.len()) };
         for (j, (lr, lt)) in self.joints.iter().zip(&local) {
             let (pr, pp) = match j.parent {
@@ -235,6 +228,12 @@ impl Skeleton {
             pose.position.push(pp + pr * *lt);
         }
         Posed { local, pose }
+    }
+
+    /// Joint `i`'s local rotation and translation (mm) in `row`.
+    fn local_transform(&self, i: usize, row: &[f64], offsets: &[usize]) -> (DQuat, DVec3) {
+        let vals = &row[offsets[i]..offsets[i] + self.joints[i].channels.len()];
+        (self.local_rotation(i, vals), self.local_translation(i, vals) * self.unit_mm)
     }
 
     /// Into `out`, the pose of `row` where only the channels of joint `from`
@@ -264,12 +263,7 @@ impl Skeleton {
                 continue;
             }
             moved[i] = true;
-            let (lr, lt) = if i == from {
-                let vals = &row[offsets[i]..offsets[i] + j.channels.len()];
-                (self.local_rotation(i, vals), self.local_translation(i, vals) * self.unit_mm)
-            } else {
-                base.local[i]
-            };
+            let (lr, lt) = if i == from { self.local_transform(i, row, offsets) } else { base.local[i] };
             let (pr, pp) = match j.parent {
                 Some(p) => (out.rotation[p], out.position[p]),
                 None => (DQuat::IDENTITY, DVec3::ZERO),

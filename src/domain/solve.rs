@@ -330,9 +330,9 @@ fn by_rule(rule: &Rule, take: &Take, m: &Markers, f: usize, p: &HashMap<String, 
         Rule::PigWrist(r) => {
             let (wra, wrb, ejc) = (m.at(&r.wrist[0], f)?, m.at(&r.wrist[1], f)?, get(&r.proximal)?);
             let mid = (wra + wrb) * 0.5;
-            let across = (ejc - mid).cross(wra - wrb).normalize_or_zero();
+            let across = (ejc - mid).cross(wra - wrb).try_normalize()?;
             let width = subject(take, &r.width).unwrap_or(r.default_width_mm);
-            (across != DVec3::ZERO).then(|| mid - across * side(&r.side) * (width / 2.0 + r.marker_radius_mm))
+            Some(mid - across * side(&r.side) * (width / 2.0 + r.marker_radius_mm))
         }
         Rule::Score(_) => None,
     }

@@ -187,11 +187,6 @@ impl Sums {
     }
 }
 
-/// The eigenvalues of N's covariance, for its component count.
-fn vals_n_of(cov: &[Vec<f64>]) -> Vec<f64> {
-    symmetric_eigenvalues(cov)
-}
-
 /// Every track's interior gaps filled linearly and its edge gaps held; a
 /// track with no sample stays as it is.
 fn linearly_prefilled(take: &Take) -> Result<Take, FillError> {
@@ -397,7 +392,8 @@ impl Pca {
         let dn = d - 3;
         let cov0: Vec<Vec<f64>> = cov[..dn].iter().map(|r| r[..dn].to_vec()).collect();
         let (vals_0, mut v_0) = symmetric_eigen(cov0);
-        let k = components(&vals_n_of(&cov), self.energy).max(components(&vals_0, self.energy)).min(dn);
+        // N's eigenvalues only count its components
+        let k = components(&symmetric_eigenvalues(&cov), self.energy).max(components(&vals_0, self.energy)).min(dn);
         v_0.iter_mut().for_each(|r| r.truncate(k));
         // step 5: the target regressed on N₀'s scores over the training frames. The scores are
         // uncorrelated with sums of squares λ_b, so each coefficient is the score's covariance
