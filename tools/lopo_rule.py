@@ -38,6 +38,8 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py turns # the network's estimate averaged over four turns of the take (docs/lopo_turns_notes.md)
     python3 tools/lopo_rule.py auto_placed # auto:measured only on gaps the default places itself (docs/auto_placed_notes.md)
     python3 tools/lopo_rule.py learned_bridge # the learned path's triple stretches bridged to the solve (docs/learned_markers_bridge_notes.md)
+    python3 tools/lopo_rule.py expected_kept # auto's expected error measured on the probe fills as kept (docs/auto_expected_kept_notes.md)
+    python3 tools/lopo_rule.py expected_mix # the same, each probe filled by its gap's choice (the same notes)
     python3 tools/lopo_rule.py ensemble # two networks of the plus recipe averaged (docs/lopo_ensemble_notes.md)
 """
 import sys
@@ -540,6 +542,35 @@ def power():
     sample-26 captures and the treadmill walk (docs/solve_power_notes.md; the residuals and the solve tests too)."""
     solve_option('solve_power', ['markersets', 'sample26', 'treadmill'], 'power=4', 'power=4 stays an option')
 
+def expected_bins(path):
+    """(Spearman, [(gaps, mean expected, mean actual)]) of the one expected-error table of a report."""
+    import re
+    sec = open(path).read().split('### Expected against actual error: ')[1]
+    rho = float(re.search(r'correlation \*\*([0-9.\-]+)\*\*', sec).group(1))
+    rows = [(int(m[0]), float(m[1]), float(m[2])) for m in
+            re.findall(r'\n\| [^|]+ \| (\d+) \| ([0-9.]+) \| ([0-9.]+) \| [0-9.]+ \|', sec)]
+    return rho, rows
+
+
+def expected_rule(after):
+    """docs/auto_expected_kept_notes.md: the RMSE tables of the build before and `after` the same; the mean over
+    the bins of at least 10 gaps of |ln(mean expected / mean actual)| lower after for both people; the rank
+    correlation not more than 0.02 lower for either."""
+    import math
+    ok = True
+    for person in NETWORKS:
+        before, with_ = f'docs/auto_expected_before_{person}.md', f'docs/{after}_{person}.md'
+        same = table(before) == table(with_)
+        (r0, b0), (r1, b1) = expected_bins(before), expected_bins(with_)
+        err = lambda bins: sum(abs(math.log(e / a)) for n, e, a in bins if n >= 10 and a > 0) / \
+            len([1 for n, e, a in bins if n >= 10 and a > 0])
+        e0, e1 = err(b0), err(b1)
+        print(f'{person}: RMSE tables {"the same" if same else "DIFFER"}; calibration error {e0:.3f} before, '
+              f'{e1:.3f} after; Spearman {r0:.2f} before, {r1:.2f} after')
+        ok = ok and same and e1 < e0 and r1 >= r0 - 0.02
+    print('kept' if ok else 'not kept')
+
+
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
      'rounds': rounds, 'bones': bones, 'mean': mean, 'steps': steps,
@@ -553,4 +584,5 @@ if __name__ == '__main__':
      'auto_length_default': auto_length_default, 'auto_markers_first': auto_markers_first,
      'auto_measured': auto_measured, 'pinned': pinned, 'turns': turns, 'steps40': steps40, 'refit': refit, 'power': power,
      'auto_placed': auto_placed, 'learned_bridge': learned_bridge,
-     'ensemble': ensemble}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'ensemble': ensemble, 'expected_kept': lambda: expected_rule('auto_expected_kept'),
+     'expected_mix': lambda: expected_rule('auto_expected_mix')}.get(sys.argv[1] if sys.argv[1:] else '', settings)()

@@ -19,9 +19,11 @@
 //! probes clear of one another (an edge gap's probe is always in one
 //! place), counts as unprobed: unless other gaps of its class were probed,
 //! it gets the default and no expected error: none is made up. Where the take's bones are known, the whole result is
-//! then moved to its bone lengths (docs/lopo_auto_bones_notes.md); the
-//! expected errors are the probes' before that projection, so they are
-//! measured on fills a little further from the truth than the ones kept.
+//! then moved to its bone lengths (docs/lopo_auto_bones_notes.md). The
+//! candidates are chosen on their probe fills before that projection (as
+//! they were adopted); the expected errors are measured on the probe fills
+//! projected too, as the result is kept (docs/auto_expected_kept_notes.md:
+//! measured before it, they overstated the error about twice over).
 //! A candidate may be the [`Mean`] of two others (`auto:mean`): on the
 //! probes it averages their fills rather than running them again.
 
@@ -191,7 +193,8 @@ struct Tally {
     /// Squared error (mm²) per candidate, over every probe sample.
     sq: Vec<f64>,
     samples: usize,
-    /// Each probe's own RMSE (mm), summed per candidate.
+    /// Each probe's own RMSE (mm), summed per candidate, of the fill as it
+    /// is kept (moved to the bone lengths where `auto` projects its result).
     probe_rmse: Vec<f64>,
     probes: usize,
     /// Probe samples in gaps the default handed to its fallback (counted with `measured_default`).
@@ -431,6 +434,8 @@ impl Auto {
         // every round deals the gaps, longest first, over its copies in turn; a copy none of whose
         // gaps could be placed stays so (nothing was hidden, so each was tried on the take itself)
         let mut exhausted = vec![false; decks.len()];
+        // the expected error is measured on the probes as the result is kept: projected where it is
+        let projects = self.project_bones && crate::fill::bones::bone_parents(take).is_some();
         for (step, d) in (0..self.rounds).flat_map(|_| 0..decks.len()).enumerate() {
             progress.check(step as f32 / steps)?;
             if exhausted[d] {
@@ -480,6 +485,8 @@ impl Auto {
             progress.check((step as f32 + 0.99) / steps)?;
             for (c, r) in results.into_iter().enumerate() {
                 let mut filled = probe.clone();
+                // and as the result is kept: moved to the bone lengths, for the expected error
+                let mut delivered = None;
                 // the probes in gaps the default handed whole to its fallback measure that fallback
                 if let (true, 0, Ok(r)) = (self.measured_default, c, &r) {
                     for p in &probes {
@@ -490,21 +497,31 @@ impl Auto {
                     }
                 }
                 match r {
-                    Ok(r) => apply(&mut filled, &r),
+                    Ok(mut r) => {
+                        apply(&mut filled, &r);
+                        if projects {
+                            crate::fill::bones::project_bones(&probe, &mut r.fills, crate::fill::bones::SWEEPS);
+                            let mut kept = probe.clone();
+                            apply(&mut kept, &r);
+                            delivered = Some(kept);
+                        }
+                    }
                     Err(FillError::Cancelled) => return Err(FillError::Cancelled),
                     // a candidate that fails on the probes can still be scored: as unfilled (held) below
                     Err(_) => {}
                 }
+                // an unfilled probe sample is scored as the worst: it would stay missing
+                let squared = |t: &Take, p: &Probe| -> f64 {
+                    let (ft, tt) = (&t.tracks[p.track], &take.tracks[p.track]);
+                    (p.start..p.start + p.len)
+                        .map(|f| if ft.valid[f] { ft.positions[f].distance(tt.positions[f]) } else { f64::INFINITY })
+                        .fold(0.0, |sq, d| sq + d * d)
+                };
                 for p in &probes {
-                    let (ft, tt) = (&filled.tracks[p.track], &take.tracks[p.track]);
-                    let mut sq = 0.0;
-                    for f in p.start..p.start + p.len {
-                        // an unfilled probe sample is scored as the worst: it would stay missing
-                        let d = if ft.valid[f] { ft.positions[f].distance(tt.positions[f]) } else { f64::INFINITY };
-                        sq += d * d;
-                    }
+                    let sq = squared(&filled, p);
                     tally[p.owner].sq[c] += sq;
-                    tally[p.owner].probe_rmse[c] += (sq / p.len as f64).sqrt();
+                    let kept = delivered.as_ref().map_or(sq, |t| squared(t, p));
+                    tally[p.owner].probe_rmse[c] += (kept / p.len as f64).sqrt();
                 }
             }
             for p in &probes {
@@ -968,5 +985,26 @@ mod tests {
         let r = fill_quiet(&auto(), &take, &gaps).unwrap();
         // linear holds at an edge; it is scored on its extension, so the error is a real one
         assert!(r.choices[0].expected_error_cm.is_some_and(|e| e > 0.0), "{:?}", r.choices);
+    }
+
+    #[test]
+    fn the_expected_error_is_that_of_the_probe_fills_as_they_are_kept() {
+        // a real skeleton take, a forearm gap: linear cuts the elbow's corner, the projection mends it
+        let mut take = crate::io::read_take(&crate::samples::cmu_amc(), &Default::default()).unwrap();
+        let elbow = take.track_index("rradius").unwrap();
+        take.tracks[elbow].valid[100..160].fill(false);
+        let gaps = find_gaps(&take);
+        let only = |m: Box<dyn FillMethod>, project_bones: bool| {
+            let a = Auto { candidates: vec![("linear".into(), m)], project_bones, ..auto() };
+            fill_quiet(&a, &take, &gaps).unwrap().choices[0].expected_error_cm.unwrap()
+        };
+        let linear = || Box::new(crate::fill::interp::Linear);
+        let kept = only(linear(), true);
+        // the same probes filled by linear already projected, scored as they come
+        let projected = crate::fill::bones::BoneProjected { inner: linear(), sweeps: crate::fill::bones::SWEEPS };
+        assert_eq!(kept, only(Box::new(projected), false));
+        // and not linear's own error before the projection
+        let raw = only(linear(), false);
+        assert!(kept < raw, "{kept} against {raw} before the projection");
     }
 }
