@@ -40,6 +40,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py learned_bridge # the learned path's triple stretches bridged to the solve (docs/learned_markers_bridge_notes.md)
     python3 tools/lopo_rule.py expected_kept # auto's expected error measured on the probe fills as kept (docs/auto_expected_kept_notes.md)
     python3 tools/lopo_rule.py expected_mix # the same, each probe filled by its gap's choice (the same notes)
+    python3 tools/lopo_rule.py auto_weighted # auto's projection sharing a bone's correction by distance to the seen (docs/auto_weighted_notes.md)
     python3 tools/lopo_rule.py ensemble # two networks of the plus recipe averaged (docs/lopo_ensemble_notes.md)
 """
 import sys
@@ -571,6 +572,21 @@ def expected_rule(after):
     print('kept' if ok else 'not kept')
 
 
+def auto_weighted(report='lopo_auto_weighted'):
+    """auto's bone projection sharing a bone's correction by each end's distance to what was seen, against half
+    each (docs/auto_weighted_notes.md): adopted if its mean ratio to seeded PCA over both people is at most 0.99 x
+    over the six long-gap levels and at most 1.01 x over the four random levels."""
+    random = [lv for lv in table(f'docs/{report}_cmu01.md') if lv.startswith('random')]
+    col = lambda x: (lambda net: f'auto:learned={net30(net)}{x}')
+    r = {}
+    for levels, name in [(LONG, 'six long-gap levels'), (random, 'four random levels')]:
+        even, weighted = mean_ratio(report, col(''), levels), mean_ratio(report, col('+weighted'), levels)
+        r[name] = weighted / even
+        print(f'{name}: mean ratio {even:.4f} half each, {weighted:.4f} weighted ({r[name]:.4f} x)')
+    ok = r['six long-gap levels'] <= 0.99 and r['four random levels'] <= 1.01
+    print('weighted adopted' if ok else 'weighted stays an option')
+
+
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
      'rounds': rounds, 'bones': bones, 'mean': mean, 'steps': steps,
@@ -585,4 +601,4 @@ if __name__ == '__main__':
      'auto_measured': auto_measured, 'pinned': pinned, 'turns': turns, 'steps40': steps40, 'refit': refit, 'power': power,
      'auto_placed': auto_placed, 'learned_bridge': learned_bridge,
      'ensemble': ensemble, 'expected_kept': lambda: expected_rule('auto_expected_kept'),
-     'expected_mix': lambda: expected_rule('auto_expected_mix')}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'expected_mix': lambda: expected_rule('auto_expected_mix'), 'auto_weighted': auto_weighted}.get(sys.argv[1] if sys.argv[1:] else '', settings)()

@@ -62,6 +62,23 @@ pub fn bone_parents(take: &Take) -> Option<Vec<Option<usize>>> {
 /// constraints, each filled end moved along its bone (half each when both
 /// ends are filled).
 pub fn project_bones(take: &Take, fills: &mut [GapFill], sweeps: usize) {
+    project_bones_shared(take, fills, sweeps, Share::Even)
+}
+
+/// How a bone whose both ends are filled shares its correction between them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Share {
+    /// Half each.
+    Even,
+    /// In proportion to the square of each sample's distance, in frames, to
+    /// the nearest observed sample of its track (a gap's middle is less
+    /// certain than its ends, a long gap than a short one): a short gap's
+    /// good fill is not dragged towards a long gap's beside it.
+    ByDistance,
+}
+
+/// [`project_bones`], with the correction of a bone filled at both ends shared as `share` says.
+pub fn project_bones_shared(take: &Take, fills: &mut [GapFill], sweeps: usize, share: Share) {
     let Some(parents) = bone_parents(take) else { return };
     let n = take.frames();
     let tracks = take.tracks.len();
@@ -95,6 +112,20 @@ pub fn project_bones(take: &Take, fills: &mut [GapFill], sweeps: usize) {
     }
     frames.sort_unstable();
     frames.dedup();
+    // a filled sample's squared distance in frames to its track's nearest observed sample
+    let gaps: Vec<Gap> = fills.iter().map(|x| x.gap).collect();
+    let weight = |f: usize, track: usize| -> f64 {
+        let Some((fi, k)) = at[f * tracks + track] else { return 0.0 };
+        let g = gaps[fi];
+        let (after_start, before_end) = (k + 1, g.len - k);
+        let d = match (g.start > 0, g.end() < n) {
+            (true, true) => after_start.min(before_end),
+            (true, false) => after_start,
+            (false, true) => before_end,
+            (false, false) => n,
+        };
+        (d * d) as f64
+    };
     let mut pos: Vec<Option<DVec3>> = vec![None; tracks];
     for f in frames {
         for (ti, p) in pos.iter_mut().enumerate() {
@@ -119,8 +150,15 @@ pub fn project_bones(take: &Take, fills: &mut [GapFill], sweeps: usize) {
                 let step = d / l * (l - len);
                 match (fc, fp) {
                     (true, true) => {
-                        pos[c] = Some(pc - step * 0.5);
-                        pos[p] = Some(pp + step * 0.5);
+                        let to_child = match share {
+                            Share::Even => 0.5,
+                            Share::ByDistance => {
+                                let (wc, wp) = (weight(f, c), weight(f, p));
+                                wc / (wc + wp)
+                            }
+                        };
+                        pos[c] = Some(pc - step * to_child);
+                        pos[p] = Some(pp + step * (1.0 - to_child));
                     }
                     (true, false) => pos[c] = Some(pc - step),
                     _ => pos[p] = Some(pp + step),

@@ -21,14 +21,15 @@
 //! it gets the default and no expected error: none is made up. Where the take's bones are known, the whole result is
 //! then moved to its bone lengths (docs/lopo_auto_bones_notes.md). The
 //! candidates are chosen on their probe fills before that projection (as
-//! they were adopted); the expected errors are measured on the probe fills
-//! projected too, as the result is kept (docs/auto_expected_kept_notes.md:
-//! measured before it, they overstated the error about twice over).
+//! every rule that chose `auto`'s settings measured them); the expected
+//! errors are then measured on the probes filled as the result is kept:
+//! each by the candidate its gap chose, the whole projected together
+//! (docs/auto_expected_kept_notes.md).
 //! A candidate may be the [`Mean`] of two others (`auto:mean`): on the
 //! probes it averages their fills rather than running them again.
 
 use crate::domain::{Gap, Take, find_gaps};
-use crate::fill::{FillError, FillMethod, FillResult, GapChoice, Progress, apply, fill_quiet};
+use crate::fill::{FillError, FillMethod, FillResult, GapChoice, GapFill, Progress, apply, fill_quiet};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -53,6 +54,8 @@ pub struct Auto {
     /// (each candidate fills only its own gaps, so one with projection sees
     /// the others' gaps as missing, and the others are not projected at all).
     pub project_bones: bool,
+    /// How that projection shares a bone's correction between two filled ends.
+    pub share: crate::fill::bones::Share,
     /// Place each interior probe where this round's other probes have hidden
     /// the least (a dense take's probes otherwise pile up on the same frames).
     pub spread: bool,
@@ -100,6 +103,58 @@ struct Probe {
     track: usize,
     start: usize,
     len: usize,
+}
+
+/// One round of probes, and every candidate's fills of them (None where it failed).
+struct Round {
+    probe: Take,
+    probes: Vec<Probe>,
+    fills: Vec<Option<Vec<GapFill>>>,
+}
+
+/// Squared error (mm²) of `filled` over probe `p` against `take`; an unfilled
+/// probe sample is scored as the worst: it would stay missing.
+fn squared(take: &Take, filled: &Take, p: &Probe) -> f64 {
+    let (ft, tt) = (&filled.tracks[p.track], &take.tracks[p.track]);
+    (p.start..p.start + p.len)
+        .map(|f| if ft.valid[f] { ft.positions[f].distance(tt.positions[f]) } else { f64::INFINITY })
+        .fold(0.0, |sq, d| sq + d * d)
+}
+
+/// The expected error (cm) of each (class, chosen candidate), measured as the
+/// result is kept: every round's probes filled by the candidates their gaps
+/// chose (`chosen[gap]`), the whole moved to the bone lengths together, and
+/// the per-probe RMSEs averaged over the probes of the class's gaps that
+/// chose that candidate.
+fn as_kept<K: std::hash::Hash + Eq>(
+    take: &Take,
+    rounds: &[Round],
+    share: crate::fill::bones::Share,
+    chosen: &[Option<usize>],
+    class: impl Fn(usize) -> K,
+) -> std::collections::HashMap<(K, usize), f64> {
+    let mut sums: std::collections::HashMap<(K, usize), (f64, usize)> = Default::default();
+    for r in rounds {
+        let mut mixed: Vec<GapFill> = Vec::new();
+        for p in &r.probes {
+            let Some(c) = chosen[p.owner] else { continue };
+            let holds = |f: &&GapFill| f.gap.track == p.track && f.gap.start <= p.start && p.start < f.gap.end();
+            if let Some(f) = r.fills[c].as_ref().and_then(|fills| fills.iter().find(holds))
+                && !mixed.iter().any(|m| m.gap == f.gap)
+            {
+                mixed.push(f.clone());
+            }
+        }
+        crate::fill::bones::project_bones_shared(&r.probe, &mut mixed, crate::fill::bones::SWEEPS, share);
+        let mut filled = r.probe.clone();
+        apply(&mut filled, &FillResult { fills: mixed, ..Default::default() });
+        for p in &r.probes {
+            let Some(c) = chosen[p.owner] else { continue };
+            let e = sums.entry((class(p.owner), c)).or_insert((0.0, 0));
+            *e = (e.0 + (squared(take, &filled, p) / p.len as f64).sqrt(), e.1 + 1);
+        }
+    }
+    sums.into_iter().map(|(k, (s, n))| (k, s / n as f64 / 10.0)).collect()
 }
 
 /// Hide one stretch per gap `gaps[i]`, `i` in `which` (longest first: they
@@ -193,8 +248,7 @@ struct Tally {
     /// Squared error (mm²) per candidate, over every probe sample.
     sq: Vec<f64>,
     samples: usize,
-    /// Each probe's own RMSE (mm), summed per candidate, of the fill as it
-    /// is kept (moved to the bone lengths where `auto` projects its result).
+    /// Each probe's own RMSE (mm), summed per candidate.
     probe_rmse: Vec<f64>,
     probes: usize,
     /// Probe samples in gaps the default handed to its fallback (counted with `measured_default`).
@@ -368,7 +422,7 @@ impl FillMethod for Auto {
         }
         let mut out = self.choose(&usable, take, gaps, progress)?;
         if self.project_bones {
-            crate::fill::bones::project_bones(take, &mut out.fills, crate::fill::bones::SWEEPS);
+            crate::fill::bones::project_bones_shared(take, &mut out.fills, crate::fill::bones::SWEEPS, self.share);
         }
         out.notes.extend(self.skipped.iter().cloned().chain(notes));
         Ok(out)
@@ -434,8 +488,10 @@ impl Auto {
         // every round deals the gaps, longest first, over its copies in turn; a copy none of whose
         // gaps could be placed stays so (nothing was hidden, so each was tried on the take itself)
         let mut exhausted = vec![false; decks.len()];
-        // the expected error is measured on the probes as the result is kept: projected where it is
+        // where the result is projected, the rounds' fills are kept to measure the expected error on
+        // the probes filled as the result is (each by its gap's choice, then projected)
         let projects = self.project_bones && crate::fill::bones::bone_parents(take).is_some();
+        let mut kept_rounds: Vec<Round> = Vec::new();
         for (step, d) in (0..self.rounds).flat_map(|_| 0..decks.len()).enumerate() {
             progress.check(step as f32 / steps)?;
             if exhausted[d] {
@@ -483,10 +539,12 @@ impl Auto {
                 };
             }
             progress.check((step as f32 + 0.99) / steps)?;
+            if projects {
+                let fills = results.iter().map(|r| r.as_ref().ok().map(|r| r.fills.clone())).collect();
+                kept_rounds.push(Round { probe: probe.clone(), probes: probes.clone(), fills });
+            }
             for (c, r) in results.into_iter().enumerate() {
                 let mut filled = probe.clone();
-                // and as the result is kept: moved to the bone lengths, for the expected error
-                let mut delivered = None;
                 // the probes in gaps the default handed whole to its fallback measure that fallback
                 if let (true, 0, Ok(r)) = (self.measured_default, c, &r) {
                     for p in &probes {
@@ -497,31 +555,15 @@ impl Auto {
                     }
                 }
                 match r {
-                    Ok(mut r) => {
-                        apply(&mut filled, &r);
-                        if projects {
-                            crate::fill::bones::project_bones(&probe, &mut r.fills, crate::fill::bones::SWEEPS);
-                            let mut kept = probe.clone();
-                            apply(&mut kept, &r);
-                            delivered = Some(kept);
-                        }
-                    }
+                    Ok(r) => apply(&mut filled, &r),
                     Err(FillError::Cancelled) => return Err(FillError::Cancelled),
                     // a candidate that fails on the probes can still be scored: as unfilled (held) below
                     Err(_) => {}
                 }
-                // an unfilled probe sample is scored as the worst: it would stay missing
-                let squared = |t: &Take, p: &Probe| -> f64 {
-                    let (ft, tt) = (&t.tracks[p.track], &take.tracks[p.track]);
-                    (p.start..p.start + p.len)
-                        .map(|f| if ft.valid[f] { ft.positions[f].distance(tt.positions[f]) } else { f64::INFINITY })
-                        .fold(0.0, |sq, d| sq + d * d)
-                };
                 for p in &probes {
-                    let sq = squared(&filled, p);
+                    let sq = squared(take, &filled, p);
                     tally[p.owner].sq[c] += sq;
-                    let kept = delivered.as_ref().map_or(sq, |t| squared(t, p));
-                    tally[p.owner].probe_rmse[c] += (kept / p.len as f64).sqrt();
+                    tally[p.owner].probe_rmse[c] += (sq / p.len as f64).sqrt();
                 }
             }
             for p in &probes {
@@ -608,6 +650,7 @@ impl Auto {
         let mut choices = Vec::with_capacity(gaps.len());
         let mut by_fallback = 0;
         let mut assigned = vec![Vec::new(); k];
+        let mut bests = Vec::with_capacity(gaps.len());
         for g in gaps {
             let key = class(g);
             let errors = pooled[&key].rmse();
@@ -622,6 +665,7 @@ impl Auto {
             // no expected error: none was measured for it (the rule; borrowing the other
             // tracks' choice handed such gaps to linear on dense marker takes, 5 x seeded PCA)
             let c = best.unwrap_or(0);
+            bests.push(best);
             assigned[c].push(*g);
             // chosen on the pooled RMSE; reported as what one such gap can expect
             let typical = pooled[&key].typical();
@@ -634,6 +678,14 @@ impl Auto {
                     .map(|c| (candidates[c].0.clone(), typical[c]))
                     .collect(),
             });
+        }
+        if projects {
+            let kept = as_kept(take, &kept_rounds, self.share, &bests, |i| class(&gaps[i]));
+            for (i, ch) in choices.iter_mut().enumerate() {
+                if let Some(e) = bests[i].and_then(|c| kept.get(&(class(&gaps[i]), c))) {
+                    ch.expected_error_cm = Some(*e);
+                }
+            }
         }
         progress.check(rounds as f32 / steps)?;
         let finals = run_all(candidates, take, &assigned, cancel);
@@ -723,6 +775,7 @@ mod tests {
             margin: 0.0,
             prefill: false,
             project_bones: false,
+            share: crate::fill::bones::Share::Even,
             spread: false,
             copies: 1,
             short: 0,

@@ -139,6 +139,12 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
                are known, chosen on people the learned candidate never saw: docs/lopo_auto_bones_notes.md)",
     },
     OptionDoc {
+        syntax: "weighted / noweighted",
+        what: "in that projection, share a bone's correction between two filled ends by the square of each one's \
+               distance to its track's nearest observed sample, so a short gap's fill is not dragged towards a long \
+               gap's beside it; or half each (default noweighted; docs/auto_weighted_notes.md says how it is chosen)",
+    },
+    OptionDoc {
         syntax: "mean / nomean",
         what: "add a candidate that averages the learned fill and seeded PCA with bone projection, where both count \
                (default nomean; docs/lopo_auto_mean_notes.md says how it is chosen)",
@@ -444,6 +450,10 @@ pub static METHODS: &[MethodInfo] = &[
             let learned = !o.switch("nolearned", "withlearned").unwrap_or(false);
             let prefill = o.switch("prefill", "noprefill").unwrap_or(false);
             let project_bones = o.switch("bones", "nobones").unwrap_or(true);
+            let share = match o.switch("weighted", "noweighted").unwrap_or(false) {
+                true => fill::bones::Share::ByDistance,
+                false => fill::bones::Share::Even,
+            };
             let mean = o.switch("mean", "nomean").unwrap_or(false);
             let on_markers = o.switch("markers", "nomarkers").unwrap_or(true);
             let spread = o.switch("spread", "nospread").unwrap_or(false);
@@ -521,6 +531,7 @@ pub static METHODS: &[MethodInfo] = &[
                 margin,
                 prefill,
                 project_bones,
+                share,
                 spread,
                 copies,
                 short,
