@@ -252,6 +252,45 @@ fn bone_projection_restores_the_skeletons_lengths_and_moves_only_filled_samples(
 }
 
 #[test]
+fn a_bone_shared_by_distance_leaves_a_short_gaps_fill_beside_a_long_one() {
+    use gapless::domain::Gap;
+    use gapless::fill::{bones, fill_quiet, interp};
+    let truth = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
+    let mut take = truth.clone();
+    // the left knee missing for 80 frames, the ankle below it for 5 in the middle of them
+    let (knee, ankle) = (take.track_index("ltibia").unwrap(), take.track_index("lfoot").unwrap());
+    let gaps = [Gap { track: knee, start: 100, len: 80 }, Gap { track: ankle, start: 140, len: 5 }];
+    for g in &gaps {
+        take.tracks[g.track].valid[g.start..g.end()].fill(false);
+    }
+    let lin = fill_quiet(&interp::Linear, &take, &gaps).unwrap();
+    let ankle_error = |r: &gapless::fill::FillResult| {
+        let f = r.fills.iter().find(|f| f.gap.track == ankle).unwrap();
+        let t = &truth.tracks[ankle].positions[140..145];
+        f.positions.iter().zip(t).map(|(p, t)| p.distance(*t)).fold(0f64, f64::max)
+    };
+    let mut even = lin.clone();
+    bones::project_bones_shared(&take, &mut even.fills, bones::SWEEPS, bones::Share::Even);
+    let mut shared = lin.clone();
+    bones::project_bones_shared(&take, &mut shared.fills, bones::SWEEPS, bones::Share::ByDistance);
+    // half each drags the ankle's short fill towards the knee's straight line; by distance it stays
+    let (before, e_even, e_shared) = (ankle_error(&lin), ankle_error(&even), ankle_error(&shared));
+    assert!(e_even > before + 5.0, "half each moves the short fill: {before:.1} -> {e_even:.1} mm");
+    assert!(e_shared < before + 1.0, "by distance it stays: {before:.1} -> {e_shared:.1} mm");
+    // and `project_bones` is half each
+    let mut plain = lin.clone();
+    bones::project_bones(&take, &mut plain.fills, bones::SWEEPS);
+    assert_eq!(plain.fills, even.fills);
+    // with one end filled there is nothing to share: the two agree
+    let one = &gaps[..1];
+    let lin1 = fill_quiet(&interp::Linear, &take, one).unwrap();
+    let (mut a, mut b) = (lin1.clone(), lin1);
+    bones::project_bones_shared(&take, &mut a.fills, bones::SWEEPS, bones::Share::Even);
+    bones::project_bones_shared(&take, &mut b.fills, bones::SWEEPS, bones::Share::ByDistance);
+    assert_eq!(a.fills, b.fills);
+}
+
+#[test]
 fn eval_scores_a_folder_of_marker_takes() {
     // a folder that is not the training layout: every take file in it, subfolders too
     let d = tempfile::tempdir().unwrap();

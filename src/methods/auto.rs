@@ -19,17 +19,14 @@
 //! probes clear of one another (an edge gap's probe is always in one
 //! place), counts as unprobed: unless other gaps of its class were probed,
 //! it gets the default and no expected error: none is made up. Where the take's bones are known, the whole result is
-//! then moved to its bone lengths (docs/lopo_auto_bones_notes.md). The
-//! candidates are chosen on their probe fills before that projection (as
-//! every rule that chose `auto`'s settings measured them); the expected
-//! errors are then measured on the probes filled as the result is kept:
-//! each by the candidate its gap chose, the whole projected together
-//! (docs/auto_expected_kept_notes.md).
+//! then moved to its bone lengths (docs/lopo_auto_bones_notes.md); the
+//! expected errors are the probes' before that projection (measured after
+//! it, they were no better calibrated: docs/auto_expected_kept_notes.md).
 //! A candidate may be the [`Mean`] of two others (`auto:mean`): on the
 //! probes it averages their fills rather than running them again.
 
 use crate::domain::{Gap, Take, find_gaps};
-use crate::fill::{FillError, FillMethod, FillResult, GapChoice, GapFill, Progress, apply, fill_quiet};
+use crate::fill::{FillError, FillMethod, FillResult, GapChoice, Progress, apply, fill_quiet};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -105,13 +102,6 @@ struct Probe {
     len: usize,
 }
 
-/// One round of probes, and every candidate's fills of them (None where it failed).
-struct Round {
-    probe: Take,
-    probes: Vec<Probe>,
-    fills: Vec<Option<Vec<GapFill>>>,
-}
-
 /// Squared error (mm²) of `filled` over probe `p` against `take`; an unfilled
 /// probe sample is scored as the worst: it would stay missing.
 fn squared(take: &Take, filled: &Take, p: &Probe) -> f64 {
@@ -119,42 +109,6 @@ fn squared(take: &Take, filled: &Take, p: &Probe) -> f64 {
     (p.start..p.start + p.len)
         .map(|f| if ft.valid[f] { ft.positions[f].distance(tt.positions[f]) } else { f64::INFINITY })
         .fold(0.0, |sq, d| sq + d * d)
-}
-
-/// The expected error (cm) of each (class, chosen candidate), measured as the
-/// result is kept: every round's probes filled by the candidates their gaps
-/// chose (`chosen[gap]`), the whole moved to the bone lengths together, and
-/// the per-probe RMSEs averaged over the probes of the class's gaps that
-/// chose that candidate.
-fn as_kept<K: std::hash::Hash + Eq>(
-    take: &Take,
-    rounds: &[Round],
-    share: crate::fill::bones::Share,
-    chosen: &[Option<usize>],
-    class: impl Fn(usize) -> K,
-) -> std::collections::HashMap<(K, usize), f64> {
-    let mut sums: std::collections::HashMap<(K, usize), (f64, usize)> = Default::default();
-    for r in rounds {
-        let mut mixed: Vec<GapFill> = Vec::new();
-        for p in &r.probes {
-            let Some(c) = chosen[p.owner] else { continue };
-            let holds = |f: &&GapFill| f.gap.track == p.track && f.gap.start <= p.start && p.start < f.gap.end();
-            if let Some(f) = r.fills[c].as_ref().and_then(|fills| fills.iter().find(holds))
-                && !mixed.iter().any(|m| m.gap == f.gap)
-            {
-                mixed.push(f.clone());
-            }
-        }
-        crate::fill::bones::project_bones_shared(&r.probe, &mut mixed, crate::fill::bones::SWEEPS, share);
-        let mut filled = r.probe.clone();
-        apply(&mut filled, &FillResult { fills: mixed, ..Default::default() });
-        for p in &r.probes {
-            let Some(c) = chosen[p.owner] else { continue };
-            let e = sums.entry((class(p.owner), c)).or_insert((0.0, 0));
-            *e = (e.0 + (squared(take, &filled, p) / p.len as f64).sqrt(), e.1 + 1);
-        }
-    }
-    sums.into_iter().map(|(k, (s, n))| (k, s / n as f64 / 10.0)).collect()
 }
 
 /// Hide one stretch per gap `gaps[i]`, `i` in `which` (longest first: they
@@ -488,10 +442,6 @@ impl Auto {
         // every round deals the gaps, longest first, over its copies in turn; a copy none of whose
         // gaps could be placed stays so (nothing was hidden, so each was tried on the take itself)
         let mut exhausted = vec![false; decks.len()];
-        // where the result is projected, the rounds' fills are kept to measure the expected error on
-        // the probes filled as the result is (each by its gap's choice, then projected)
-        let projects = self.project_bones && crate::fill::bones::bone_parents(take).is_some();
-        let mut kept_rounds: Vec<Round> = Vec::new();
         for (step, d) in (0..self.rounds).flat_map(|_| 0..decks.len()).enumerate() {
             progress.check(step as f32 / steps)?;
             if exhausted[d] {
@@ -539,10 +489,6 @@ impl Auto {
                 };
             }
             progress.check((step as f32 + 0.99) / steps)?;
-            if projects {
-                let fills = results.iter().map(|r| r.as_ref().ok().map(|r| r.fills.clone())).collect();
-                kept_rounds.push(Round { probe: probe.clone(), probes: probes.clone(), fills });
-            }
             for (c, r) in results.into_iter().enumerate() {
                 let mut filled = probe.clone();
                 // the probes in gaps the default handed whole to its fallback measure that fallback
@@ -650,7 +596,6 @@ impl Auto {
         let mut choices = Vec::with_capacity(gaps.len());
         let mut by_fallback = 0;
         let mut assigned = vec![Vec::new(); k];
-        let mut bests = Vec::with_capacity(gaps.len());
         for g in gaps {
             let key = class(g);
             let errors = pooled[&key].rmse();
@@ -665,7 +610,6 @@ impl Auto {
             // no expected error: none was measured for it (the rule; borrowing the other
             // tracks' choice handed such gaps to linear on dense marker takes, 5 x seeded PCA)
             let c = best.unwrap_or(0);
-            bests.push(best);
             assigned[c].push(*g);
             // chosen on the pooled RMSE; reported as what one such gap can expect
             let typical = pooled[&key].typical();
@@ -678,14 +622,6 @@ impl Auto {
                     .map(|c| (candidates[c].0.clone(), typical[c]))
                     .collect(),
             });
-        }
-        if projects {
-            let kept = as_kept(take, &kept_rounds, self.share, &bests, |i| class(&gaps[i]));
-            for (i, ch) in choices.iter_mut().enumerate() {
-                if let Some(e) = bests[i].and_then(|c| kept.get(&(class(&gaps[i]), c))) {
-                    ch.expected_error_cm = Some(*e);
-                }
-            }
         }
         progress.check(rounds as f32 / steps)?;
         let finals = run_all(candidates, take, &assigned, cancel);
@@ -1038,26 +974,5 @@ mod tests {
         let r = fill_quiet(&auto(), &take, &gaps).unwrap();
         // linear holds at an edge; it is scored on its extension, so the error is a real one
         assert!(r.choices[0].expected_error_cm.is_some_and(|e| e > 0.0), "{:?}", r.choices);
-    }
-
-    #[test]
-    fn the_expected_error_is_that_of_the_probe_fills_as_they_are_kept() {
-        // a real skeleton take, a forearm gap: linear cuts the elbow's corner, the projection mends it
-        let mut take = crate::io::read_take(&crate::samples::cmu_amc(), &Default::default()).unwrap();
-        let elbow = take.track_index("rradius").unwrap();
-        take.tracks[elbow].valid[100..160].fill(false);
-        let gaps = find_gaps(&take);
-        let only = |m: Box<dyn FillMethod>, project_bones: bool| {
-            let a = Auto { candidates: vec![("linear".into(), m)], project_bones, ..auto() };
-            fill_quiet(&a, &take, &gaps).unwrap().choices[0].expected_error_cm.unwrap()
-        };
-        let linear = || Box::new(crate::fill::interp::Linear);
-        let kept = only(linear(), true);
-        // the same probes filled by linear already projected, scored as they come
-        let projected = crate::fill::bones::BoneProjected { inner: linear(), sweeps: crate::fill::bones::SWEEPS };
-        assert_eq!(kept, only(Box::new(projected), false));
-        // and not linear's own error before the projection
-        let raw = only(linear(), false);
-        assert!(kept < raw, "{kept} against {raw} before the projection");
     }
 }

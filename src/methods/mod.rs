@@ -142,7 +142,8 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
         syntax: "weighted / noweighted",
         what: "in that projection, share a bone's correction between two filled ends by the square of each one's \
                distance to its track's nearest observed sample, so a short gap's fill is not dragged towards a long \
-               gap's beside it; or half each (default noweighted; docs/auto_weighted_notes.md says how it is chosen)",
+               gap's beside it; or half each (default weighted, chosen on people the learned candidate never saw: \
+               docs/auto_weighted_notes.md)",
     },
     OptionDoc {
         syntax: "mean / nomean",
@@ -450,7 +451,7 @@ pub static METHODS: &[MethodInfo] = &[
             let learned = !o.switch("nolearned", "withlearned").unwrap_or(false);
             let prefill = o.switch("prefill", "noprefill").unwrap_or(false);
             let project_bones = o.switch("bones", "nobones").unwrap_or(true);
-            let share = match o.switch("weighted", "noweighted").unwrap_or(false) {
+            let share = match o.switch("weighted", "noweighted").unwrap_or(true) {
                 true => fill::bones::Share::ByDistance,
                 false => fill::bones::Share::Even,
             };
