@@ -41,6 +41,8 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py expected_kept # auto's expected error measured on the probe fills as kept (docs/auto_expected_kept_notes.md)
     python3 tools/lopo_rule.py expected_mix # the same, each probe filled by its gap's choice (the same notes)
     python3 tools/lopo_rule.py auto_weighted # auto's projection sharing a bone's correction by distance to the seen (docs/auto_weighted_notes.md)
+    python3 tools/lopo_rule.py bones_weighted # the same for +bones and the learned fill's projection (docs/bones_weighted_notes.md)
+    python3 tools/lopo_rule.py bones_weighted_auto # and auto with those candidates, do no harm (the same notes)
     python3 tools/lopo_rule.py ensemble # two networks of the plus recipe averaged (docs/lopo_ensemble_notes.md)
 """
 import sys
@@ -587,6 +589,32 @@ def auto_weighted(report='lopo_auto_weighted'):
     print('weighted adopted' if ok else 'weighted stays an option')
 
 
+def bones_weighted(report='bones_weighted'):
+    """The bone projection of pca-seeded+bones and of the learned fill sharing a bone's correction by distance
+    (docs/bones_weighted_notes.md): each adopted if its mean ratio to seeded PCA over both people is at most 0.99 x
+    half each's over the six long-gap levels and at most 1.01 x over the four random levels."""
+    random = [lv for lv in table(f'docs/{report}_cmu01.md') if lv.startswith('random')]
+    fills = {'pca-seeded+bones': (lambda net: 'pca-seeded+bones', lambda net: 'pca-seeded+bones+weighted'),
+             'the learned fill': (lambda net: f'rgn-tpr@{net30(net)}', lambda net: f'rgn-tpr@{net30(net)}:weighted')}
+    for name, (even, weighted) in fills.items():
+        r = {}
+        for levels, which in [(LONG, 'long'), (random, 'random')]:
+            a, b = mean_ratio(report, even, levels), mean_ratio(report, weighted, levels)
+            r[which] = b / a
+            print(f'{name}, {which} levels: mean ratio {a:.4f} half each, {b:.4f} weighted ({r[which]:.4f} x)')
+        print(f'{name}: ' + ('weighted adopted' if r['long'] <= 0.99 and r['random'] <= 1.01 else 'weighted stays an option'))
+
+
+def bones_weighted_auto():
+    """The do-no-harm check of docs/bones_weighted_notes.md: auto with its candidates' projections weighted
+    (docs/bones_weighted_auto_*.md) against auto with them half each (the +weighted column of
+    docs/lopo_auto_weighted_*.md): at most 1.00 x over the six long-gap levels."""
+    new = mean_ratio('bones_weighted_auto', lambda net: f'auto:learned={net30(net)}', LONG)
+    old = mean_ratio('lopo_auto_weighted', lambda net: f'auto:learned={net30(net)}+weighted', LONG)
+    print(f'six long-gap levels: mean ratio {old:.4f} candidates half each, {new:.4f} weighted ({new / old:.4f} x)')
+    print('auto keeps the new defaults' if new <= old else "auto's candidates keep half each")
+
+
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
      'rounds': rounds, 'bones': bones, 'mean': mean, 'steps': steps,
@@ -601,4 +629,5 @@ if __name__ == '__main__':
      'auto_measured': auto_measured, 'pinned': pinned, 'turns': turns, 'steps40': steps40, 'refit': refit, 'power': power,
      'auto_placed': auto_placed, 'learned_bridge': learned_bridge,
      'ensemble': ensemble, 'expected_kept': lambda: expected_rule('auto_expected_kept'),
-     'expected_mix': lambda: expected_rule('auto_expected_mix'), 'auto_weighted': auto_weighted}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'expected_mix': lambda: expected_rule('auto_expected_mix'), 'auto_weighted': auto_weighted,
+     'bones_weighted': bones_weighted, 'bones_weighted_auto': bones_weighted_auto}.get(sys.argv[1] if sys.argv[1:] else '', settings)()

@@ -11,10 +11,15 @@ use glam::DVec3;
 /// fraction of a millimetre on the CMU skeleton (the projection test).
 pub const SWEEPS: usize = 10;
 
+/// Whether `+bones` shares a bone's correction by distance unless told
+/// (`+weighted` / `+noweighted`; docs/bones_weighted_notes.md).
+pub const WEIGHTED_BY_DEFAULT: bool = true;
+
 /// A fill followed by [`project_bones`].
 pub struct BoneProjected {
     pub inner: Box<dyn FillMethod>,
     pub sweeps: usize,
+    pub share: Share,
 }
 
 impl FillMethod for BoneProjected {
@@ -24,7 +29,7 @@ impl FillMethod for BoneProjected {
 
     fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError> {
         let mut r = self.inner.fill(take, gaps, progress)?;
-        project_bones(take, &mut r.fills, self.sweeps);
+        project_bones_shared(take, &mut r.fills, self.sweeps, self.share);
         Ok(r)
     }
 }
@@ -75,6 +80,13 @@ pub enum Share {
     /// certain than its ends, a long gap than a short one): a short gap's
     /// good fill is not dragged towards a long gap's beside it.
     ByDistance,
+}
+
+impl Share {
+    /// `ByDistance` where `weighted`, else `Even`.
+    pub fn of(weighted: bool) -> Share {
+        if weighted { Share::ByDistance } else { Share::Even }
+    }
 }
 
 /// [`project_bones`], with the correction of a bone filled at both ends shared as `share` says.

@@ -8,7 +8,9 @@
 //! `pca-seeded+bones`, `pca:short=8+continuity`, `rgn-tpr:short=3+mirror`,
 //! `rgn-tpr@DIR:pca=0.5` (a model folder from `gapless train`),
 //! `adapt-to-take:30` (seconds). Every method takes `bones` (the filled
-//! samples moved to the take's bone lengths afterwards); a method's own
+//! samples moved to the take's bone lengths afterwards; with `noweighted`
+//! a bone filled at both ends is corrected half each rather than by their
+//! distances to what was seen: docs/bones_weighted_notes.md); a method's own
 //! options are listed in its [`MethodInfo`]. An option a method does not
 //! take, or a bad value, is an error that names it.
 
@@ -104,6 +106,12 @@ const LEARNED_OPTIONS: &[OptionDoc] = &[
         what: "average with the estimate of the left/right-mirrored take, or not",
     },
     OptionDoc { syntax: "nobones", what: "no bone-length projection after the fill" },
+    OptionDoc {
+        syntax: "weighted / noweighted",
+        what: "in that projection, share a bone's correction between two filled ends by their distances to what \
+               was seen, or half each (default weighted, chosen on people the network never saw: \
+               docs/bones_weighted_notes.md)",
+    },
     OptionDoc {
         syntax: "turns=K",
         what: "average the estimates of the take turned about the vertical by 360°/K at a time (default 1; \
@@ -451,10 +459,7 @@ pub static METHODS: &[MethodInfo] = &[
             let learned = !o.switch("nolearned", "withlearned").unwrap_or(false);
             let prefill = o.switch("prefill", "noprefill").unwrap_or(false);
             let project_bones = o.switch("bones", "nobones").unwrap_or(true);
-            let share = match o.switch("weighted", "noweighted").unwrap_or(true) {
-                true => fill::bones::Share::ByDistance,
-                false => fill::bones::Share::Even,
-            };
+            let share = fill::bones::Share::of(o.switch("weighted", "noweighted").unwrap_or(true));
             let mean = o.switch("mean", "nomean").unwrap_or(false);
             let on_markers = o.switch("markers", "nomarkers").unwrap_or(true);
             let spread = o.switch("spread", "nospread").unwrap_or(false);
@@ -730,6 +735,9 @@ pub fn learned_settings(o: &mut Options, mut s: model::FillSettings) -> Result<m
     if let Some(b) = o.switch("bones", "nobones") {
         s.project_bones = b;
     }
+    if let Some(w) = o.switch("weighted", "noweighted") {
+        s.weighted_bones = w;
+    }
     if let Some(k) = o.count("turns")? {
         if k == 0 {
             return Err("option 'turns=0': the number of turns is 1 or more".into());
@@ -882,14 +890,21 @@ impl MethodSpec {
         let mut o = self.options.clone();
         // learned fills and auto take `bones` as one of their settings; every other method as a post-process
         let bones = if self.info.own_bones() { None } else { o.switch("bones", "nobones") };
+        let weighted = if self.info.own_bones() { None } else { o.switch("weighted", "noweighted") };
+        if weighted.is_some() && bones != Some(true) {
+            return Err(MethodError::new(
+                &self.name,
+                format!("method '{}': option 'weighted' shares the bone projection: it needs 'bones'", self.name),
+            ));
+        }
         let m = (self.info.build)(&mut o, ctx, self.dir.as_deref())
             .map_err(|e| MethodError::new(&self.name, format!("{}: {e}", self.name)))?;
         if let Some(bad) = o.leftover() {
             let takes = if self.info.options.is_empty() {
-                "it takes none but bones".to_string()
+                "it takes none but bones (and with it weighted / noweighted)".to_string()
             } else {
                 let own: Vec<&str> = self.info.options.iter().map(|d| d.syntax).collect();
-                format!("it takes {}{}", own.join(", "), if self.info.own_bones() { "" } else { ", bones" })
+                format!("it takes {}{}", own.join(", "), if self.info.own_bones() { "" } else { ", bones, weighted" })
             };
             return Err(MethodError::new(
                 &self.name,
@@ -897,7 +912,11 @@ impl MethodSpec {
             ));
         }
         Ok(match bones {
-            Some(true) => Box::new(fill::bones::BoneProjected { inner: m, sweeps: fill::bones::SWEEPS }),
+            Some(true) => Box::new(fill::bones::BoneProjected {
+                inner: m,
+                sweeps: fill::bones::SWEEPS,
+                share: fill::bones::Share::of(weighted.unwrap_or(fill::bones::WEIGHTED_BY_DEFAULT)),
+            }),
             _ => m,
         })
     }

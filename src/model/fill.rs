@@ -388,7 +388,8 @@ impl FillMethod for RgnTprFill {
             fills.push(GapFill { gap: *g, positions });
         }
         if self.meta.fill.project_bones {
-            crate::fill::bones::project_bones(take, &mut fills, crate::fill::bones::SWEEPS);
+            let share = crate::fill::bones::Share::of(self.meta.fill.weighted_bones);
+            crate::fill::bones::project_bones_shared(take, &mut fills, crate::fill::bones::SWEEPS, share);
         }
         progress.check(1.0)?;
         Ok(FillResult { fills, ..Default::default() })

@@ -93,6 +93,11 @@ pub struct FillSettings {
     /// Move the filled samples so that bone lengths match the take's own.
     #[serde(default)]
     pub project_bones: bool,
+    /// In that projection, share a bone's correction between two filled ends
+    /// by their distances to what was seen ([`crate::fill::bones::Share::ByDistance`])
+    /// rather than half each (docs/bones_weighted_notes.md).
+    #[serde(default = "default_weighted_bones")]
+    pub weighted_bones: bool,
     /// Weight of the take's own seeded-PCA fill averaged into the network's
     /// estimate of each long gap (0 = the network alone).
     #[serde(default)]
@@ -110,6 +115,12 @@ pub struct FillSettings {
     pub with: Option<PathBuf>,
 }
 
+/// Adopted on people held out of training (docs/bones_weighted_notes.md);
+/// a model folder's metadata written before has no such field and gets it.
+fn default_weighted_bones() -> bool {
+    true
+}
+
 fn default_turns() -> usize {
     1
 }
@@ -124,6 +135,7 @@ impl Default for FillSettings {
             short_gap: default_short_gap(),
             mirror_average: false,
             project_bones: false,
+            weighted_bones: default_weighted_bones(),
             pca_weight: 0.0,
             turns: default_turns(),
             with: None,
@@ -145,6 +157,7 @@ impl FillSettings {
             short_gap: 16,
             mirror_average: variant == rgn_tpr::Variant::Plus,
             project_bones: variant == rgn_tpr::Variant::Plus,
+            weighted_bones: default_weighted_bones(),
             pca_weight: if variant == rgn_tpr::Variant::Plus { 0.25 } else { 0.0 },
             turns: default_turns(),
             with: None,
