@@ -277,10 +277,10 @@ fn a_bone_shared_by_distance_leaves_a_short_gaps_fill_beside_a_long_one() {
     let (before, e_even, e_shared) = (ankle_error(&lin), ankle_error(&even), ankle_error(&shared));
     assert!(e_even > before + 5.0, "half each moves the short fill: {before:.1} -> {e_even:.1} mm");
     assert!(e_shared < before + 1.0, "by distance it stays: {before:.1} -> {e_shared:.1} mm");
-    // and `project_bones` is half each
+    // and `project_bones` shares by distance (the default: docs/bones_weighted_notes.md)
     let mut plain = lin.clone();
     bones::project_bones(&take, &mut plain.fills, bones::SWEEPS);
-    assert_eq!(plain.fills, even.fills);
+    assert_eq!(plain.fills, shared.fills);
     // with one end filled there is nothing to share: the two agree
     let one = &gaps[..1];
     let lin1 = fill_quiet(&interp::Linear, &take, one).unwrap();

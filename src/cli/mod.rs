@@ -1001,7 +1001,12 @@ fn model_description(spec: &methods::MethodSpec, dir: &Path) -> String {
         changes.push(format!("(3) the head's output scaled by {} m", c.output_scale));
     }
     if fill.project_bones {
-        changes.push("(4) the filled samples moved to the take's own bone lengths after the fill".into());
+        let shared = if fill.weighted_bones {
+            " (a bone filled at both ends corrected by each end's distance to what was seen)"
+        } else {
+            ""
+        };
+        changes.push(format!("(4) the filled samples moved to the take's own bone lengths after the fill{shared}"));
     }
     if fill.pca_weight > 0.0 {
         changes.push(format!(

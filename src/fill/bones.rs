@@ -1,7 +1,8 @@
 //! Bone-length projection of fills: a post-process that moves filled
 //! samples (never observed ones) until the skeleton's bones have the take's
-//! own lengths. Used by `rgn-tpr-plus` (change 4) and, for comparison, after
-//! any classical fill (`linear+bones`, `pca-seeded+bones`, …).
+//! own lengths. Used by `rgn-tpr-plus` (change 4), by `auto` on its whole
+//! result and, for comparison, after any classical fill (`linear+bones`,
+//! `pca-seeded+bones`, …).
 
 use super::{FillError, FillMethod, FillResult, GapFill, Progress};
 use crate::domain::{Gap, Take};
@@ -64,10 +65,10 @@ pub fn bone_parents(take: &Take) -> Option<Vec<Option<usize>>> {
 /// samples never move. Bones come from [`bone_parents`]: the take's
 /// skeleton, or the CMU skeleton for a take with its joint names; any other
 /// take is left as it is. A few Gauss–Seidel sweeps of the distance
-/// constraints, each filled end moved along its bone (half each when both
-/// ends are filled).
+/// constraints, each filled end moved along its bone; where both ends are
+/// filled, they share the correction as [`WEIGHTED_BY_DEFAULT`] says.
 pub fn project_bones(take: &Take, fills: &mut [GapFill], sweeps: usize) {
-    project_bones_shared(take, fills, sweeps, Share::Even)
+    project_bones_shared(take, fills, sweeps, Share::of(WEIGHTED_BY_DEFAULT))
 }
 
 /// How a bone whose both ends are filled shares its correction between them.
