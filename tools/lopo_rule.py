@@ -43,6 +43,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py auto_weighted # auto's projection sharing a bone's correction by distance to the seen (docs/auto_weighted_notes.md)
     python3 tools/lopo_rule.py bones_weighted # the same for +bones and the learned fill's projection (docs/bones_weighted_notes.md)
     python3 tools/lopo_rule.py bones_weighted_auto # and auto with those candidates, do no harm (the same notes)
+    python3 tools/lopo_rule.py margin4 # auto's margin again after that (docs/lopo_auto_margin4_notes.md)
     python3 tools/lopo_rule.py ensemble # two networks of the plus recipe averaged (docs/lopo_ensemble_notes.md)
 """
 import sys
@@ -218,6 +219,15 @@ def margin3():
     col = lambda mg: (lambda net: f'auto:learned={net30(net)}+margin={mg}')
     scores = {mg: mean_ratio('lopo_auto_margin3', col(mg), LONG) for mg in ['0', '0.25']}
     scores['0.1'] = mean_ratio('lopo_auto_spread', lambda net: f'auto:learned={net30(net)}+nospread', LONG)
+    pick_margin({mg: scores[mg] for mg in ['0', '0.1', '0.25']})
+
+
+def margin4():
+    """auto's margin again after the shared bone projection: 0 and 0.1 from docs/lopo_auto_margin4_*.md, 0.25
+    from the auto column of docs/bones_weighted_auto_*.md (the same auto, its default margin)."""
+    col = lambda mg: (lambda net: f'auto:learned={net30(net)}+margin={mg}')
+    scores = {mg: mean_ratio('lopo_auto_margin4', col(mg), LONG) for mg in ['0', '0.1']}
+    scores['0.25'] = mean_ratio('bones_weighted_auto', lambda net: f'auto:learned={net30(net)}', LONG)
     pick_margin({mg: scores[mg] for mg in ['0', '0.1', '0.25']})
 
 
@@ -630,4 +640,4 @@ if __name__ == '__main__':
      'auto_placed': auto_placed, 'learned_bridge': learned_bridge,
      'ensemble': ensemble, 'expected_kept': lambda: expected_rule('auto_expected_kept'),
      'expected_mix': lambda: expected_rule('auto_expected_mix'), 'auto_weighted': auto_weighted,
-     'bones_weighted': bones_weighted, 'bones_weighted_auto': bones_weighted_auto}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'bones_weighted': bones_weighted, 'bones_weighted_auto': bones_weighted_auto, 'margin4': margin4}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
