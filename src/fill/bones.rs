@@ -137,7 +137,8 @@ pub fn project_bones_shared(take: &Take, fills: &mut [GapFill], sweeps: usize, s
             (false, true) => before_end,
             (false, false) => n,
         };
-        (d * d) as f64
+        let d = d as f64;
+        d * d
     };
     let mut pos: Vec<Option<DVec3>> = vec![None; tracks];
     for f in frames {

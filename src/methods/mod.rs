@@ -459,7 +459,8 @@ pub static METHODS: &[MethodInfo] = &[
             let learned = !o.switch("nolearned", "withlearned").unwrap_or(false);
             let prefill = o.switch("prefill", "noprefill").unwrap_or(false);
             let project_bones = o.switch("bones", "nobones").unwrap_or(true);
-            let share = fill::bones::Share::of(o.switch("weighted", "noweighted").unwrap_or(true));
+            let share =
+                fill::bones::Share::of(o.switch("weighted", "noweighted").unwrap_or(fill::bones::WEIGHTED_BY_DEFAULT));
             let mean = o.switch("mean", "nomean").unwrap_or(false);
             let on_markers = o.switch("markers", "nomarkers").unwrap_or(true);
             let spread = o.switch("spread", "nospread").unwrap_or(false);
@@ -894,7 +895,10 @@ impl MethodSpec {
         if weighted.is_some() && bones != Some(true) {
             return Err(MethodError::new(
                 &self.name,
-                format!("method '{}': option 'weighted' shares the bone projection: it needs 'bones'", self.name),
+                format!(
+                    "method '{}': options 'weighted' and 'noweighted' share the bone projection: they need 'bones'",
+                    self.name
+                ),
             ));
         }
         let m = (self.info.build)(&mut o, ctx, self.dir.as_deref())
@@ -992,6 +996,14 @@ mod tests {
         assert!(by_name("auto:nobones").is_ok() && by_name("rgn-tpr-plus:nobones").is_ok());
         let e = by_name("adapt-to-take:nobones").err().unwrap().to_string();
         assert!(e.contains("unknown option 'nobones'"), "{e}");
+        // how a projection shares a bone: with bones on a post-process, and on auto and the learned fills
+        for name in
+            ["pca-seeded+bones+noweighted", "pca-seeded+bones+weighted", "auto:noweighted", "rgn-tpr-plus:noweighted"]
+        {
+            assert!(by_name(name).is_ok(), "{name}");
+        }
+        let e = by_name("linear+noweighted").err().unwrap().to_string();
+        assert!(e.contains("'noweighted'") && e.contains("need 'bones'"), "{e}");
     }
 
     /// `auto` projects its whole result on a skeleton take's bones, and

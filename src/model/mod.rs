@@ -118,7 +118,7 @@ pub struct FillSettings {
 /// Adopted on people held out of training (docs/bones_weighted_notes.md);
 /// a model folder's metadata written before has no such field and gets it.
 fn default_weighted_bones() -> bool {
-    true
+    crate::fill::bones::WEIGHTED_BY_DEFAULT
 }
 
 fn default_turns() -> usize {
