@@ -44,6 +44,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py bones_weighted # the same for +bones and the learned fill's projection (docs/bones_weighted_notes.md)
     python3 tools/lopo_rule.py bones_weighted_auto # and auto with those candidates, do no harm (the same notes)
     python3 tools/lopo_rule.py margin4 # auto's margin again after that (docs/lopo_auto_margin4_notes.md)
+    python3 tools/lopo_rule.py mean2 # auto's mean candidate again (docs/lopo_auto_mean2_notes.md)
     python3 tools/lopo_rule.py ensemble # two networks of the plus recipe averaged (docs/lopo_ensemble_notes.md)
 """
 import sys
@@ -148,6 +149,15 @@ def bones():
 def mean():
     """The mean of the learned fill and projected PCA as a candidate, against without."""
     against('lopo_auto_mean', ['+nomean', '+mean'], 0.99, ['mean candidate adopted', 'stays an option'])
+
+
+def mean2():
+    """The mean candidate again (docs/lopo_auto_mean2_notes.md): +mean from docs/lopo_auto_mean2_*.md against auto
+    without it, the auto column of docs/bones_weighted_auto_*.md; adopted at 0.99 x or less."""
+    without = mean_ratio('bones_weighted_auto', lambda net: f'auto:learned={net30(net)}', LONG)
+    with_ = mean_ratio('lopo_auto_mean2', lambda net: f'auto:learned={net30(net)}+mean', LONG)
+    print(f'six long-gap levels: mean ratio {without:.4f} without, {with_:.4f} with the mean ({with_ / without:.4f} x)')
+    print('mean candidate adopted' if with_ <= 0.99 * without else 'mean stays an option')
 
 
 def longer_run(report, runs):
@@ -640,4 +650,4 @@ if __name__ == '__main__':
      'auto_placed': auto_placed, 'learned_bridge': learned_bridge,
      'ensemble': ensemble, 'expected_kept': lambda: expected_rule('auto_expected_kept'),
      'expected_mix': lambda: expected_rule('auto_expected_mix'), 'auto_weighted': auto_weighted,
-     'bones_weighted': bones_weighted, 'bones_weighted_auto': bones_weighted_auto, 'margin4': margin4}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'bones_weighted': bones_weighted, 'bones_weighted_auto': bones_weighted_auto, 'margin4': margin4, 'mean2': mean2}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
