@@ -45,6 +45,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py bones_weighted_auto # and auto with those candidates, do no harm (the same notes)
     python3 tools/lopo_rule.py margin4 # auto's margin again after that (docs/lopo_auto_margin4_notes.md)
     python3 tools/lopo_rule.py mean2 # auto's mean candidate again (docs/lopo_auto_mean2_notes.md)
+    python3 tools/lopo_rule.py settings2 # the plus network's PCA weight again (docs/lopo_settings2_notes.md)
     python3 tools/lopo_rule.py ensemble # two networks of the plus recipe averaged (docs/lopo_ensemble_notes.md)
 """
 import sys
@@ -85,6 +86,17 @@ def settings():
     n = mean_ratio('lopo_settings', col('nomirror', best), ten)
     print(f'weight {best}; ten-level mean {m:.4f} with mirror, {n:.4f} without: '
           + ('mirror kept' if m <= 0.98 * n else 'mirror off'))
+
+
+def settings2():
+    """The plus network's PCA weight again (docs/lopo_settings2_notes.md): 0 and 0.5 from docs/lopo_settings2_*.md,
+    0.25 from the weighted learned column of docs/bones_weighted_*.md."""
+    net = lambda n: f'rgn-tpr@{net30(n)}'
+    scores = {w: mean_ratio('lopo_settings2', lambda n, w=w: f'{net(n)}:pca={w}', LONG) for w in ['0', '0.5']}
+    scores['0.25'] = mean_ratio('bones_weighted', lambda n: f'{net(n)}:weighted', LONG)
+    for w in ['0', '0.25', '0.5']:
+        print(f'weight {w}: six-level mean ratio {scores[w]:.4f}')
+    print(f"weight {min(scores, key=scores.get)}")
 
 
 def pick_margin(scores):
@@ -650,4 +662,4 @@ if __name__ == '__main__':
      'auto_placed': auto_placed, 'learned_bridge': learned_bridge,
      'ensemble': ensemble, 'expected_kept': lambda: expected_rule('auto_expected_kept'),
      'expected_mix': lambda: expected_rule('auto_expected_mix'), 'auto_weighted': auto_weighted,
-     'bones_weighted': bones_weighted, 'bones_weighted_auto': bones_weighted_auto, 'margin4': margin4, 'mean2': mean2}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'bones_weighted': bones_weighted, 'bones_weighted_auto': bones_weighted_auto, 'margin4': margin4, 'mean2': mean2, 'settings2': settings2}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
