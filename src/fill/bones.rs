@@ -12,8 +12,10 @@ use glam::DVec3;
 /// fraction of a millimetre on the CMU skeleton (the projection test).
 pub const SWEEPS: usize = 10;
 
-/// Whether `+bones` shares a bone's correction by distance unless told
-/// (`+weighted` / `+noweighted`; docs/bones_weighted_notes.md).
+/// Whether a bone projection (`+bones`, the learned fills', `auto`'s) shares
+/// a bone's correction by distance unless told (`weighted` / `noweighted`;
+/// adopted on people held out of training: docs/auto_weighted_notes.md,
+/// docs/bones_weighted_notes.md).
 pub const WEIGHTED_BY_DEFAULT: bool = true;
 
 /// A fill followed by [`project_bones`].
