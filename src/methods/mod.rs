@@ -459,8 +459,11 @@ pub static METHODS: &[MethodInfo] = &[
             let learned = !o.switch("nolearned", "withlearned").unwrap_or(false);
             let prefill = o.switch("prefill", "noprefill").unwrap_or(false);
             let project_bones = o.switch("bones", "nobones").unwrap_or(true);
-            let share =
-                fill::bones::Share::of(o.switch("weighted", "noweighted").unwrap_or(fill::bones::WEIGHTED_BY_DEFAULT));
+            let weighted = o.switch("weighted", "noweighted");
+            if weighted.is_some() && !project_bones {
+                return Err(SHARE_NEEDS_BONES.into());
+            }
+            let share = fill::bones::Share::of(weighted.unwrap_or(fill::bones::WEIGHTED_BY_DEFAULT));
             let mean = o.switch("mean", "nomean").unwrap_or(false);
             let on_markers = o.switch("markers", "nomarkers").unwrap_or(true);
             let spread = o.switch("spread", "nospread").unwrap_or(false);
@@ -719,6 +722,9 @@ impl FillMethod for Learned {
     }
 }
 
+/// Said where `weighted` / `noweighted` is given without a bone projection to share.
+const SHARE_NEEDS_BONES: &str = "options 'weighted' and 'noweighted' share the bone projection: they need 'bones'";
+
 /// A model folder's fill settings with a method name's overrides.
 pub fn learned_settings(o: &mut Options, mut s: model::FillSettings) -> Result<model::FillSettings, String> {
     if let Some(n) = o.count("short")? {
@@ -737,6 +743,9 @@ pub fn learned_settings(o: &mut Options, mut s: model::FillSettings) -> Result<m
         s.project_bones = b;
     }
     if let Some(w) = o.switch("weighted", "noweighted") {
+        if !s.project_bones {
+            return Err(SHARE_NEEDS_BONES.into());
+        }
         s.weighted_bones = w;
     }
     if let Some(k) = o.count("turns")? {
@@ -893,13 +902,7 @@ impl MethodSpec {
         let bones = if self.info.own_bones() { None } else { o.switch("bones", "nobones") };
         let weighted = if self.info.own_bones() { None } else { o.switch("weighted", "noweighted") };
         if weighted.is_some() && bones != Some(true) {
-            return Err(MethodError::new(
-                &self.name,
-                format!(
-                    "method '{}': options 'weighted' and 'noweighted' share the bone projection: they need 'bones'",
-                    self.name
-                ),
-            ));
+            return Err(MethodError::new(&self.name, format!("method '{}': {SHARE_NEEDS_BONES}", self.name)));
         }
         let m = (self.info.build)(&mut o, ctx, self.dir.as_deref())
             .map_err(|e| MethodError::new(&self.name, format!("{}: {e}", self.name)))?;
@@ -1002,8 +1005,12 @@ mod tests {
         {
             assert!(by_name(name).is_ok(), "{name}");
         }
-        let e = by_name("linear+noweighted").err().unwrap().to_string();
-        assert!(e.contains("'noweighted'") && e.contains("need 'bones'"), "{e}");
+        for name in
+            ["linear+noweighted", "auto:nobones+weighted", "rgn-tpr-plus:nobones+noweighted", "rgn-tpr:weighted"]
+        {
+            let e = by_name(name).err().unwrap().to_string();
+            assert!(e.contains("'noweighted'") && e.contains("need 'bones'"), "{name}: {e}");
+        }
     }
 
     /// `auto` projects its whole result on a skeleton take's bones, and
