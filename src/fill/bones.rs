@@ -90,6 +90,18 @@ impl Share {
     pub fn of(weighted: bool) -> Share {
         if weighted { Share::ByDistance } else { Share::Even }
     }
+
+    /// The share a method name asks for (`weighted` / `noweighted`, else
+    /// [`WEIGHTED_BY_DEFAULT`]), where the method `projects` at all; asking
+    /// for one without a projection to share is an error.
+    pub fn asked(weighted: Option<bool>, projects: bool) -> Result<Share, String> {
+        match weighted {
+            Some(_) if !projects => {
+                Err("options 'weighted' and 'noweighted' share the bone projection: they need 'bones'".into())
+            }
+            w => Ok(Share::of(w.unwrap_or(WEIGHTED_BY_DEFAULT))),
+        }
+    }
 }
 
 /// [`project_bones`], with the correction of a bone filled at both ends shared as `share` says.
@@ -115,45 +127,40 @@ pub fn project_bones_shared(take: &Take, fills: &mut [GapFill], sweeps: usize, s
             Some((c, p, *median))
         })
         .collect();
-    // (fill, offset) of each filled sample, by frame and track
+    // (fill, offset, squared distance in frames to its track's nearest observed sample) of each
+    // filled sample, by frame and track
     let mut at = vec![None; n * tracks];
     let mut frames = Vec::new();
     for (fi, g) in fills.iter().enumerate() {
-        for k in 0..g.gap.len {
-            let f = g.gap.start + k;
-            at[f * tracks + g.gap.track] = Some((fi, k));
+        let g = g.gap;
+        for k in 0..g.len {
+            let (after_start, before_end) = (k + 1, g.len - k);
+            let d = match (g.start > 0, g.end() < n) {
+                (true, true) => after_start.min(before_end),
+                (true, false) => after_start,
+                (false, true) => before_end,
+                (false, false) => n,
+            } as f64;
+            let f = g.start + k;
+            at[f * tracks + g.track] = Some((fi, k, d * d));
             frames.push(f);
         }
     }
     frames.sort_unstable();
     frames.dedup();
-    // a filled sample's squared distance in frames to its track's nearest observed sample
-    let gaps: Vec<Gap> = fills.iter().map(|x| x.gap).collect();
-    let weight = |f: usize, track: usize| -> f64 {
-        let Some((fi, k)) = at[f * tracks + track] else { return 0.0 };
-        let g = gaps[fi];
-        let (after_start, before_end) = (k + 1, g.len - k);
-        let d = match (g.start > 0, g.end() < n) {
-            (true, true) => after_start.min(before_end),
-            (true, false) => after_start,
-            (false, true) => before_end,
-            (false, false) => n,
-        };
-        let d = d as f64;
-        d * d
-    };
     let mut pos: Vec<Option<DVec3>> = vec![None; tracks];
     for f in frames {
         for (ti, p) in pos.iter_mut().enumerate() {
             let tr = &take.tracks[ti];
             *p = match at[f * tracks + ti] {
-                Some((fi, k)) => Some(fills[fi].positions[k]),
+                Some((fi, k, _)) => Some(fills[fi].positions[k]),
                 None => tr.valid[f].then(|| tr.positions[f]),
             };
         }
         for _ in 0..sweeps {
             for &(c, p, len) in &bones {
-                let (fc, fp) = (at[f * tracks + c].is_some(), at[f * tracks + p].is_some());
+                let (ac, ap) = (at[f * tracks + c], at[f * tracks + p]);
+                let (fc, fp) = (ac.is_some(), ap.is_some());
                 let (Some(pc), Some(pp)) = (pos[c], pos[p]) else { continue };
                 if !(fc || fp) {
                     continue;
@@ -166,12 +173,9 @@ pub fn project_bones_shared(take: &Take, fills: &mut [GapFill], sweeps: usize, s
                 let step = d / l * (l - len);
                 match (fc, fp) {
                     (true, true) => {
-                        let to_child = match share {
-                            Share::Even => 0.5,
-                            Share::ByDistance => {
-                                let (wc, wp) = (weight(f, c), weight(f, p));
-                                wc / (wc + wp)
-                            }
+                        let to_child = match (share, ac, ap) {
+                            (Share::ByDistance, Some((_, _, wc)), Some((_, _, wp))) => wc / (wc + wp),
+                            _ => 0.5,
                         };
                         pos[c] = Some(pc - step * to_child);
                         pos[p] = Some(pp + step * (1.0 - to_child));
@@ -182,7 +186,7 @@ pub fn project_bones_shared(take: &Take, fills: &mut [GapFill], sweeps: usize, s
             }
         }
         for (ti, p) in pos.iter().enumerate() {
-            if let (Some((fi, k)), Some(p)) = (at[f * tracks + ti], p) {
+            if let (Some((fi, k, _)), Some(p)) = (at[f * tracks + ti], p) {
                 fills[fi].positions[k] = *p;
             }
         }

@@ -459,11 +459,7 @@ pub static METHODS: &[MethodInfo] = &[
             let learned = !o.switch("nolearned", "withlearned").unwrap_or(false);
             let prefill = o.switch("prefill", "noprefill").unwrap_or(false);
             let project_bones = o.switch("bones", "nobones").unwrap_or(true);
-            let weighted = o.switch("weighted", "noweighted");
-            if weighted.is_some() && !project_bones {
-                return Err(SHARE_NEEDS_BONES.into());
-            }
-            let share = fill::bones::Share::of(weighted.unwrap_or(fill::bones::WEIGHTED_BY_DEFAULT));
+            let share = fill::bones::Share::asked(o.switch("weighted", "noweighted"), project_bones)?;
             let mean = o.switch("mean", "nomean").unwrap_or(false);
             let on_markers = o.switch("markers", "nomarkers").unwrap_or(true);
             let spread = o.switch("spread", "nospread").unwrap_or(false);
@@ -722,9 +718,6 @@ impl FillMethod for Learned {
     }
 }
 
-/// Said where `weighted` / `noweighted` is given without a bone projection to share.
-const SHARE_NEEDS_BONES: &str = "options 'weighted' and 'noweighted' share the bone projection: they need 'bones'";
-
 /// A model folder's fill settings with a method name's overrides.
 pub fn learned_settings(o: &mut Options, mut s: model::FillSettings) -> Result<model::FillSettings, String> {
     if let Some(n) = o.count("short")? {
@@ -743,9 +736,7 @@ pub fn learned_settings(o: &mut Options, mut s: model::FillSettings) -> Result<m
         s.project_bones = b;
     }
     if let Some(w) = o.switch("weighted", "noweighted") {
-        if !s.project_bones {
-            return Err(SHARE_NEEDS_BONES.into());
-        }
+        fill::bones::Share::asked(Some(w), s.project_bones)?;
         s.weighted_bones = w;
     }
     if let Some(k) = o.count("turns")? {
@@ -901,9 +892,8 @@ impl MethodSpec {
         // learned fills and auto take `bones` as one of their settings; every other method as a post-process
         let bones = if self.info.own_bones() { None } else { o.switch("bones", "nobones") };
         let weighted = if self.info.own_bones() { None } else { o.switch("weighted", "noweighted") };
-        if weighted.is_some() && bones != Some(true) {
-            return Err(MethodError::new(&self.name, format!("method '{}': {SHARE_NEEDS_BONES}", self.name)));
-        }
+        let share = fill::bones::Share::asked(weighted, bones == Some(true))
+            .map_err(|e| MethodError::new(&self.name, format!("method '{}': {e}", self.name)))?;
         let m = (self.info.build)(&mut o, ctx, self.dir.as_deref())
             .map_err(|e| MethodError::new(&self.name, format!("{}: {e}", self.name)))?;
         if let Some(bad) = o.leftover() {
@@ -919,11 +909,7 @@ impl MethodSpec {
             ));
         }
         Ok(match bones {
-            Some(true) => Box::new(fill::bones::BoneProjected {
-                inner: m,
-                sweeps: fill::bones::SWEEPS,
-                share: fill::bones::Share::of(weighted.unwrap_or(fill::bones::WEIGHTED_BY_DEFAULT)),
-            }),
+            Some(true) => Box::new(fill::bones::BoneProjected { inner: m, sweeps: fill::bones::SWEEPS, share }),
             _ => m,
         })
     }
