@@ -189,6 +189,9 @@ enum Command {
         /// Leave these people (subject folders, comma-separated: cmu/01) out of training too
         #[arg(long, value_delimiter = ',')]
         also_hold_out: Vec<String>,
+        /// Ablation: every width of the network (joint and part embeddings, model width) times this
+        #[arg(long, default_value_t = 1.0)]
+        width: f64,
     },
     /// Score fills on simulated gaps: RMSE, MPJPE, max error, bone-length deviation, time
     Eval {
@@ -366,6 +369,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
             augment_people,
             template_layouts,
             also_hold_out,
+            width,
         }) => {
             let opts = crate::model::train::TrainOptions {
                 data: data.clone(),
@@ -392,6 +396,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
                 augment_people,
                 template_layouts,
                 also_hold_out,
+                width,
             };
             let m = crate::model::train::train(&opts).map_err(|e| file_err(&data, e))?;
             say!(

@@ -136,6 +136,19 @@ impl Config {
         self.interpolated_input() || self.prior_input()
     }
 
+    /// Every width (joint embedding c, part embedding, model width d) times
+    /// `factor`, the layers and window unchanged: the capacity ablation
+    /// (docs/lopo_width_notes.md). d stays a multiple of the heads.
+    pub fn widened(&self, factor: f64) -> Config {
+        let scale = |w: usize, unit: usize| (((w as f64 * factor) / unit as f64).round() as usize).max(1) * unit;
+        Config {
+            joint_dim: scale(self.joint_dim, 1),
+            part_dim: scale(self.part_dim, 1),
+            d_model: scale(self.d_model, self.heads),
+            ..self.clone()
+        }
+    }
+
     /// A configuration that trains in seconds, for the tests.
     pub fn tiny(joints: usize, part_size: usize) -> Config {
         Config {

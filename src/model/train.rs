@@ -53,6 +53,8 @@ pub struct TrainOptions {
     /// split's own held-out people, to choose settings on a person the
     /// network never saw (docs/lopo_settings_notes.md).
     pub also_hold_out: Vec<String>,
+    /// Every width of the network times this ([`Config::widened`]; 1 = shipped).
+    pub width: f64,
 }
 
 /// What was trained on, and how it went.
@@ -375,7 +377,11 @@ fn train_into(opts: &TrainOptions) -> Result<Manifest, String> {
     let parents = first.skeleton.as_ref().ok_or("training takes need a skeleton")?.track_parents();
     let layout = parts::derive(&names, &parents).map_err(|e| e.to_string())?;
     let part_size = layout.parts[0].len();
-    let mut cfg = if opts.tiny { Config::tiny(names.len(), part_size) } else { Config::base(names.len(), part_size) };
+    let cfg = if opts.tiny { Config::tiny(names.len(), part_size) } else { Config::base(names.len(), part_size) };
+    if !(opts.width > 0.0 && opts.width.is_finite()) {
+        return Err(format!("--width {}: must be a positive number", opts.width));
+    }
+    let mut cfg = if opts.width == 1.0 { cfg } else { cfg.widened(opts.width) };
     cfg.variant = opts.variant;
     cfg.l2_normalise = opts.l2_normalise;
     cfg.interpolated_input = opts.interpolated_input;
