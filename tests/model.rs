@@ -106,6 +106,41 @@ fn tiny_training_learns_and_its_weights_fill_gaps() {
     }
 }
 
+/// `--width F` trains a network whose widths are F times the configuration's
+/// (the capacity ablation, docs/lopo_width_notes.md); its metadata says so,
+/// so it loads and fills; a width that is not a positive number is an error
+/// and nothing is written.
+#[test]
+fn a_wider_network_trains_loads_and_fills() {
+    let data = bundled_data();
+    let out = data.path().join("wide");
+    let o = train_cli(data.path(), &out, &["--tiny", "--steps", "20", "--batch", "4", "--width", "2"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("rgn_tpr.json")).unwrap()).unwrap();
+    let tiny = Config::tiny(31, 7);
+    assert_eq!(meta["config"]["joint_dim"], 2 * tiny.joint_dim);
+    assert_eq!(meta["config"]["part_dim"], 2 * tiny.part_dim);
+    assert_eq!(meta["config"]["d_model"], 2 * tiny.d_model);
+    assert_eq!(meta["config"]["encoder_layers"], tiny.encoder_layers);
+    let fill = RgnTprFill::load(&out).unwrap();
+    let mut take = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
+    gapless::domain::corrupt::corrupt(&mut take, "continuous:500".parse().unwrap(), 2);
+    let gaps = gapless::fill::select_gaps(&take, &Default::default());
+    let res = gapless::fill::fill_quiet(&fill, &take, &gaps).unwrap();
+    assert_eq!(res.fills.len(), gaps.len());
+    // d stays a multiple of the heads
+    assert_eq!(Config::base(31, 7).widened(1.5).d_model, 144);
+    assert_eq!(Config::base(31, 7).widened(0.3).d_model % 4, 0);
+    for bad in ["0", "-1", "NaN"] {
+        let arg = format!("--width={bad}");
+        let o = train_cli(data.path(), &data.path().join("bad"), &["--tiny", "--steps", "5", &arg]);
+        assert!(!o.status.success(), "--width {bad}");
+        assert!(String::from_utf8_lossy(&o.stderr).contains("must be a positive number"), "--width {bad}");
+        assert!(!data.path().join("bad").exists());
+    }
+}
+
 /// `--also-hold-out` leaves a person out of training besides the subjects
 /// split's own held-out people, and says so in the manifest; a person with
 /// no takes is an error, not a silent no-op.

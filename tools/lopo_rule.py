@@ -46,6 +46,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py margin4 # auto's margin again after that (docs/lopo_auto_margin4_notes.md)
     python3 tools/lopo_rule.py mean2 # auto's mean candidate again (docs/lopo_auto_mean2_notes.md)
     python3 tools/lopo_rule.py settings2 # the plus network's PCA weight again (docs/lopo_settings2_notes.md)
+    python3 tools/lopo_rule.py width # every width of the network 1.5 x (docs/lopo_width_notes.md)
     python3 tools/lopo_rule.py ensemble # two networks of the plus recipe averaged (docs/lopo_ensemble_notes.md)
 """
 import sys
@@ -65,13 +66,13 @@ def table(path):
     return rows
 
 
-def mean_ratio(report, column, levels):
-    """Mean over both people and `levels` of the column's RMSE over seeded PCA's."""
+def mean_ratio(report, column, levels, to='pca-seeded'):
+    """Mean over both people and `levels` of the column's RMSE over seeded PCA's (or `to`'s)."""
     vals = []
     for person, net in NETWORKS.items():
         t = table(f'docs/{report}_{person}.md')
         for lv in levels:
-            vals.append(t[lv][column(net)] / t[lv]['pca-seeded'])
+            vals.append(t[lv][column(net)] / t[lv][to])
     return sum(vals) / len(vals)
 
 
@@ -228,6 +229,22 @@ def ensemble():
               f"({r[name]:.4f} x seed 1)")
     ok = r['six long-gap levels'] <= 0.97 and r['four random levels'] <= 1.01
     print('the average of two networks adopted' if ok else 'with= stays an option')
+
+
+def width():
+    """Every width 1.5 x, 20,000 steps (docs/lopo_width_notes.md): adopted if its mean ratio to seeded
+    PCA over the six long-gap levels and both people is at least 3 % lower than the shipped width's,
+    and its mean ratio to linear interpolation over the four random levels not more than 1 % higher."""
+    col = lambda kind: (lambda net: f"rgn-tpr@{net.replace('/without_', kind)}:mirror+bones+pca=0.25")
+    random = [lv for lv in table('docs/lopo_width_cmu01.md') if lv.startswith('random')]
+    r = {}
+    for levels, name, to in [(LONG, 'six long-gap levels', 'pca-seeded'), (random, 'four random levels', 'linear')]:
+        a = mean_ratio('lopo_width', col('/people_without_'), levels, to)
+        b = mean_ratio('lopo_width', col('/width1.5_without_'), levels, to)
+        r[name] = b / a
+        print(f'{name}: mean ratio to {to} {a:.4f} at the shipped width, {b:.4f} at 1.5 x ({b / a:.4f} x)')
+    ok = r['six long-gap levels'] <= 0.97 and r['four random levels'] <= 1.01
+    print('width 1.5 adopted' if ok else 'the shipped width stays')
 
 
 def spread():
@@ -662,4 +679,5 @@ if __name__ == '__main__':
      'auto_placed': auto_placed, 'learned_bridge': learned_bridge,
      'ensemble': ensemble, 'expected_kept': lambda: expected_rule('auto_expected_kept'),
      'expected_mix': lambda: expected_rule('auto_expected_mix'), 'auto_weighted': auto_weighted,
-     'bones_weighted': bones_weighted, 'bones_weighted_auto': bones_weighted_auto, 'margin4': margin4, 'mean2': mean2, 'settings2': settings2}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'bones_weighted': bones_weighted, 'bones_weighted_auto': bones_weighted_auto, 'margin4': margin4, 'mean2': mean2, 'settings2': settings2,
+     'width': width}.get(sys.argv[1] if sys.argv[1:] else '', settings)()

@@ -341,6 +341,9 @@ pub fn train(opts: &TrainOptions) -> Result<Manifest, ModelError> {
 fn train_into(opts: &TrainOptions) -> Result<Manifest, String> {
     let e = |e: candle_core::Error| e.to_string();
     let dev = Device::Cpu;
+    if !(opts.width > 0.0 && opts.width.is_finite()) {
+        return Err(format!("--width {}: must be a positive number", opts.width));
+    }
     let all = collect_takes(&opts.data);
     if all.is_empty() {
         return Err(format!("{}: no CMU/HDM05 .amc takes found", opts.data.display()));
@@ -378,9 +381,6 @@ fn train_into(opts: &TrainOptions) -> Result<Manifest, String> {
     let layout = parts::derive(&names, &parents).map_err(|e| e.to_string())?;
     let part_size = layout.parts[0].len();
     let cfg = if opts.tiny { Config::tiny(names.len(), part_size) } else { Config::base(names.len(), part_size) };
-    if !(opts.width > 0.0 && opts.width.is_finite()) {
-        return Err(format!("--width {}: must be a positive number", opts.width));
-    }
     let mut cfg = if opts.width == 1.0 { cfg } else { cfg.widened(opts.width) };
     cfg.variant = opts.variant;
     cfg.l2_normalise = opts.l2_normalise;
