@@ -72,12 +72,18 @@ fn train_cli(data: &std::path::Path, out: &std::path::Path, args: &[&str]) -> st
     common::gapless().arg("train").arg("--data").arg(data).arg("--out").arg(out).args(args).output().unwrap()
 }
 
+/// `gapless train` into DATA/NAME with ARGS, which must succeed; the folder.
+fn trained(data: &std::path::Path, name: &str, args: &[&str]) -> std::path::PathBuf {
+    let out = data.join(name);
+    let o = train_cli(data, &out, args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    out
+}
+
 #[test]
 fn tiny_training_learns_and_its_weights_fill_gaps() {
     let data = bundled_data();
-    let out = data.path().join("model");
-    let o = train_cli(data.path(), &out, &["--tiny", "--steps", "250", "--batch", "8", "--seed", "3"]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = trained(data.path(), "model", &["--tiny", "--steps", "250", "--batch", "8", "--seed", "3"]);
     let log = std::fs::read_to_string(out.join("train_log.csv")).unwrap();
     let losses: Vec<f64> = log.lines().skip(1).map(|l| l.split(',').nth(2).unwrap().parse().unwrap()).collect();
     assert!(losses.len() >= 4);
@@ -90,8 +96,14 @@ fn tiny_training_learns_and_its_weights_fill_gaps() {
     let o = train_cli(data.path(), &out, &["--tiny", "--steps", "300", "--batch", "8", "--resume"]);
     assert!(o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("resuming from step 250"));
-    // the trained model fills a corrupted take; observed samples stay
-    let fill = RgnTprFill::load(&out).unwrap();
+    // the trained model fills a corrupted take
+    fills_a_corrupted_take(&out);
+}
+
+/// The network in `dir` fills every gap of the bundled CMU take under
+/// continuous:500, each sample finite and within a metre of the truth.
+fn fills_a_corrupted_take(dir: &std::path::Path) {
+    let fill = RgnTprFill::load(dir).unwrap();
     let mut take = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
     let truth = take.clone();
     gapless::domain::corrupt::corrupt(&mut take, "continuous:500".parse().unwrap(), 2);
@@ -113,9 +125,7 @@ fn tiny_training_learns_and_its_weights_fill_gaps() {
 #[test]
 fn a_wider_network_trains_loads_and_fills() {
     let data = bundled_data();
-    let out = data.path().join("wide");
-    let o = train_cli(data.path(), &out, &["--tiny", "--steps", "20", "--batch", "4", "--width", "2"]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = trained(data.path(), "wide", &["--tiny", "--steps", "20", "--batch", "4", "--width", "2"]);
     let meta: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("rgn_tpr.json")).unwrap()).unwrap();
     let tiny = Config::tiny(31, 7);
@@ -123,12 +133,7 @@ fn a_wider_network_trains_loads_and_fills() {
     assert_eq!(meta["config"]["part_dim"], 2 * tiny.part_dim);
     assert_eq!(meta["config"]["d_model"], 2 * tiny.d_model);
     assert_eq!(meta["config"]["encoder_layers"], tiny.encoder_layers);
-    let fill = RgnTprFill::load(&out).unwrap();
-    let mut take = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
-    gapless::domain::corrupt::corrupt(&mut take, "continuous:500".parse().unwrap(), 2);
-    let gaps = gapless::fill::select_gaps(&take, &Default::default());
-    let res = gapless::fill::fill_quiet(&fill, &take, &gaps).unwrap();
-    assert_eq!(res.fills.len(), gaps.len());
+    fills_a_corrupted_take(&out);
     // d stays a multiple of the heads
     assert_eq!(Config::base(31, 7).widened(1.5).d_model, 144);
     assert_eq!(Config::base(31, 7).widened(0.3).d_model % 4, 0);
