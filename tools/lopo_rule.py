@@ -47,6 +47,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py mean2 # auto's mean candidate again (docs/lopo_auto_mean2_notes.md)
     python3 tools/lopo_rule.py settings2 # the plus network's PCA weight again (docs/lopo_settings2_notes.md)
     python3 tools/lopo_rule.py width # every width of the network 1.5 x (docs/lopo_width_notes.md)
+    python3 tools/lopo_rule.py narrow # every width 0.5 x (docs/lopo_narrow_notes.md)
     python3 tools/lopo_rule.py ensemble # two networks of the plus recipe averaged (docs/lopo_ensemble_notes.md)
 """
 import sys
@@ -231,20 +232,21 @@ def ensemble():
     print('the average of two networks adopted' if ok else 'with= stays an option')
 
 
-def width():
+def width(report='lopo_width', factor='1.5'):
     """Every width 1.5 x, 20,000 steps (docs/lopo_width_notes.md): adopted if its mean ratio to seeded
     PCA over the six long-gap levels and both people is at least 3 % lower than the shipped width's,
-    and its mean ratio to linear interpolation over the four random levels not more than 1 % higher."""
+    and its mean ratio to linear interpolation over the four random levels not more than 1 % higher.
+    The same rule for every width 0.5 x (docs/lopo_narrow_notes.md)."""
     col = lambda kind: (lambda net: f"rgn-tpr@{net.replace('/without_', kind)}:mirror+bones+pca=0.25")
-    random = [lv for lv in table('docs/lopo_width_cmu01.md') if lv.startswith('random')]
+    random = [lv for lv in table(f'docs/{report}_cmu01.md') if lv.startswith('random')]
     r = {}
     for levels, name, to in [(LONG, 'six long-gap levels', 'pca-seeded'), (random, 'four random levels', 'linear')]:
-        a = mean_ratio('lopo_width', col('/people_without_'), levels, to)
-        b = mean_ratio('lopo_width', col('/width1.5_without_'), levels, to)
+        a = mean_ratio(report, col('/people_without_'), levels, to)
+        b = mean_ratio(report, col(f'/width{factor}_without_'), levels, to)
         r[name] = b / a
-        print(f'{name}: mean ratio to {to} {a:.4f} at the shipped width, {b:.4f} at 1.5 x ({b / a:.4f} x)')
+        print(f'{name}: mean ratio to {to} {a:.4f} at the shipped width, {b:.4f} at {factor} x ({b / a:.4f} x)')
     ok = r['six long-gap levels'] <= 0.97 and r['four random levels'] <= 1.01
-    print('width 1.5 adopted' if ok else 'the shipped width stays')
+    print(f'width {factor} adopted' if ok else 'the shipped width stays')
 
 
 def spread():
@@ -680,4 +682,4 @@ if __name__ == '__main__':
      'ensemble': ensemble, 'expected_kept': lambda: expected_rule('auto_expected_kept'),
      'expected_mix': lambda: expected_rule('auto_expected_mix'), 'auto_weighted': auto_weighted,
      'bones_weighted': bones_weighted, 'bones_weighted_auto': bones_weighted_auto, 'margin4': margin4, 'mean2': mean2, 'settings2': settings2,
-     'width': width}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'width': width, 'narrow': lambda: width('lopo_narrow', '0.5')}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
