@@ -125,7 +125,8 @@ fn fills_a_corrupted_take(dir: &std::path::Path) {
 #[test]
 fn a_wider_network_trains_loads_and_fills() {
     let data = bundled_data();
-    let out = trained(data.path(), "wide", &["--tiny", "--steps", "20", "--batch", "4", "--width", "2"]);
+    let out =
+        trained(data.path(), "wide", &["--tiny", "--steps", "250", "--batch", "8", "--seed", "3", "--width", "2"]);
     let meta: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("rgn_tpr.json")).unwrap()).unwrap();
     let tiny = Config::tiny(31, 7);
@@ -134,7 +135,9 @@ fn a_wider_network_trains_loads_and_fills() {
     assert_eq!(meta["config"]["d_model"], 2 * tiny.d_model);
     assert_eq!(meta["config"]["encoder_layers"], tiny.encoder_layers);
     fills_a_corrupted_take(&out);
-    // d stays a multiple of the heads
+    // width 1 is the configuration itself; d stays a multiple of the heads
+    assert_eq!(Config::base(31, 7).widened(1.0), Config::base(31, 7));
+    assert_eq!(Config::tiny(31, 7).widened(1.0), Config::tiny(31, 7));
     assert_eq!(Config::base(31, 7).widened(1.5).d_model, 144);
     assert_eq!(Config::base(31, 7).widened(0.3).d_model % 4, 0);
     for bad in ["0", "-1", "NaN"] {

@@ -54,6 +54,7 @@ import sys
 
 NETWORKS = {'cmu01': 'assets/lopo/without_cmu01', 'hdm05bd': 'assets/lopo/without_hdm05bd'}
 LONG = ['continuous:500', 'continuous:1000', 'continuous:1500', 'continuous:2000', 'occlusion:10', 'occlusion:20']
+RANDOM = [f'random:{p}' for p in (10, 20, 30, 40)]
 
 
 def table(path):
@@ -238,9 +239,8 @@ def width(report='lopo_width', factor='1.5'):
     and its mean ratio to linear interpolation over the four random levels not more than 1 % higher.
     The same rule for every width 0.5 x (docs/lopo_narrow_notes.md)."""
     col = lambda kind: (lambda net: f"rgn-tpr@{net.replace('/without_', kind)}:mirror+bones+pca=0.25")
-    random = [lv for lv in table(f'docs/{report}_cmu01.md') if lv.startswith('random')]
     r = {}
-    for levels, name, to in [(LONG, 'six long-gap levels', 'pca-seeded'), (random, 'four random levels', 'linear')]:
+    for levels, name, to in [(LONG, 'six long-gap levels', 'pca-seeded'), (RANDOM, 'four random levels', 'linear')]:
         a = mean_ratio(report, col('/people_without_'), levels, to)
         b = mean_ratio(report, col(f'/width{factor}_without_'), levels, to)
         r[name] = b / a
@@ -361,9 +361,6 @@ def auto_kinematic():
         print(f'{c}: six-level mean ratio {v:.4f}')
     ratio = scores['auto:kinematic'] / scores['auto']
     print(f'ratio {ratio:.4f}: ' + ('kinematic adopted as a candidate' if ratio <= 0.97 else 'stays an option'))
-
-
-RANDOM = [f'random:{p}' for p in (10, 20, 30, 40)]
 
 
 def auto_scores(setting, column):

@@ -380,8 +380,8 @@ fn train_into(opts: &TrainOptions) -> Result<Manifest, String> {
     let parents = first.skeleton.as_ref().ok_or("training takes need a skeleton")?.track_parents();
     let layout = parts::derive(&names, &parents).map_err(|e| e.to_string())?;
     let part_size = layout.parts[0].len();
-    let cfg = if opts.tiny { Config::tiny(names.len(), part_size) } else { Config::base(names.len(), part_size) };
-    let mut cfg = if opts.width == 1.0 { cfg } else { cfg.widened(opts.width) };
+    let base = if opts.tiny { Config::tiny(names.len(), part_size) } else { Config::base(names.len(), part_size) };
+    let mut cfg = base.widened(opts.width);
     cfg.variant = opts.variant;
     cfg.l2_normalise = opts.l2_normalise;
     cfg.interpolated_input = opts.interpolated_input;
