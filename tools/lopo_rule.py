@@ -37,6 +37,8 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py power # the solve's IK weighing its worst-fitted markers more (docs/solve_power_notes.md)
     python3 tools/lopo_rule.py turns # the network's estimate averaged over four turns of the take (docs/lopo_turns_notes.md)
     python3 tools/lopo_rule.py auto_placed # auto:measured only on gaps the default places itself (docs/auto_placed_notes.md)
+    python3 tools/lopo_rule.py calibration_fit # auto's expected error calibrated: the fit (docs/expected_calibration_notes.md)
+    python3 tools/lopo_rule.py calibration # and the rule
     python3 tools/lopo_rule.py learned_bridge # the learned path's triple stretches bridged to the solve (docs/learned_markers_bridge_notes.md)
     python3 tools/lopo_rule.py expected_kept # auto's expected error measured on the probe fills as kept (docs/auto_expected_kept_notes.md)
     python3 tools/lopo_rule.py expected_mix # the same, each probe filled by its gap's choice (the same notes)
@@ -593,29 +595,66 @@ def power():
     sample-26 captures and the treadmill walk (docs/solve_power_notes.md; the residuals and the solve tests too)."""
     solve_option('solve_power', ['markersets', 'sample26', 'treadmill'], 'power=4', 'power=4 stays an option')
 
-def expected_bins(path):
-    """(Spearman, [(gaps, mean expected, mean actual)]) of the one expected-error table of a report."""
+def expected_bins(path, column=None):
+    """(Spearman, [(gaps, mean expected, mean actual)]) of a report's expected-error table: its first, or that of
+    `column`."""
     import re
-    sec = open(path).read().split('### Expected against actual error: ')[1]
+    secs = open(path).read().split('### Expected against actual error: ')[1:]
+    sec = next(s for s in secs if column is None or s.split('\n', 1)[0] == column)
     rho = float(re.search(r'correlation \*\*([0-9.\-]+)\*\*', sec).group(1))
     rows = [(int(m[0]), float(m[1]), float(m[2])) for m in
             re.findall(r'\n\| [^|]+ \| (\d+) \| ([0-9.]+) \| ([0-9.]+) \| [0-9.]+ \|', sec)]
     return rho, rows
 
 
+def calibration_error(bins):
+    """The mean over the bins of at least 10 gaps of |ln(mean expected / mean actual)|."""
+    import math
+    kept = [(e, a) for n, e, a in bins if n >= 10 and a > 0]
+    return sum(abs(math.log(e / a)) for e, a in kept) / len(kept)
+
+
+def calibration_fit(report='docs/expected_calibration_fit.md'):
+    """docs/expected_calibration_notes.md: least squares of ln(mean actual) on ln(mean expected) over the bins of at
+    least 10 gaps of the validation run's table, each bin alike: expected = a x probe^b."""
+    import math
+    rho, bins = expected_bins(report)
+    pts = [(math.log(e), math.log(a)) for n, e, a in bins if n >= 10 and a > 0]
+    mx, my = sum(x for x, _ in pts) / len(pts), sum(y for _, y in pts) / len(pts)
+    b = sum((x - mx) * (y - my) for x, y in pts) / sum((x - mx) ** 2 for x, _ in pts)
+    a = math.exp(my - b * mx)
+    print(f'{len(pts)} bins, Spearman {rho:.2f}, calibration error {calibration_error(bins):.3f}: '
+          f'a = {a:.4f}, b = {b:.4f}')
+
+
+def calibration(held_out='docs/expected_calibration_held_out.md', markersets='docs/expected_calibration_markersets.md'):
+    """docs/expected_calibration_notes.md: on each report the columns with and without `+uncalibrated` fill alike;
+    the calibration error lower with it on the held-out people and not higher on the markerset files; the rank
+    correlation not more than 0.01 lower on either."""
+    ok = True
+    for path, name, strict in [(held_out, 'auto:learned=assets/lso/rgn_tpr_plus_people_30k', True),
+                               (markersets, 'auto', False)]:
+        t = table(path)
+        raw = name + ('+uncalibrated' if ':' in name else ':uncalibrated')
+        same = all(r[name] == r[raw] for r in t.values())
+        (r1, b1), (r0, b0) = expected_bins(path, name), expected_bins(path, raw)
+        e0, e1 = calibration_error(b0), calibration_error(b1)
+        print(f'{path}: RMSE tables {"the same" if same else "DIFFER"}; calibration error {e0:.3f} as probed, '
+              f'{e1:.3f} calibrated; Spearman {r0:.2f} and {r1:.2f}')
+        ok = ok and same and (e1 < e0 if strict else e1 <= e0) and r1 >= r0 - 0.01
+    print('calibrated by default' if ok else 'calibrated stays an option')
+
+
 def expected_rule(after):
     """docs/auto_expected_kept_notes.md: the RMSE tables of the build before and `after` the same; the mean over
     the bins of at least 10 gaps of |ln(mean expected / mean actual)| lower after for both people; the rank
     correlation not more than 0.02 lower for either."""
-    import math
     ok = True
     for person in NETWORKS:
         before, with_ = f'docs/auto_expected_before_{person}.md', f'docs/{after}_{person}.md'
         same = table(before) == table(with_)
         (r0, b0), (r1, b1) = expected_bins(before), expected_bins(with_)
-        err = lambda bins: sum(abs(math.log(e / a)) for n, e, a in bins if n >= 10 and a > 0) / \
-            len([1 for n, e, a in bins if n >= 10 and a > 0])
-        e0, e1 = err(b0), err(b1)
+        e0, e1 = calibration_error(b0), calibration_error(b1)
         print(f'{person}: RMSE tables {"the same" if same else "DIFFER"}; calibration error {e0:.3f} before, '
               f'{e1:.3f} after; Spearman {r0:.2f} before, {r1:.2f} after')
         ok = ok and same and e1 < e0 and r1 >= r0 - 0.02
@@ -679,4 +718,5 @@ if __name__ == '__main__':
      'ensemble': ensemble, 'expected_kept': lambda: expected_rule('auto_expected_kept'),
      'expected_mix': lambda: expected_rule('auto_expected_mix'), 'auto_weighted': auto_weighted,
      'bones_weighted': bones_weighted, 'bones_weighted_auto': bones_weighted_auto, 'margin4': margin4, 'mean2': mean2, 'settings2': settings2,
-     'width': width, 'narrow': lambda: width('lopo_narrow', '0.5')}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'width': width, 'narrow': lambda: width('lopo_narrow', '0.5'), 'calibration_fit': calibration_fit,
+     'calibration': calibration}.get(sys.argv[1] if sys.argv[1:] else '', settings)()

@@ -21,7 +21,9 @@
 //! it gets the default and no expected error: none is made up. Where the take's bones are known, the whole result is
 //! then moved to its bone lengths (docs/lopo_auto_bones_notes.md); the
 //! expected errors are the probes' before that projection (measured after
-//! it, they were no better calibrated: docs/auto_expected_kept_notes.md).
+//! it, they were no better calibrated: docs/auto_expected_kept_notes.md),
+//! mapped by a [`Calibration`] fitted on the training people, as the probes
+//! overstate (docs/expected_calibration_notes.md).
 //! A candidate may be the [`Mean`] of two others (`auto:mean`): on the
 //! probes it averages their fills rather than running them again.
 
@@ -87,9 +89,31 @@ pub struct Auto {
     /// fallback too, its probes measured what it fills. Costs one more run of
     /// the default, on those classes' gaps (docs/auto_placed_notes.md).
     pub measured_where_placed: bool,
+    /// Maps each probe error to the expected error reported (the choice is
+    /// made on the probe errors themselves); `None` reports them as they are.
+    pub calibration: Option<Calibration>,
     pub seed: u64,
     /// Candidates that could not be used, and why (reported in the notes).
     pub skipped: Vec<String>,
+}
+
+/// The expected error a probe error `e` (cm) stands for: `scale` × `e`^`power`.
+/// Probes are harder than the gaps they stand for (a probe take lacks both,
+/// and the kept fill is projected on the bones after they are scored).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Calibration {
+    pub scale: f64,
+    pub power: f64,
+}
+
+impl Calibration {
+    /// Fitted on the training people's validation takes
+    /// (docs/expected_calibration_notes.md; `python3 tools/lopo_rule.py calibration_fit`).
+    pub const FITTED: Calibration = Calibration { scale: 0.6471, power: 0.9651 };
+
+    pub fn expected(&self, probe_cm: f64) -> f64 {
+        self.scale * probe_cm.powf(self.power)
+    }
 }
 
 /// A hidden stretch: the frames scored, on behalf of one real gap.
@@ -612,7 +636,10 @@ impl Auto {
             let c = best.unwrap_or(0);
             assigned[c].push(*g);
             // chosen on the pooled RMSE; reported as what one such gap can expect
-            let typical = pooled[&key].typical();
+            let typical: Vec<f64> = match self.calibration {
+                Some(cal) => pooled[&key].typical().into_iter().map(|e| cal.expected(e)).collect(),
+                None => pooled[&key].typical(),
+            };
             choices.push(GapChoice {
                 gap: *g,
                 method: candidates[c].0.clone(),
@@ -719,6 +746,7 @@ mod tests {
             length_default: false,
             measured_default: false,
             measured_where_placed: false,
+            calibration: None,
             seed: 1,
             skipped: vec![],
         }
@@ -844,6 +872,27 @@ mod tests {
         let lin = ch.candidates.iter().find(|c| c.0 == "linear").unwrap().1;
         assert!(e < lin, "{e} against linear's {lin}");
         assert_eq!(r.fills.len(), 1);
+    }
+
+    #[test]
+    fn the_calibration_maps_every_reported_error_and_not_the_choice_or_the_fill() {
+        let take = wave_missing(600, 1, 200..220);
+        let gaps = find_gaps(&take);
+        let raw = fill_quiet(&auto(), &take, &gaps).unwrap();
+        let cal = Calibration { scale: 0.5, power: 0.9 };
+        let calibrated = fill_quiet(&Auto { calibration: Some(cal), ..auto() }, &take, &gaps).unwrap();
+        let (r, c) = (&raw.choices[0], &calibrated.choices[0]);
+        assert_eq!(r.method, c.method);
+        assert_eq!(c.expected_error_cm, r.expected_error_cm.map(|e| cal.expected(e)));
+        assert_eq!(r.candidates.len(), c.candidates.len());
+        for (a, b) in r.candidates.iter().zip(&c.candidates) {
+            assert_eq!((&b.0, b.1), (&a.0, cal.expected(a.1)));
+            assert!(b.1 < a.1, "{b:?} against {a:?}: 0.5 e^0.9 < e for e > 0.001 cm");
+        }
+        assert_eq!(raw.fills.len(), calibrated.fills.len());
+        for (a, b) in raw.fills.iter().zip(&calibrated.fills) {
+            assert_eq!((a.gap, &a.positions), (b.gap, &b.positions));
+        }
     }
 
     #[test]

@@ -221,6 +221,12 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
                too, its probes measured what it fills, and the gap is chosen from them (default noplaced; \
                docs/auto_placed_notes.md says how it is chosen)",
     },
+    OptionDoc {
+        syntax: "calibrated / uncalibrated",
+        what: "report each probe error e (cm) as the expected error a × e^b, fitted on the training people's \
+               validation takes, or as it is; the choice is made on the probe errors either way (default \
+               calibrated; docs/expected_calibration_notes.md)",
+    },
     OptionDoc { syntax: "nolearned", what: "leave the learned fill out of the candidates" },
     OptionDoc { syntax: "learned=DIR", what: "the learned candidate from model folder DIR instead of rgn-tpr-plus" },
 ];
@@ -448,8 +454,9 @@ pub static METHODS: &[MethodInfo] = &[
         summary: "per gap, the candidate (rgn-tpr-plus where the layout fits, seeded PCA, \
                   seeded PCA with bone projection where the bones are known, linear, spline; on a marker take with a \
                   marker-set template, rgn-tpr-plus through its solved skeleton, the default there) with the lowest error on \
-                  stretches of the same length hidden where the track is observed; that error is the gap's expected \
-                  error (measured before the whole result is moved to the take's bone lengths, where they are known)",
+                  stretches of the same length hidden where the track is observed; that error, calibrated on the training \
+                  people, is the gap's expected error (measured before the whole result is moved to the take's bone \
+                  lengths, where they are known)",
         options: AUTO_OPTIONS,
         learned: false,
         build: |o, c, _| {
@@ -473,6 +480,9 @@ pub static METHODS: &[MethodInfo] = &[
             // docs/auto_placed_notes.md: `placed` is `measured` kept to the gaps the default places itself
             let measured_where_placed = o.switch("placed", "noplaced").unwrap_or(false);
             let measured_default = o.switch("measured", "nomeasured").unwrap_or(measured_where_placed);
+            // docs/expected_calibration_notes.md
+            let calibration =
+                o.switch("calibrated", "uncalibrated").unwrap_or(true).then_some(auto::Calibration::FITTED);
             let mut candidates = Vec::new();
             let mut skipped = Vec::new();
             let names = AUTO_CANDIDATES.map(|name| match (&dir, name) {
@@ -545,6 +555,7 @@ pub static METHODS: &[MethodInfo] = &[
                 length_default,
                 measured_default,
                 measured_where_placed,
+                calibration,
                 seed: 1,
                 skipped,
             }))
