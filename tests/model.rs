@@ -629,7 +629,8 @@ fn a_second_network_is_averaged_with_the_first() {
     use gapless::fill::fill_quiet;
     use gapless::methods::by_name as method_by_name;
     let (take, long) = long_interior_gaps(3);
-    let (a, b) = (gapless::model::shipped_plus_dir(), gapless::model::shipped_plus_markers_dir());
+    // two networks of one configuration: the plus weights shipped until 2026-12-23 and the marker-layout ones
+    let (a, b) = (common::repo().join("assets/ablation/plus_people_30k"), gapless::model::shipped_plus_markers_dir());
     let run = |name: String| fill_quiet(method_by_name(&name).unwrap().as_ref(), &take, &long).unwrap().fills;
     let plain = "pca=0+nomirror+nobones";
     let fa = run(format!("rgn-tpr@{}:{plain}", a.display()));
@@ -645,10 +646,12 @@ fn a_second_network_is_averaged_with_the_first() {
     }
     assert!(worst < 0.01, "the pair's fill is the mean of the two fills, to 0.01 mm: {worst:.4} mm");
     assert!(apart > 1.0, "the two networks disagree (by {apart:.3} mm), so the test can tell them apart");
-    // another configuration (the paper's network), or no model there: an error naming the folder's file
-    let paper = gapless::model::shipped_dir();
-    let e = method_by_name(&format!("rgn-tpr@{}:with={}", a.display(), paper.display())).err().unwrap();
-    assert!(e.msg.contains("configuration or layout differs") && e.msg.contains("rgn_tpr.json"), "{e}");
+    // another configuration (the paper's network, or the shipped plus network's wider one), or no model
+    // there: an error naming the folder's file
+    for other in [gapless::model::shipped_dir(), gapless::model::shipped_plus_dir()] {
+        let e = method_by_name(&format!("rgn-tpr@{}:with={}", a.display(), other.display())).err().unwrap();
+        assert!(e.msg.contains("configuration or layout differs") && e.msg.contains("rgn_tpr.json"), "{e}");
+    }
     let e = method_by_name(&format!("rgn-tpr@{}:with=/no/such/model", a.display())).err().unwrap();
     assert!(e.msg.contains("/no/such/model"), "{e}");
 }
