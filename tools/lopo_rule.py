@@ -607,10 +607,15 @@ def expected_bins(path, column=None):
     return rho, rows
 
 
+def counted(bins):
+    """(mean expected, mean actual) of the bins of at least 10 gaps (and some actual error)."""
+    return [(e, a) for n, e, a in bins if n >= 10 and a > 0]
+
+
 def calibration_error(bins):
     """The mean over the bins of at least 10 gaps of |ln(mean expected / mean actual)|."""
     import math
-    kept = [(e, a) for n, e, a in bins if n >= 10 and a > 0]
+    kept = counted(bins)
     return sum(abs(math.log(e / a)) for e, a in kept) / len(kept)
 
 
@@ -619,7 +624,7 @@ def calibration_fit(report='docs/expected_calibration_fit.md'):
     least 10 gaps of the validation run's table, each bin alike: expected = a x probe^b."""
     import math
     rho, bins = expected_bins(report)
-    pts = [(math.log(e), math.log(a)) for n, e, a in bins if n >= 10 and a > 0]
+    pts = [(math.log(e), math.log(a)) for e, a in counted(bins)]
     mx, my = sum(x for x, _ in pts) / len(pts), sum(y for _, y in pts) / len(pts)
     b = sum((x - mx) * (y - my) for x, y in pts) / sum((x - mx) ** 2 for x, _ in pts)
     a = math.exp(my - b * mx)

@@ -636,10 +636,8 @@ impl Auto {
             let c = best.unwrap_or(0);
             assigned[c].push(*g);
             // chosen on the pooled RMSE; reported as what one such gap can expect
-            let typical: Vec<f64> = match self.calibration {
-                Some(cal) => pooled[&key].typical().into_iter().map(|e| cal.expected(e)).collect(),
-                None => pooled[&key].typical(),
-            };
+            let typical: Vec<f64> =
+                pooled[&key].typical().into_iter().map(|e| self.calibration.map_or(e, |c| c.expected(e))).collect();
             choices.push(GapChoice {
                 gap: *g,
                 method: candidates[c].0.clone(),
