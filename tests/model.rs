@@ -620,6 +620,22 @@ fn the_pca_weight_averages_the_network_with_the_takes_seeded_pca_fill() {
     assert!(e.msg.contains("from 0 to 1"), "{e}");
 }
 
+/// The windows' batches are shared out over the threads, and their
+/// estimates summed in window order: one window per batch (as many batches
+/// as windows, on every thread) fills exactly as one batch of them all.
+#[test]
+fn the_fill_is_the_same_however_its_windows_are_batched_and_shared_out() {
+    use gapless::fill::fill_quiet;
+    let (take, long) = long_interior_gaps(7);
+    let mut net = gapless::model::fill::RgnTprFill::load(&gapless::model::shipped_plus_dir()).unwrap();
+    net.batch = 1;
+    let one_each = fill_quiet(&net, &take, &long).unwrap().fills;
+    net.batch = 100_000;
+    let all_in_one = fill_quiet(&net, &take, &long).unwrap().fills;
+    assert_eq!(one_each.len(), long.len());
+    assert!(one_each == all_in_one, "the same fills, to the bit");
+}
+
 /// `with=DIR` averages two networks' estimates before the rest of the fill:
 /// without the PCA weight, mirror averaging and bone projection what is left
 /// (the blend at the gap's ends, the moving average) is affine in the

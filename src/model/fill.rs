@@ -175,9 +175,13 @@ impl RgnTprFill {
         }
         let hann: Vec<f64> =
             (0..t).map(|i| (std::f64::consts::PI * (i as f64 + 0.5) / t as f64).sin().powi(2) + 1e-3).collect();
-        let total = windows.len().max(1);
-        for (bi, chunk) in windows.chunks(self.batch).enumerate() {
-            progress.check(bi as f32 * self.batch as f32 / total as f32)?;
+        // the batches' reconstructions, a batch per thread, and the references they are relative to
+        let chunks: Vec<_> = windows.chunks(self.batch).collect();
+        let started = std::sync::atomic::AtomicUsize::new(0);
+        let reconstruct = |bi: usize| -> Result<(Vec<f32>, Vec<Vec<[f32; 3]>>), FillError> {
+            let done = started.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            progress.check(done as f32 / chunks.len() as f32)?;
+            let chunk = chunks[bi];
             let (mut xs, mut ms, mut centres) = (Vec::new(), Vec::new(), Vec::new());
             for &(phase, st, len, flip, (sin, cos)) in chunk {
                 let mut pts = Vec::with_capacity(t * j);
@@ -227,6 +231,11 @@ impl RgnTprFill {
                     (rec + other.reconstruct(&x, &m).map_err(fail)?).and_then(|r| r.affine(0.5, 0.0)).map_err(fail)?;
             }
             let rec: Vec<f32> = rec.flatten_all().and_then(|r| r.to_vec1()).map_err(fail)?;
+            Ok((rec, centres))
+        };
+        let batches = super::products::each_on_its_own_thread(chunks.len(), reconstruct)?;
+        // summed in window order, so the fill does not depend on the number of threads
+        for (chunk, (rec, centres)) in chunks.iter().zip(batches) {
             for (wi, &(phase, st, len, flip, (sin, cos))) in chunk.iter().enumerate() {
                 for (k, &w) in hann.iter().enumerate() {
                     let c = st + k;
@@ -338,28 +347,36 @@ impl FillMethod for RgnTprFill {
         // and the estimate averaged into the network's by change (5)
         let w_pca = self.meta.fill.pca_weight;
         let with_prior = self.meta.config.prior_input();
+        let seeded_pca = |gaps: &[Gap]| crate::fill::pca::Pca::seeded().fill(take, gaps, progress);
+        let network = |prior: Option<&Take>| self.estimates(take, prior, &map, &need, progress);
+        let (res, est) = if long.is_empty() {
+            (None, vec![])
+        } else if with_prior {
+            let every = crate::fill::select_gaps(
+                take,
+                &crate::fill::FillOptions { edges: crate::fill::Edges::Hold, max_gap: None },
+            );
+            let res = seeded_pca(&every)?;
+            let mut p = take.clone();
+            crate::fill::apply(&mut p, &res);
+            let est = network(Some(&p))?;
+            (Some(res), est)
+        } else if w_pca > 0.0 {
+            // the network does not need it: made beside it (an eighth of auto's time, perf)
+            let owned: Vec<Gap> = long.iter().map(|g| **g).collect();
+            let (res, est) = std::thread::scope(|s| {
+                let res = s.spawn(|| seeded_pca(&owned));
+                let est = network(None);
+                (res.join().unwrap_or_else(|p| std::panic::resume_unwind(p)), est)
+            });
+            (Some(res?), est?)
+        } else {
+            (None, network(None)?)
+        };
         let mut pca = std::collections::HashMap::new();
-        let mut prior = None;
-        if (w_pca > 0.0 || with_prior) && !long.is_empty() {
-            let owned: Vec<Gap> = if with_prior {
-                crate::fill::select_gaps(
-                    take,
-                    &crate::fill::FillOptions { edges: crate::fill::Edges::Hold, max_gap: None },
-                )
-            } else {
-                long.iter().map(|g| **g).collect()
-            };
-            let res = crate::fill::pca::Pca::seeded().fill(take, &owned, progress)?;
-            if with_prior {
-                let mut p = take.clone();
-                crate::fill::apply(&mut p, &res);
-                prior = Some(p);
-            }
-            for f in res.fills {
-                pca.insert((f.gap.track, f.gap.start), f.positions);
-            }
+        for f in res.into_iter().flat_map(|r| r.fills) {
+            pca.insert((f.gap.track, f.gap.start), f.positions);
         }
-        let est = if long.is_empty() { vec![] } else { self.estimates(take, prior.as_ref(), &map, &need, progress)? };
         let j = map.len();
         let mut fills = Vec::with_capacity(gaps.len());
         for g in gaps {

@@ -43,12 +43,63 @@ impl<'a> Mat<'a> {
 /// The threads candle's own matrix products use, read once: candle works it
 /// out again for every product, reading /proc/cpuinfo each time unless
 /// RAYON_NUM_THREADS is set (perf: a third of the attention op's time).
-fn parallelism() -> gemm::Parallelism {
+pub fn threads() -> usize {
     static THREADS: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
-    match *THREADS.get_or_init(candle_core::utils::get_num_threads) {
-        n if n > 1 => gemm::Parallelism::Rayon(n),
+    *THREADS.get_or_init(candle_core::utils::get_num_threads)
+}
+
+thread_local! {
+    /// Set on the threads of [`each_on_its_own_thread`]: their products stay on them.
+    static SERIAL: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+fn parallelism() -> gemm::Parallelism {
+    match threads() {
+        n if n > 1 && !SERIAL.get() => gemm::Parallelism::Rayon(n),
         _ => gemm::Parallelism::None,
     }
+}
+
+/// `job(i)` for every i < n, in order of i, shared out over [`threads`]
+/// threads, each doing its own products alone. For inference, whose
+/// products are too small to share out: perf had the fill's network no
+/// faster with two threads per product than with one, and about twice as
+/// fast with a batch per thread. The first error is returned, and the
+/// jobs not yet started are not.
+pub fn each_on_its_own_thread<T: Send, E: Send>(
+    n: usize,
+    job: impl Fn(usize) -> std::result::Result<T, E> + Sync,
+) -> std::result::Result<Vec<T>, E> {
+    let workers = threads().min(n).max(1);
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let failed = std::sync::atomic::AtomicBool::new(false);
+    let worker = || {
+        SERIAL.set(true);
+        let mut done = Vec::new();
+        while !failed.load(std::sync::atomic::Ordering::Relaxed) {
+            let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            if i >= n {
+                break;
+            }
+            let r = job(i);
+            if r.is_err() {
+                failed.store(true, std::sync::atomic::Ordering::Relaxed);
+            }
+            done.push((i, r));
+        }
+        SERIAL.set(false);
+        done
+    };
+    let mut all: Vec<(usize, std::result::Result<T, E>)> = if workers == 1 {
+        worker()
+    } else {
+        std::thread::scope(|s| {
+            let handles: Vec<_> = (0..workers).map(|_| s.spawn(worker)).collect();
+            handles.into_iter().flat_map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p))).collect()
+        })
+    };
+    all.sort_by_key(|(i, _)| *i);
+    all.into_iter().map(|(_, r)| r).collect()
 }
 
 /// dst (a.rows × b.cols, row-major) = a · b; dst is only written.
@@ -417,4 +468,24 @@ impl CustomOp2 for AttentionGrad {
 /// with gradients; (B, T, d).
 pub fn attention(qkv: &Tensor, heads: usize) -> Result<Tensor> {
     qkv.contiguous()?.apply_op1(Attention { heads })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn jobs_shared_out_come_back_in_order_and_the_first_error_stops_them() {
+        let squares = each_on_its_own_thread(100, |i| Ok::<_, String>(i * i)).unwrap();
+        assert_eq!(squares, (0..100).map(|i| i * i).collect::<Vec<_>>());
+        let started = std::sync::atomic::AtomicUsize::new(0);
+        let r = each_on_its_own_thread(1000, |i| {
+            started.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            if i >= 10 { Err(format!("job {i}")) } else { Ok(i) }
+        });
+        // the first error by index, and the jobs after it mostly never started
+        assert_eq!(r, Err("job 10".to_string()));
+        assert!(started.into_inner() < 1000);
+        assert_eq!(each_on_its_own_thread(0, |i| Ok::<_, ()>(i)), Ok(vec![]));
+    }
 }
