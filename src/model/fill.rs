@@ -178,7 +178,8 @@ impl RgnTprFill {
         // the batches' reconstructions, a batch per thread, and the references they are relative to
         let chunks: Vec<_> = windows.chunks(self.batch).collect();
         let started = std::sync::atomic::AtomicUsize::new(0);
-        let reconstruct = |bi: usize| -> Result<(Vec<f32>, Vec<Vec<[f32; 3]>>), FillError> {
+        type Batch = (Vec<f32>, Vec<Vec<[f32; 3]>>);
+        let reconstruct = |bi: usize| -> Result<Batch, FillError> {
             let done = started.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             progress.check(done as f32 / chunks.len() as f32)?;
             let chunk = chunks[bi];

@@ -486,6 +486,6 @@ mod tests {
         // the first error by index, and the jobs after it mostly never started
         assert_eq!(r, Err("job 10".to_string()));
         assert!(started.into_inner() < 1000);
-        assert_eq!(each_on_its_own_thread(0, |i| Ok::<_, ()>(i)), Ok(vec![]));
+        assert_eq!(each_on_its_own_thread(0, Ok::<_, ()>), Ok(vec![]));
     }
 }
