@@ -650,6 +650,23 @@ def calibration(held_out='docs/expected_calibration_held_out.md', markersets='do
     print('calibrated by default' if ok else 'calibrated stays an option')
 
 
+
+def calibration_markers(report='docs/expected_calibration_markers_markersets.md',
+                        before='docs/expected_calibration_markersets.md'):
+    """docs/expected_calibration_markers_notes.md: on the markerset files the columns with and without
+    `:uncalibrated` fill alike, and as in the report of the skeleton-take map; the calibration error lower than that
+    map's there; the rank correlation not more than 0.01 below it."""
+    t, t0 = table(report), table(before)
+    same = all(r['auto'] == r['auto:uncalibrated'] for r in t.values())
+    as_before = all(t[p]['auto'] == t0[p]['auto'] for p in t0)
+    (r1, b1), (r0, b0) = expected_bins(report, 'auto'), expected_bins(before, 'auto')
+    e0, e1 = calibration_error(b0), calibration_error(b1)
+    print(f'{report}: RMSE tables {"the same" if same else "DIFFER"}, '
+          f'{"as" if as_before else "NOT as"} in {before}; calibration error {e1:.3f} against the skeleton-take '
+          f"map's {e0:.3f}; Spearman {r1:.2f} against {r0:.2f}")
+    ok = same and as_before and e1 < e0 and r1 >= r0 - 0.01
+    print('marker takes get their own map' if ok else 'marker takes keep the skeleton-take map')
+
 def expected_rule(after):
     """docs/auto_expected_kept_notes.md: the RMSE tables of the build before and `after` the same; the mean over
     the bins of at least 10 gaps of |ln(mean expected / mean actual)| lower after for both people; the rank
@@ -724,4 +741,5 @@ if __name__ == '__main__':
      'expected_mix': lambda: expected_rule('auto_expected_mix'), 'auto_weighted': auto_weighted,
      'bones_weighted': bones_weighted, 'bones_weighted_auto': bones_weighted_auto, 'margin4': margin4, 'mean2': mean2, 'settings2': settings2,
      'width': width, 'narrow': lambda: width('lopo_narrow', '0.5'), 'calibration_fit': calibration_fit,
-     'calibration': calibration}.get(sys.argv[1] if sys.argv[1:] else '', settings)()
+     'calibration': calibration, 'calibration_markers': calibration_markers,
+     }.get(sys.argv[1] if sys.argv[1:] else '', settings)(*sys.argv[2:])
