@@ -22,8 +22,9 @@
 //! then moved to its bone lengths (docs/lopo_auto_bones_notes.md); the
 //! expected errors are the probes' before that projection (measured after
 //! it, they were no better calibrated: docs/auto_expected_kept_notes.md),
-//! mapped by a [`Calibration`] fitted on the training people, as the probes
-//! overstate (docs/expected_calibration_notes.md).
+//! mapped by a [`Calibration`] for the kind of take, as the probes overstate:
+//! fitted on the training people's skeleton takes (docs/expected_calibration_notes.md)
+//! or on marker captures (docs/expected_calibration_markers_notes.md).
 //! A candidate may be the [`Mean`] of two others (`auto:mean`): on the
 //! probes it averages their fills rather than running them again.
 
@@ -89,9 +90,9 @@ pub struct Auto {
     /// fallback too, its probes measured what it fills. Costs one more run of
     /// the default, on those classes' gaps (docs/auto_placed_notes.md).
     pub measured_where_placed: bool,
-    /// Maps each probe error to the expected error reported (the choice is
+    /// Map each probe error to the expected error reported (the choice is
     /// made on the probe errors themselves); `None` reports them as they are.
-    pub calibration: Option<Calibration>,
+    pub calibration: Option<Calibrations>,
     pub seed: u64,
     /// Candidates that could not be used, and why (reported in the notes).
     pub skipped: Vec<String>,
@@ -111,8 +112,34 @@ impl Calibration {
     /// (docs/expected_calibration_notes.md; `python3 tools/lopo_rule.py calibration_fit`).
     pub const FITTED: Calibration = Calibration { scale: 0.6471, power: 0.9651 };
 
+    /// Fitted on the sample-26 marker captures
+    /// (docs/expected_calibration_markers_notes.md; `python3 tools/lopo_rule.py calibration_fit
+    /// docs/expected_calibration_markers_fit.md`).
+    pub const MARKERS: Calibration = Calibration { scale: 0.3286, power: 0.6064 };
+
     pub fn expected(&self, probe_cm: f64) -> f64 {
         self.scale * probe_cm.powf(self.power)
+    }
+}
+
+/// A [`Calibration`] for each kind of take: their probes overstate by
+/// different amounts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Calibrations {
+    /// Takes whose bones are known (a skeleton, or the CMU/HDM05 joints by name).
+    pub skeleton: Calibration,
+    /// Any other take: marker captures.
+    pub markers: Calibration,
+}
+
+impl Calibrations {
+    pub const FITTED: Calibrations = Calibrations { skeleton: Calibration::FITTED, markers: Calibration::MARKERS };
+
+    pub fn for_take(&self, take: &Take) -> Calibration {
+        match crate::fill::bones::bone_parents(take) {
+            Some(_) => self.skeleton,
+            None => self.markers,
+        }
     }
 }
 
@@ -617,6 +644,7 @@ impl Auto {
             }
         }
         // then fill each candidate's gaps on the real take
+        let calibration = self.calibration.map(|c| c.for_take(take));
         let mut choices = Vec::with_capacity(gaps.len());
         let mut by_fallback = 0;
         let mut assigned = vec![Vec::new(); k];
@@ -637,7 +665,7 @@ impl Auto {
             assigned[c].push(*g);
             // chosen on the pooled RMSE; reported as what one such gap can expect
             let typical: Vec<f64> =
-                pooled[&key].typical().into_iter().map(|e| self.calibration.map_or(e, |c| c.expected(e))).collect();
+                pooled[&key].typical().into_iter().map(|e| calibration.map_or(e, |c| c.expected(e))).collect();
             choices.push(GapChoice {
                 gap: *g,
                 method: candidates[c].0.clone(),
@@ -878,7 +906,10 @@ mod tests {
         let gaps = find_gaps(&take);
         let raw = fill_quiet(&auto(), &take, &gaps).unwrap();
         let cal = Calibration { scale: 0.5, power: 0.9 };
-        let calibrated = fill_quiet(&Auto { calibration: Some(cal), ..auto() }, &take, &gaps).unwrap();
+        // a marker take (its bones unknown): the marker-take map
+        assert!(crate::fill::bones::bone_parents(&take).is_none());
+        let both = Calibrations { skeleton: Calibration { scale: 2.0, power: 1.0 }, markers: cal };
+        let calibrated = fill_quiet(&Auto { calibration: Some(both), ..auto() }, &take, &gaps).unwrap();
         let (r, c) = (&raw.choices[0], &calibrated.choices[0]);
         assert_eq!(r.method, c.method);
         assert_eq!(c.expected_error_cm, r.expected_error_cm.map(|e| cal.expected(e)));
@@ -891,6 +922,15 @@ mod tests {
         for (a, b) in raw.fills.iter().zip(&calibrated.fills) {
             assert_eq!((a.gap, &a.positions), (b.gap, &b.positions));
         }
+        // a take whose bones are known (a skeleton): the skeleton-take map
+        let mut cmu = crate::io::read_take(&crate::samples::cmu_amc(), &Default::default()).unwrap();
+        cmu.tracks[3].valid[100..130].fill(false);
+        let gaps = find_gaps(&cmu);
+        let raw = fill_quiet(&auto(), &cmu, &gaps).unwrap();
+        let calibrated = fill_quiet(&Auto { calibration: Some(both), ..auto() }, &cmu, &gaps).unwrap();
+        let (r, c) = (&raw.choices[0], &calibrated.choices[0]);
+        assert_eq!(c.expected_error_cm, r.expected_error_cm.map(|e| 2.0 * e));
+        assert!(r.expected_error_cm.is_some());
     }
 
     #[test]

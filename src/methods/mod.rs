@@ -224,8 +224,9 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
     OptionDoc {
         syntax: "calibrated / uncalibrated",
         what: "report each probe error e (cm) as the expected error a × e^b, fitted on the training people's \
-               validation takes, or as it is; the choice is made on the probe errors either way (default \
-               calibrated; docs/expected_calibration_notes.md)",
+               validation takes for a take whose bones are known (docs/expected_calibration_notes.md) and on the \
+               sample-26 captures for any other, a marker take (docs/expected_calibration_markers_notes.md); or as \
+               it is; the choice is made on the probe errors either way (default calibrated)",
     },
     OptionDoc { syntax: "nolearned", what: "leave the learned fill out of the candidates" },
     OptionDoc { syntax: "learned=DIR", what: "the learned candidate from model folder DIR instead of rgn-tpr-plus" },
@@ -455,7 +456,7 @@ pub static METHODS: &[MethodInfo] = &[
                   seeded PCA with bone projection where the bones are known, linear, spline; on a marker take with a \
                   marker-set template, rgn-tpr-plus through its solved skeleton, the default there) with the lowest error on \
                   stretches of the same length hidden where the track is observed; that error, calibrated on the training \
-                  people, is the gap's expected error (measured before the whole result is moved to the take's bone \
+                  people (on marker captures for a marker take), is the gap's expected error (measured before the whole result is moved to the take's bone \
                   lengths, where they are known)",
         options: AUTO_OPTIONS,
         learned: false,
@@ -482,7 +483,7 @@ pub static METHODS: &[MethodInfo] = &[
             let measured_default = o.switch("measured", "nomeasured").unwrap_or(measured_where_placed);
             // docs/expected_calibration_notes.md
             let calibration =
-                o.switch("calibrated", "uncalibrated").unwrap_or(true).then_some(auto::Calibration::FITTED);
+                o.switch("calibrated", "uncalibrated").unwrap_or(true).then_some(auto::Calibrations::FITTED);
             let mut candidates = Vec::new();
             let mut skipped = Vec::new();
             let names = AUTO_CANDIDATES.map(|name| match (&dir, name) {
