@@ -547,6 +547,20 @@ def auto_placed(report='docs/auto_placed'):
     print('both sets: ' + ('adopted' if ok else 'stays an option'))
 
 
+
+def auto_guard(report='docs/auto_guard'):
+    """auto with a non-default candidate's fill that leaves the marker's most rigid partner handed back to the
+    default, on the three markerset files and the people held out of training: adopted if on each at most 1.005 x
+    auto as now over the long-gap levels and under random masks (do no harm; docs/auto_guard_notes.md). The sample-26
+    run, docs/auto_guard_sample26.md, is not part of it."""
+    ok = True
+    for s, cols in [('markersets', ['auto', 'auto:guard']),
+                    ('held_out', ['auto:learned=assets/lso/rgn_tpr_plus_wide_30k',
+                                  'auto:learned=assets/lso/rgn_tpr_plus_wide_30k+guard'])]:
+        print(f'{s}:')
+        ok = two_columns(f'{report}_{s}.md', cols, 'guard', 1.005, 1.005) and ok
+    print('both sets: ' + ('adopted' if ok else 'stays an option'))
+
 def no_harm(rows):
     """The solve's do-no-harm rule over `rows` (label, table without, column, table with, column): each with's
     six-level long-gap mean ratio to seeded PCA and four-level random mean ratio to linear at most 1.005 x
@@ -741,5 +755,5 @@ if __name__ == '__main__':
      'expected_mix': lambda: expected_rule('auto_expected_mix'), 'auto_weighted': auto_weighted,
      'bones_weighted': bones_weighted, 'bones_weighted_auto': bones_weighted_auto, 'margin4': margin4, 'mean2': mean2, 'settings2': settings2,
      'width': width, 'narrow': lambda: width('lopo_narrow', '0.5'), 'calibration_fit': calibration_fit,
-     'calibration': calibration, 'calibration_markers': calibration_markers,
+     'calibration': calibration, 'calibration_markers': calibration_markers, 'auto_guard': auto_guard,
      }.get(sys.argv[1] if sys.argv[1:] else '', settings)(*sys.argv[2:])
