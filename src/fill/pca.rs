@@ -516,6 +516,46 @@ fn rigid_partners_of_track(take: &Take, target: usize, gaps: &[Gap]) -> Vec<Opti
     best
 }
 
+/// How far a gap's fill strays from the distance to its target's most rigid
+/// partner: the largest and the mean absolute deviation (mm), and the
+/// largest allowed, 6 standard deviations of that distance or 15 cm.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Deviation {
+    pub worst: f64,
+    pub average: f64,
+    pub allowed: f64,
+}
+
+impl Deviation {
+    fn of(take: &Take, g: &Gap, (p, mean, sd): (usize, f64, f64), fill: &[DVec3]) -> Deviation {
+        let partner = &take.tracks[p].positions[g.start..g.end()];
+        let devs = fill.iter().zip(partner).map(|(a, b)| (a.distance(*b) - mean).abs());
+        let (worst, average) = devs.fold((0.0f64, 0.0), |(mx, s), d| (mx.max(d), s + d / fill.len() as f64));
+        Deviation { worst, average, allowed: (6.0 * sd).max(150.0) }
+    }
+
+    pub fn strays(&self) -> bool {
+        self.worst > self.allowed
+    }
+}
+
+/// [`Deviation`] of each fill from its target's most rigid partner; None
+/// where the gap has no partner.
+pub(crate) fn partner_deviations(take: &Take, fills: &[GapFill]) -> Vec<Option<Deviation>> {
+    let mut out = vec![None; fills.len()];
+    let mut tracks: Vec<usize> = fills.iter().map(|f| f.gap.track).collect();
+    tracks.sort_unstable();
+    tracks.dedup();
+    for track in tracks {
+        let idx: Vec<usize> = (0..fills.len()).filter(|&i| fills[i].gap.track == track).collect();
+        let gaps: Vec<Gap> = idx.iter().map(|&i| fills[i].gap).collect();
+        for ((i, g), p) in idx.iter().zip(&gaps).zip(rigid_partners_of_track(take, track, &gaps)) {
+            out[*i] = p.map(|p| Deviation::of(take, g, p, &fills[*i].positions));
+        }
+    }
+    out
+}
+
 /// Why: a marker observed in a small share of its take gives a model that
 /// extrapolates, and can put the marker a metre off the body (sample 26's
 /// Walking_Hybrid_2, whose R_SHANK_1 is seen in 61 of 541 frames under an
@@ -530,18 +570,13 @@ fn plausible_or_fallback(
     partner: Option<(usize, f64, f64)>,
     fill: Vec<DVec3>,
 ) -> Result<Vec<DVec3>, Vec<DVec3>> {
-    let Some((p, mean, sd)) = partner else { return Ok(fill) };
-    let partner = &take.tracks[p].positions[g.start..g.end()];
-    let deviation = |x: &[DVec3]| -> (f64, f64) {
-        let devs = x.iter().zip(partner).map(|(a, b)| (a.distance(*b) - mean).abs());
-        devs.fold((0.0f64, 0.0), |(mx, s), d| (mx.max(d), s + d / x.len() as f64))
-    };
-    let (worst, average) = deviation(&fill);
-    if worst <= (6.0 * sd).max(150.0) {
+    let Some(partner) = partner else { return Ok(fill) };
+    let d = Deviation::of(take, g, partner, &fill);
+    if !d.strays() {
         return Ok(fill);
     }
     match linear_or_hold(take, g) {
-        Some(alt) if deviation(&alt).1 < average => Err(alt),
+        Some(alt) if Deviation::of(take, g, partner, &alt).average < d.average => Err(alt),
         _ => Ok(fill),
     }
 }

@@ -90,6 +90,11 @@ pub struct Auto {
     /// fallback too, its probes measured what it fills. Costs one more run of
     /// the default, on those classes' gaps (docs/auto_placed_notes.md).
     pub measured_where_placed: bool,
+    /// A gap given to a candidate other than the default whose fill leaves
+    /// its marker's most rigid partner (seeded PCA's guard, its thresholds)
+    /// gets the default's fill where that one strays less
+    /// (docs/auto_guard_notes.md).
+    pub guard: bool,
     /// Map each probe error to the expected error reported (the choice is
     /// made on the probe errors themselves); `None` reports them as they are.
     pub calibration: Option<Calibrations>,
@@ -362,6 +367,60 @@ impl FillMethod for Mean {
 /// A progress that maps a method's 0..1 onto `lo..hi` of the outer one.
 fn sub<'a>(progress: &'a Progress<'a>, lo: f32, hi: f32) -> impl Fn(f32) + Sync + 'a {
     move |f: f32| (progress.report)(lo + (hi - lo) * f)
+}
+
+/// `Auto::guard`: the fills not of the default that leave their marker's
+/// most rigid partner, filled by the default instead where its fill strays
+/// less; their choices then say the default, with its expected error.
+fn guard(
+    candidates: &[&(String, Box<dyn FillMethod>)],
+    take: &Take,
+    out: &mut FillResult,
+    cancel: &AtomicBool,
+) -> Result<(), FillError> {
+    let default = &candidates[0].0;
+    let choice: std::collections::HashMap<Gap, usize> =
+        out.choices.iter().enumerate().map(|(i, c)| (c.gap, i)).collect();
+    let others: Vec<usize> = (0..out.fills.len())
+        .filter(|&i| choice.get(&out.fills[i].gap).is_some_and(|&c| out.choices[c].method != *default))
+        .collect();
+    let checked: Vec<crate::fill::GapFill> = others.iter().map(|&i| out.fills[i].clone()).collect();
+    let deviations = crate::fill::pca::partner_deviations(take, &checked);
+    let straying: Vec<(usize, crate::fill::pca::Deviation)> =
+        others.iter().zip(deviations).filter_map(|(&i, d)| d.filter(|d| d.strays()).map(|d| (i, d))).collect();
+    if straying.is_empty() {
+        return Ok(());
+    }
+    let gaps: Vec<Gap> = straying.iter().map(|(i, _)| out.fills[*i].gap).collect();
+    let r = match run_all(&candidates[..1], take, &[gaps], cancel).pop() {
+        Some(Ok(r)) => r,
+        Some(Err(FillError::Cancelled)) => return Err(FillError::Cancelled),
+        // a default that cannot fill them leaves the fills as they were
+        _ => return Ok(()),
+    };
+    let replacement: std::collections::HashMap<Gap, &crate::fill::GapFill> =
+        r.fills.iter().map(|f| (f.gap, f)).collect();
+    let candidates_fills: Vec<crate::fill::GapFill> =
+        straying.iter().filter_map(|(i, _)| replacement.get(&out.fills[*i].gap).map(|f| (*f).clone())).collect();
+    let theirs = crate::fill::pca::partner_deviations(take, &candidates_fills);
+    let mut replaced = 0;
+    for (f, d) in candidates_fills.into_iter().zip(theirs) {
+        let Some(&(i, mine)) = straying.iter().find(|(i, _)| out.fills[*i].gap == f.gap) else { continue };
+        if d.is_some_and(|d| d.average < mine.average) {
+            let c = &mut out.choices[choice[&f.gap]];
+            c.method = default.clone();
+            c.expected_error_cm = c.candidates.iter().find(|x| x.0 == *default).map(|x| x.1);
+            out.fills[i] = f;
+            replaced += 1;
+        }
+    }
+    if replaced > 0 {
+        out.notes.push(format!(
+            "auto: {replaced} gaps whose chosen fill left the marker's most rigid partner (by more than 6 standard \
+             deviations of their distance and 15 cm) were filled by the default, {default}, which stays closer"
+        ));
+    }
+    Ok(())
 }
 
 /// Every candidate `c` on `take` and its own `gaps[c]`, side by side on threads.
@@ -703,6 +762,9 @@ impl Auto {
                 Err(_) => {}
             }
         }
+        if self.guard {
+            guard(candidates, take, &mut out, cancel)?;
+        }
         // in the take's gap order, whichever candidate filled each (the records a file keeps follow it)
         out.fills.sort_by_key(|f| (f.gap.track, f.gap.start));
         let default = &candidates[0].0;
@@ -772,6 +834,7 @@ mod tests {
             length_default: false,
             measured_default: false,
             measured_where_placed: false,
+            guard: false,
             calibration: None,
             seed: 1,
             skipped: vec![],
@@ -844,6 +907,44 @@ mod tests {
             let mut r = crate::fill::interp::Linear.fill(take, gaps, progress)?;
             r.fallback_gaps = gaps.iter().copied().filter(|g| Some(g.start) != self.0).collect();
             Ok(r)
+        }
+    }
+
+    /// The natural spline, but a metre off on a gap starting at `.0`, if any.
+    struct OffAt(Option<usize>);
+
+    impl FillMethod for OffAt {
+        fn name(&self) -> &'static str {
+            "off-at"
+        }
+        fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError> {
+            let mut r = crate::fill::interp::Spline::default().fill(take, gaps, progress)?;
+            for f in r.fills.iter_mut().filter(|f| Some(f.gap.start) == self.0) {
+                f.positions.iter_mut().for_each(|p| p.x += 1000.0);
+            }
+            Ok(r)
+        }
+    }
+
+    #[test]
+    fn guard_gives_the_default_a_chosen_fill_that_leaves_the_markers_rigid_partner() {
+        let take = wave_missing(600, 1, 200..220);
+        let gaps = find_gaps(&take);
+        let linear = fill_quiet(&crate::fill::interp::Linear, &take, &gaps).unwrap();
+        for (off, guarded) in [(None, "spline-off"), (Some(200), "linear")] {
+            let mut a = auto();
+            a.candidates[1] = ("spline-off".into(), Box::new(OffAt(off)));
+            // the spline wins the probes (it is off only on the real gap)
+            assert_eq!(chosen(&a, &take, &gaps), [(20, "spline-off".to_string())]);
+            a.guard = true;
+            let r = fill_quiet(&a, &take, &gaps).unwrap();
+            assert_eq!(r.choices[0].method, guarded, "a metre off: {off:?}");
+            if off.is_some() {
+                assert_eq!(r.fills, linear.fills, "the default's fill");
+                let lin = r.choices[0].candidates.iter().find(|c| c.0 == "linear").unwrap().1;
+                assert_eq!(r.choices[0].expected_error_cm, Some(lin), "and its expected error");
+                assert!(r.notes.iter().any(|n| n.contains("most rigid partner")), "{:?}", r.notes);
+            }
         }
     }
 

@@ -222,6 +222,13 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
                docs/auto_placed_notes.md says how it is chosen)",
     },
     OptionDoc {
+        syntax: "guard / noguard",
+        what: "a gap given to a candidate other than the default whose fill leaves the marker's most rigid partner \
+               (seeded PCA's guard: its distance off by more than 6 standard deviations and 15 cm) gets the \
+               default's fill where that one stays closer; or keep the fill chosen (default noguard; \
+               docs/auto_guard_notes.md says how it is chosen)",
+    },
+    OptionDoc {
         syntax: "calibrated / uncalibrated",
         what: "report each probe error e (cm) as the expected error a × e^b, fitted on the training people's \
                validation takes for a take whose bones are known (docs/expected_calibration_notes.md) and on the \
@@ -481,6 +488,8 @@ pub static METHODS: &[MethodInfo] = &[
             // docs/auto_placed_notes.md: `placed` is `measured` kept to the gaps the default places itself
             let measured_where_placed = o.switch("placed", "noplaced").unwrap_or(false);
             let measured_default = o.switch("measured", "nomeasured").unwrap_or(measured_where_placed);
+            // docs/auto_guard_notes.md
+            let guard = o.switch("guard", "noguard").unwrap_or(false);
             // docs/expected_calibration_notes.md
             let calibration =
                 o.switch("calibrated", "uncalibrated").unwrap_or(true).then_some(auto::Calibrations::FITTED);
@@ -556,6 +565,7 @@ pub static METHODS: &[MethodInfo] = &[
                 length_default,
                 measured_default,
                 measured_where_placed,
+                guard,
                 calibration,
                 seed: 1,
                 skipped,
