@@ -547,7 +547,6 @@ def auto_placed(report='docs/auto_placed'):
     print('both sets: ' + ('adopted' if ok else 'stays an option'))
 
 
-
 def auto_guard(report='docs/auto_guard'):
     """auto with a non-default candidate's fill that leaves the marker's most rigid partner handed back to the
     default, on the three markerset files and the people held out of training: adopted if on each at most 1.005 x
@@ -560,6 +559,7 @@ def auto_guard(report='docs/auto_guard'):
         print(f'{s}:')
         ok = two_columns(f'{report}_{s}.md', cols, 'guard', 1.005, 1.005) and ok
     print('both sets: ' + ('adopted' if ok else 'stays an option'))
+
 
 def no_harm(rows):
     """The solve's do-no-harm rule over `rows` (label, table without, column, table with, column): each with's
@@ -664,7 +664,6 @@ def calibration(held_out='docs/expected_calibration_held_out.md', markersets='do
     print('calibrated by default' if ok else 'calibrated stays an option')
 
 
-
 def calibration_markers(report='docs/expected_calibration_markers_markersets.md',
                         before='docs/expected_calibration_markersets.md'):
     """docs/expected_calibration_markers_notes.md: on the markerset files the columns with and without
@@ -680,6 +679,7 @@ def calibration_markers(report='docs/expected_calibration_markers_markersets.md'
           f"map's {e0:.3f}; Spearman {r1:.2f} against {r0:.2f}")
     ok = same and as_before and e1 < e0 and r1 >= r0 - 0.01
     print('marker takes get their own map' if ok else 'marker takes keep the skeleton-take map')
+
 
 def expected_rule(after):
     """docs/auto_expected_kept_notes.md: the RMSE tables of the build before and `after` the same; the mean over

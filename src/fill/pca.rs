@@ -518,7 +518,8 @@ fn rigid_partners_of_track(take: &Take, target: usize, gaps: &[Gap]) -> Vec<Opti
 
 /// How far a gap's fill strays from the distance to its target's most rigid
 /// partner: the largest and the mean absolute deviation (mm), and the
-/// largest allowed, 6 standard deviations of that distance or 15 cm.
+/// largest allowed, 6 standard deviations of that distance or 15 cm,
+/// whichever is larger.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Deviation {
     pub worst: f64,
@@ -541,7 +542,7 @@ impl Deviation {
 
 /// [`Deviation`] of each fill from its target's most rigid partner; None
 /// where the gap has no partner.
-pub(crate) fn partner_deviations(take: &Take, fills: &[GapFill]) -> Vec<Option<Deviation>> {
+pub(crate) fn partner_deviations(take: &Take, fills: &[&GapFill]) -> Vec<Option<Deviation>> {
     let mut out = vec![None; fills.len()];
     let mut tracks: Vec<usize> = fills.iter().map(|f| f.gap.track).collect();
     tracks.sort_unstable();

@@ -92,10 +92,10 @@ pub struct Auto {
     pub measured_where_placed: bool,
     /// A gap given to a candidate other than the default whose fill leaves
     /// its marker's most rigid partner (seeded PCA's guard, its thresholds)
-    /// gets the default's fill where that one strays less
-    /// (docs/auto_guard_notes.md).
+    /// gets the default's fill where that one keeps closer to the partner's
+    /// distance on average (docs/auto_guard_notes.md).
     pub guard: bool,
-    /// Map each probe error to the expected error reported (the choice is
+    /// Maps each probe error to the expected error reported (the choice is
     /// made on the probe errors themselves); `None` reports them as they are.
     pub calibration: Option<Calibrations>,
     pub seed: u64,
@@ -370,54 +370,65 @@ fn sub<'a>(progress: &'a Progress<'a>, lo: f32, hi: f32) -> impl Fn(f32) + Sync 
 }
 
 /// `Auto::guard`: the fills not of the default that leave their marker's
-/// most rigid partner, filled by the default instead where its fill strays
-/// less; their choices then say the default, with its expected error.
+/// most rigid partner, filled by the default instead where its fill keeps
+/// closer to the partner's distance on average; their choices then say the
+/// default, with its expected error.
 fn guard(
     candidates: &[&(String, Box<dyn FillMethod>)],
     take: &Take,
     out: &mut FillResult,
     cancel: &AtomicBool,
 ) -> Result<(), FillError> {
+    use crate::fill::pca::partner_deviations;
     let default = &candidates[0].0;
     let choice: std::collections::HashMap<Gap, usize> =
         out.choices.iter().enumerate().map(|(i, c)| (c.gap, i)).collect();
     let others: Vec<usize> = (0..out.fills.len())
         .filter(|&i| choice.get(&out.fills[i].gap).is_some_and(|&c| out.choices[c].method != *default))
         .collect();
-    let checked: Vec<crate::fill::GapFill> = others.iter().map(|&i| out.fills[i].clone()).collect();
-    let deviations = crate::fill::pca::partner_deviations(take, &checked);
-    let straying: Vec<(usize, crate::fill::pca::Deviation)> =
-        others.iter().zip(deviations).filter_map(|(&i, d)| d.filter(|d| d.strays()).map(|d| (i, d))).collect();
+    let deviations = partner_deviations(take, &others.iter().map(|&i| &out.fills[i]).collect::<Vec<_>>());
+    // each straying fill's index in `out.fills` and its deviation, by gap
+    let straying: std::collections::HashMap<Gap, (usize, crate::fill::pca::Deviation)> = others
+        .iter()
+        .zip(deviations)
+        .filter_map(|(&i, d)| d.filter(|d| d.strays()).map(|d| (out.fills[i].gap, (i, d))))
+        .collect();
     if straying.is_empty() {
         return Ok(());
     }
-    let gaps: Vec<Gap> = straying.iter().map(|(i, _)| out.fills[*i].gap).collect();
+    let gaps: Vec<Gap> = straying.keys().copied().collect();
     let r = match run_all(&candidates[..1], take, &[gaps], cancel).pop() {
         Some(Ok(r)) => r,
         Some(Err(FillError::Cancelled)) => return Err(FillError::Cancelled),
         // a default that cannot fill them leaves the fills as they were
         _ => return Ok(()),
     };
-    let replacement: std::collections::HashMap<Gap, &crate::fill::GapFill> =
-        r.fills.iter().map(|f| (f.gap, f)).collect();
-    let candidates_fills: Vec<crate::fill::GapFill> =
-        straying.iter().filter_map(|(i, _)| replacement.get(&out.fills[*i].gap).map(|f| (*f).clone())).collect();
-    let theirs = crate::fill::pca::partner_deviations(take, &candidates_fills);
-    let mut replaced = 0;
-    for (f, d) in candidates_fills.into_iter().zip(theirs) {
-        let Some(&(i, mine)) = straying.iter().find(|(i, _)| out.fills[*i].gap == f.gap) else { continue };
+    let refs: Vec<&crate::fill::GapFill> = r.fills.iter().collect();
+    let theirs = partner_deviations(take, &refs);
+    let mut replaced = (0, 0);
+    for (f, d) in r.fills.iter().zip(theirs) {
+        let Some(&(i, mine)) = straying.get(&f.gap) else { continue };
         if d.is_some_and(|d| d.average < mine.average) {
             let c = &mut out.choices[choice[&f.gap]];
             c.method = default.clone();
             c.expected_error_cm = c.candidates.iter().find(|x| x.0 == *default).map(|x| x.1);
-            out.fills[i] = f;
-            replaced += 1;
+            out.fills[i] = f.clone();
+            replaced = (replaced.0 + 1, replaced.1 + f.gap.len);
         }
     }
-    if replaced > 0 {
+    if replaced.0 > 0 {
+        // (what the replaced fills counted as their fallback's stays counted: the default's
+        // own fallback samples in them are added, so the share is an upper bound)
+        if r.fallback_samples > 0 {
+            out.fallback_samples += r.fallback_samples.min(replaced.1);
+        }
+        out.notes.extend(r.notes);
         out.notes.push(format!(
-            "auto: {replaced} gaps whose chosen fill left the marker's most rigid partner (by more than 6 standard \
-             deviations of their distance and 15 cm) were filled by the default, {default}, which stays closer"
+            "auto: {} of {} gaps whose chosen fill left the marker's most rigid partner (its distance off by \
+             more than 6 standard deviations and 15 cm) were filled by the default, {default}, which keeps closer \
+             to it",
+            replaced.0,
+            straying.len()
         ));
     }
     Ok(())
@@ -910,17 +921,21 @@ mod tests {
         }
     }
 
-    /// The natural spline, but a metre off on a gap starting at `.0`, if any.
-    struct OffAt(Option<usize>);
+    /// The natural spline (or with `.1`, linear interpolation), `.2` mm off
+    /// in x on a gap starting at `.0`, if any.
+    struct OffAt(Option<usize>, bool, f64);
 
     impl FillMethod for OffAt {
         fn name(&self) -> &'static str {
             "off-at"
         }
         fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError> {
-            let mut r = crate::fill::interp::Spline::default().fill(take, gaps, progress)?;
+            let mut r = match self.1 {
+                true => crate::fill::interp::Linear.fill(take, gaps, progress)?,
+                false => crate::fill::interp::Spline::default().fill(take, gaps, progress)?,
+            };
             for f in r.fills.iter_mut().filter(|f| Some(f.gap.start) == self.0) {
-                f.positions.iter_mut().for_each(|p| p.x += 1000.0);
+                f.positions.iter_mut().for_each(|p| p.x += self.2);
             }
             Ok(r)
         }
@@ -928,23 +943,33 @@ mod tests {
 
     #[test]
     fn guard_gives_the_default_a_chosen_fill_that_leaves_the_markers_rigid_partner() {
-        let take = wave_missing(600, 1, 200..220);
+        // two gaps, on tracks 1 and 2; the spline wins both on the probes (it is off only on real gaps)
+        let mut take = wave_missing(600, 1, 200..220);
+        take.tracks[2].valid[300..320].fill(false);
         let gaps = find_gaps(&take);
         let linear = fill_quiet(&crate::fill::interp::Linear, &take, &gaps).unwrap();
-        for (off, guarded) in [(None, "spline-off"), (Some(200), "linear")] {
+        let spline = fill_quiet(&crate::fill::interp::Spline::default(), &take, &gaps).unwrap();
+        let run = |off: Option<usize>, mm: f64, default_off: f64, guard: bool| {
             let mut a = auto();
-            a.candidates[1] = ("spline-off".into(), Box::new(OffAt(off)));
-            // the spline wins the probes (it is off only on the real gap)
-            assert_eq!(chosen(&a, &take, &gaps), [(20, "spline-off".to_string())]);
-            a.guard = true;
-            let r = fill_quiet(&a, &take, &gaps).unwrap();
-            assert_eq!(r.choices[0].method, guarded, "a metre off: {off:?}");
-            if off.is_some() {
-                assert_eq!(r.fills, linear.fills, "the default's fill");
-                let lin = r.choices[0].candidates.iter().find(|c| c.0 == "linear").unwrap().1;
-                assert_eq!(r.choices[0].expected_error_cm, Some(lin), "and its expected error");
-                assert!(r.notes.iter().any(|n| n.contains("most rigid partner")), "{:?}", r.notes);
-            }
+            a.candidates[0] = ("linear".into(), Box::new(OffAt(off, true, default_off)));
+            a.candidates[1] = ("spline-off".into(), Box::new(OffAt(off, false, mm)));
+            a.guard = guard;
+            fill_quiet(&a, &take, &gaps).unwrap()
+        };
+        let methods = |r: &FillResult| r.choices.iter().map(|c| c.method.clone()).collect::<Vec<_>>();
+        let both_spline = ["spline-off", "spline-off"];
+        assert_eq!(methods(&run(Some(200), 1000.0, 0.0, false)), both_spline);
+        // a metre off on the first gap: it goes to the default, with the default's fill and expected error
+        let r = run(Some(200), 1000.0, 0.0, true);
+        assert_eq!(methods(&r), ["linear", "spline-off"]);
+        assert_eq!((&r.fills[0], &r.fills[1]), (&linear.fills[0], &spline.fills[1]));
+        let lin = r.choices[0].candidates.iter().find(|c| c.0 == "linear").unwrap().1;
+        assert_eq!(r.choices[0].expected_error_cm, Some(lin));
+        assert!(r.notes.iter().any(|n| n.contains("most rigid partner")), "{:?}", r.notes);
+        // within the 15 cm allowed, or nowhere off, or the default further off: the fill stays
+        for (off, mm, default_off) in [(Some(200), 100.0, 0.0), (None, 0.0, 0.0), (Some(200), 1000.0, 2000.0)] {
+            let r = run(off, mm, default_off, true);
+            assert_eq!(methods(&r), both_spline, "{mm} mm off, the default {default_off} mm");
         }
     }
 

@@ -234,34 +234,39 @@ impl RgnTprFill {
             let rec: Vec<f32> = rec.flatten_all().and_then(|r| r.to_vec1()).map_err(fail)?;
             Ok((rec, centres))
         };
-        let batches = super::products::each_on_its_own_thread(chunks.len(), reconstruct)?;
-        // summed in window order, so the fill does not depend on the number of threads
-        for (chunk, (rec, centres)) in chunks.iter().zip(batches) {
-            for (wi, &(phase, st, len, flip, (sin, cos))) in chunk.iter().enumerate() {
-                for (k, &w) in hann.iter().enumerate() {
-                    let c = st + k;
-                    if c >= len {
-                        break;
-                    }
-                    let ctr = centres[wi][k];
-                    let f = phase + c * s;
-                    wsum[f] += w;
-                    for (jj, &mirrored) in mirror.iter().enumerate() {
-                        let o = ((wi * t + k) * j + jj) * 3;
-                        let q = DVec3::new(
-                            (rec[o] + ctr[0]) as f64,
-                            (rec[o + 1] + ctr[1]) as f64,
-                            (rec[o + 2] + ctr[2]) as f64,
-                        );
-                        // turned back, then (below) reflected back
-                        let mut p = DVec3::new(cos * q.x - sin * q.z, q.y, sin * q.x + cos * q.z) * 1000.0;
-                        let target = if flip {
-                            p.x = -p.x;
-                            mirrored
-                        } else {
-                            jj
-                        };
-                        acc[f * j + target] += p * w;
+        // a few batches per thread at a time, summed in window order (so the fill does not
+        // depend on the threads) before the next: a long take's reconstructions are not all held
+        let group = 4 * super::products::threads();
+        for first in (0..chunks.len()).step_by(group) {
+            let last = (first + group).min(chunks.len());
+            let batches = super::products::each_on_its_own_thread(last - first, |i| reconstruct(first + i))?;
+            for (chunk, (rec, centres)) in chunks[first..last].iter().zip(batches) {
+                for (wi, &(phase, st, len, flip, (sin, cos))) in chunk.iter().enumerate() {
+                    for (k, &w) in hann.iter().enumerate() {
+                        let c = st + k;
+                        if c >= len {
+                            break;
+                        }
+                        let ctr = centres[wi][k];
+                        let f = phase + c * s;
+                        wsum[f] += w;
+                        for (jj, &mirrored) in mirror.iter().enumerate() {
+                            let o = ((wi * t + k) * j + jj) * 3;
+                            let q = DVec3::new(
+                                (rec[o] + ctr[0]) as f64,
+                                (rec[o + 1] + ctr[1]) as f64,
+                                (rec[o + 2] + ctr[2]) as f64,
+                            );
+                            // turned back, then (below) reflected back
+                            let mut p = DVec3::new(cos * q.x - sin * q.z, q.y, sin * q.x + cos * q.z) * 1000.0;
+                            let target = if flip {
+                                p.x = -p.x;
+                                mirrored
+                            } else {
+                                jj
+                            };
+                            acc[f * j + target] += p * w;
+                        }
                     }
                 }
             }
@@ -348,7 +353,7 @@ impl FillMethod for RgnTprFill {
         // and the estimate averaged into the network's by change (5)
         let w_pca = self.meta.fill.pca_weight;
         let with_prior = self.meta.config.prior_input();
-        let seeded_pca = |gaps: &[Gap]| crate::fill::pca::Pca::seeded().fill(take, gaps, progress);
+        let seeded_pca = |gaps: &[Gap], progress: &Progress| crate::fill::pca::Pca::seeded().fill(take, gaps, progress);
         let network = |prior: Option<&Take>| self.estimates(take, prior, &map, &need, progress);
         let (res, est) = if long.is_empty() {
             (None, vec![])
@@ -357,16 +362,18 @@ impl FillMethod for RgnTprFill {
                 take,
                 &crate::fill::FillOptions { edges: crate::fill::Edges::Hold, max_gap: None },
             );
-            let res = seeded_pca(&every)?;
+            let res = seeded_pca(&every, progress)?;
             let mut p = take.clone();
             crate::fill::apply(&mut p, &res);
             let est = network(Some(&p))?;
             (Some(res), est)
         } else if w_pca > 0.0 {
-            // the network does not need it: made beside it (an eighth of auto's time, perf)
+            // not the network's input here, so made on a thread of its own beside it (perf: made
+            // before it, it was an eighth of auto's time); the network reports the progress
             let owned: Vec<Gap> = long.iter().map(|g| **g).collect();
+            let quiet = Progress { report: &|_| {}, cancel: progress.cancel };
             let (res, est) = std::thread::scope(|s| {
-                let res = s.spawn(|| seeded_pca(&owned));
+                let res = s.spawn(|| seeded_pca(&owned, &quiet));
                 let est = network(None);
                 (res.join().unwrap_or_else(|p| std::panic::resume_unwind(p)), est)
             });

@@ -43,7 +43,7 @@ impl<'a> Mat<'a> {
 /// The threads candle's own matrix products use, read once: candle works it
 /// out again for every product, reading /proc/cpuinfo each time unless
 /// RAYON_NUM_THREADS is set (perf: a third of the attention op's time).
-pub fn threads() -> usize {
+pub(crate) fn threads() -> usize {
     static THREADS: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
     *THREADS.get_or_init(candle_core::utils::get_num_threads)
 }
@@ -61,40 +61,60 @@ fn parallelism() -> gemm::Parallelism {
 }
 
 /// `job(i)` for every i < n, in order of i, shared out over [`threads`]
-/// threads, each doing its own products alone. For inference, whose
-/// products are too small to share out: perf had the fill's network no
-/// faster with two threads per product than with one, and about twice as
-/// fast with a batch per thread. The first error is returned, and the
-/// jobs not yet started are not.
-pub fn each_on_its_own_thread<T: Send, E: Send>(
+/// threads, each doing the products of this module alone (candle's own
+/// `matmul`, in the graph encoder, still shares its out). For inference,
+/// whose products are too small to share out: perf had the fill's network
+/// no faster with two threads per product than with one, and about twice
+/// as fast with a batch per thread. One job (or one thread) runs on the
+/// caller's thread, with its products shared out as before. After an error
+/// no further job starts, and the error returned is that of the lowest i
+/// (every job before it has run).
+pub(crate) fn each_on_its_own_thread<T: Send, E: Send>(
     n: usize,
     job: impl Fn(usize) -> std::result::Result<T, E> + Sync,
 ) -> std::result::Result<Vec<T>, E> {
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
     let workers = threads().min(n).max(1);
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let failed = std::sync::atomic::AtomicBool::new(false);
-    let worker = || {
-        SERIAL.set(true);
+    let next = AtomicUsize::new(0);
+    let failed = AtomicBool::new(false);
+    /// Stops the other workers if a job panics (the panic reaches the caller on join).
+    struct StopOnPanic<'a>(&'a AtomicBool);
+    impl Drop for StopOnPanic<'_> {
+        fn drop(&mut self) {
+            if std::thread::panicking() {
+                self.0.store(true, Ordering::Relaxed);
+            }
+        }
+    }
+    let run = || {
+        let _stop = StopOnPanic(&failed);
         let mut done = Vec::new();
-        while !failed.load(std::sync::atomic::Ordering::Relaxed) {
-            let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        while !failed.load(Ordering::Relaxed) {
+            let i = next.fetch_add(1, Ordering::Relaxed);
             if i >= n {
                 break;
             }
             let r = job(i);
             if r.is_err() {
-                failed.store(true, std::sync::atomic::Ordering::Relaxed);
+                failed.store(true, Ordering::Relaxed);
             }
             done.push((i, r));
         }
-        SERIAL.set(false);
         done
     };
     let mut all: Vec<(usize, std::result::Result<T, E>)> = if workers == 1 {
-        worker()
+        run()
     } else {
         std::thread::scope(|s| {
-            let handles: Vec<_> = (0..workers).map(|_| s.spawn(worker)).collect();
+            let handles: Vec<_> = (0..workers)
+                .map(|_| {
+                    s.spawn(|| {
+                        // a fresh thread: its products stay on it
+                        SERIAL.set(true);
+                        run()
+                    })
+                })
+                .collect();
             handles.into_iter().flat_map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p))).collect()
         })
     };
@@ -483,9 +503,19 @@ mod tests {
             started.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             if i >= 10 { Err(format!("job {i}")) } else { Ok(i) }
         });
-        // the first error by index, and the jobs after it mostly never started
+        // the first error by index, and no job started after the errors but those running then
         assert_eq!(r, Err("job 10".to_string()));
-        assert!(started.into_inner() < 1000);
+        assert!(started.into_inner() <= 11 + 2 * threads(), "stopped at the errors");
+        // the lowest index's error, not the first to happen: job 10 fails last
+        let r = each_on_its_own_thread(12, |i| match i {
+            10 => {
+                std::thread::sleep(std::time::Duration::from_millis(50));
+                Err(format!("job {i}"))
+            }
+            11 => Err(format!("job {i}")),
+            _ => Ok(i),
+        });
+        assert_eq!(r, Err("job 10".to_string()));
         assert_eq!(each_on_its_own_thread(0, Ok::<_, ()>), Ok(vec![]));
     }
 }
