@@ -225,8 +225,9 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
         syntax: "guard / noguard",
         what: "a gap given to a candidate other than the default whose fill leaves the marker's most rigid partner \
                (seeded PCA's guard: its distance off by more than 6 standard deviations and 15 cm) gets the \
-               default's fill where that one stays closer; or keep the fill chosen (default noguard; \
-               docs/auto_guard_notes.md says how it is chosen)",
+               default's fill where that one keeps closer to it; or keep the fill chosen (default guard, adopted \
+               by its rule, do no harm on the markerset files and the people the learned candidate never saw: \
+               docs/auto_guard_notes.md)",
     },
     OptionDoc {
         syntax: "calibrated / uncalibrated",
@@ -489,7 +490,7 @@ pub static METHODS: &[MethodInfo] = &[
             let measured_where_placed = o.switch("placed", "noplaced").unwrap_or(false);
             let measured_default = o.switch("measured", "nomeasured").unwrap_or(measured_where_placed);
             // docs/auto_guard_notes.md
-            let guard = o.switch("guard", "noguard").unwrap_or(false);
+            let guard = o.switch("guard", "noguard").unwrap_or(true);
             // docs/expected_calibration_notes.md
             let calibration =
                 o.switch("calibrated", "uncalibrated").unwrap_or(true).then_some(auto::Calibrations::FITTED);
