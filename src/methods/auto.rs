@@ -396,7 +396,9 @@ fn guard(
     if straying.is_empty() {
         return Ok(());
     }
-    let gaps: Vec<Gap> = straying.keys().copied().collect();
+    // in the take's order (not the map's, which differs from run to run): the default's fill of
+    // one gap can depend on the others filled with it (the bone projection shares between them)
+    let gaps: Vec<Gap> = others.iter().map(|&i| out.fills[i].gap).filter(|g| straying.contains_key(g)).collect();
     let r = match run_all(&candidates[..1], take, &[gaps], cancel).pop() {
         Some(Ok(r)) => r,
         Some(Err(FillError::Cancelled)) => return Err(FillError::Cancelled),
