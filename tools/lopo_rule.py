@@ -573,6 +573,18 @@ def auto_guard_lopo(report='docs/auto_guard'):
     print('both people: ' + ('adopted' if ok else 'back to an option'))
 
 
+def auto_mirror_probes(report='docs/auto_mirror_probes'):
+    """docs/auto_mirror_probes_notes.md: the learned candidate's probes without its mirror average, on the training
+    people each scored with a network trained without them: adopted if on each at most 1.005 x auto as now over the
+    long-gap levels and under random masks."""
+    ok = True
+    for s in ['cmu01', 'hdm05bd']:
+        net = f'auto:learned=assets/lopo/people_30k_without_{s}'
+        print(f'{s}:')
+        ok = two_columns(f'{report}_{s}.md', [net, net + '+nomirrorprobes'], 'nomirrorprobes', 1.005, 1.005) and ok
+    print('both people: ' + ('adopted' if ok else 'stays an option'))
+
+
 def no_harm(rows):
     """The solve's do-no-harm rule over `rows` (label, table without, column, table with, column): each with's
     six-level long-gap mean ratio to seeded PCA and four-level random mean ratio to linear at most 1.005 x
@@ -767,5 +779,5 @@ if __name__ == '__main__':
      'expected_mix': lambda: expected_rule('auto_expected_mix'), 'auto_weighted': auto_weighted,
      'bones_weighted': bones_weighted, 'bones_weighted_auto': bones_weighted_auto, 'margin4': margin4, 'mean2': mean2, 'settings2': settings2,
      'width': width, 'narrow': lambda: width('lopo_narrow', '0.5'), 'calibration_fit': calibration_fit,
-     'calibration': calibration, 'calibration_markers': calibration_markers, 'auto_guard': auto_guard, 'auto_guard_lopo': auto_guard_lopo,
+     'calibration': calibration, 'calibration_markers': calibration_markers, 'auto_guard': auto_guard, 'auto_guard_lopo': auto_guard_lopo, 'auto_mirror_probes': auto_mirror_probes,
      }.get(sys.argv[1] if sys.argv[1:] else '', settings)(*sys.argv[2:])
