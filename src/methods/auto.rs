@@ -40,6 +40,9 @@ pub struct Auto {
     /// learned fill on its layout and through a solved skeleton); on a take
     /// the first of them that fits is used.
     pub candidates: Vec<(String, Box<dyn FillMethod>)>,
+    /// Where given, what fills the candidate of the same index on the
+    /// probes (a cheaper fill), instead of the candidate itself.
+    pub probe_fills: Vec<Option<Box<dyn FillMethod>>>,
     /// Rounds of probes (each hides one stretch per gap where it fits).
     pub rounds: usize,
     /// Another candidate must beat the default's probe error by this share
@@ -399,7 +402,7 @@ fn guard(
     // in the take's order (not the map's, which differs from run to run): the default's fill of
     // one gap can depend on the others filled with it (the bone projection shares between them)
     let gaps: Vec<Gap> = others.iter().map(|&i| out.fills[i].gap).filter(|g| straying.contains_key(g)).collect();
-    let r = match run_all(&candidates[..1], take, &[gaps], cancel).pop() {
+    let r = match run_all(&candidates[..1], None, take, &[gaps], cancel).pop() {
         Some(Ok(r)) => r,
         Some(Err(FillError::Cancelled)) => return Err(FillError::Cancelled),
         // a default that cannot fill them leaves the fills as they were
@@ -436,9 +439,11 @@ fn guard(
     Ok(())
 }
 
-/// Every candidate `c` on `take` and its own `gaps[c]`, side by side on threads.
+/// Every candidate `c` on `take` and its own `gaps[c]`, side by side on threads;
+/// with `probing`, each candidate's fill for the probes where it has one.
 fn run_all(
     candidates: &[&(String, Box<dyn FillMethod>)],
+    probing: Option<&Auto>,
     take: &Take,
     gaps: &[Vec<Gap>],
     cancel: &AtomicBool,
@@ -450,7 +455,8 @@ fn run_all(
         if gaps[c].is_empty() {
             return Ok(FillResult::default());
         }
-        candidates[c].1.fill(take, &gaps[c], &Progress { report: &|_| {}, cancel })
+        let fill = probing.map_or(candidates[c].1.as_ref(), |a| a.probe_fill(candidates[c]));
+        fill.fill(take, &gaps[c], &Progress { report: &|_| {}, cancel })
     };
     std::thread::scope(|s| {
         let handles: Vec<_> = (0..candidates.len()).map(|c| s.spawn(move || run(c))).collect();
@@ -507,6 +513,12 @@ impl FillMethod for Auto {
 }
 
 impl Auto {
+    /// What fills `candidate` (one of `self.candidates`) on the probes.
+    fn probe_fill<'a>(&'a self, candidate: &'a (String, Box<dyn FillMethod>)) -> &'a dyn FillMethod {
+        let i = self.candidates.iter().position(|c| std::ptr::eq(c, candidate));
+        i.and_then(|i| self.probe_fills.get(i)?.as_deref()).unwrap_or(candidate.1.as_ref())
+    }
+
     /// Probe, choose and fill with the `candidates` that fit the take.
     fn choose(
         &self,
@@ -543,7 +555,7 @@ impl Auto {
         let mut prefill_notes = Vec::new();
         let prefilled = if self.prefill {
             let interior: Vec<Gap> = gaps.iter().copied().filter(|g| g.is_interior(take.frames())).collect();
-            match run_all(&candidates[..1], take, &[interior], cancel).pop() {
+            match run_all(&candidates[..1], None, take, &[interior], cancel).pop() {
                 Some(Ok(r)) => {
                     let mut t = take.clone();
                     apply(&mut t, &r);
@@ -597,7 +609,7 @@ impl Auto {
             report(0.0);
             let own: Vec<Vec<Gap>> =
                 derived.iter().map(|d| if d.is_some() { vec![] } else { to_fill.clone() }).collect();
-            let mut results = run_all(candidates, &probe, &own, cancel);
+            let mut results = run_all(candidates, Some(self), &probe, &own, cancel);
             for (c, d) in derived.iter().enumerate() {
                 results[c] = match d {
                     Some(Derived::Projected(b)) => results[*b].clone().map(|mut r| {
@@ -707,7 +719,7 @@ impl Auto {
                 })
                 .collect();
             if !suspect.is_empty() {
-                match run_all(&candidates[..1], take, &[suspect], cancel).pop() {
+                match run_all(&candidates[..1], None, take, &[suspect], cancel).pop() {
                     Some(Ok(r)) => placed_by_fallback.extend(r.fallback_gaps),
                     Some(Err(FillError::Cancelled)) => return Err(FillError::Cancelled),
                     // a default that fails there fills none of them: they are chosen from their probes
@@ -749,7 +761,7 @@ impl Auto {
             });
         }
         progress.check(rounds as f32 / steps)?;
-        let finals = run_all(candidates, take, &assigned, cancel);
+        let finals = run_all(candidates, None, take, &assigned, cancel);
         let mut out = FillResult { choices, notes: prefill_notes, ..Default::default() };
         for (c, r) in finals.into_iter().enumerate() {
             match r {
@@ -835,6 +847,7 @@ mod tests {
                 ("linear".into(), Box::new(crate::fill::interp::Linear)),
                 ("spline".into(), Box::new(crate::fill::interp::Spline::default())),
             ],
+            probe_fills: vec![],
             rounds: 2,
             margin: 0.0,
             prefill: false,

@@ -230,6 +230,12 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
                docs/auto_guard_notes.md)",
     },
     OptionDoc {
+        syntax: "mirrorprobes / nomirrorprobes",
+        what: "fill the probes with the learned candidate as it fills the gaps, averaged with its estimate of the \
+               mirrored take; or without that average, half its network's work on the probes (default \
+               mirrorprobes; docs/auto_mirror_probes_notes.md says how it is chosen)",
+    },
+    OptionDoc {
         syntax: "calibrated / uncalibrated",
         what: "report each probe error e (cm) as the expected error a × e^b, fitted on the training people's \
                validation takes for a take whose bones are known (docs/expected_calibration_notes.md) and on the \
@@ -491,6 +497,8 @@ pub static METHODS: &[MethodInfo] = &[
             let measured_default = o.switch("measured", "nomeasured").unwrap_or(measured_where_placed);
             // docs/auto_guard_notes.md
             let guard = o.switch("guard", "noguard").unwrap_or(true);
+            // docs/auto_mirror_probes_notes.md
+            let mirror_probes = o.switch("mirrorprobes", "nomirrorprobes").unwrap_or(true);
             // docs/expected_calibration_notes.md
             let calibration =
                 o.switch("calibrated", "uncalibrated").unwrap_or(true).then_some(auto::Calibrations::FITTED);
@@ -552,8 +560,17 @@ pub static METHODS: &[MethodInfo] = &[
                 let parts = [(a.clone(), build(a)?), (b.to_string(), build(b)?)];
                 candidates.push((auto::Mean::name_of(a, b), Box::new(auto::Mean { parts })));
             }
+            // the layout's learned candidate (the first, where it was built) on the probes without
+            // its mirror average, where asked: half its network's work there
+            let probe_fills = match candidates.first() {
+                Some((name, _)) if !mirror_probes && *name == names[0] => {
+                    vec![Some(build(&format!("{name}:nomirror"))?)]
+                }
+                _ => vec![],
+            };
             Ok(Box::new(auto::Auto {
                 candidates,
+                probe_fills,
                 rounds,
                 margin,
                 prefill,
