@@ -233,7 +233,8 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
         syntax: "mirrorprobes / nomirrorprobes",
         what: "fill the probes with the learned candidate as it fills the gaps, averaged with its estimate of the \
                mirrored take; or without that average, half its network's work on the probes (default \
-               mirrorprobes; docs/auto_mirror_probes_notes.md says how it is chosen)",
+               nomirrorprobes, adopted by its rule, do no harm on people the learned candidate never saw: \
+               docs/auto_mirror_probes_notes.md)",
     },
     OptionDoc {
         syntax: "calibrated / uncalibrated",
@@ -498,7 +499,7 @@ pub static METHODS: &[MethodInfo] = &[
             // docs/auto_guard_notes.md
             let guard = o.switch("guard", "noguard").unwrap_or(true);
             // docs/auto_mirror_probes_notes.md
-            let mirror_probes = o.switch("mirrorprobes", "nomirrorprobes").unwrap_or(true);
+            let mirror_probes = o.switch("mirrorprobes", "nomirrorprobes").unwrap_or(false);
             // docs/expected_calibration_notes.md
             let calibration =
                 o.switch("calibrated", "uncalibrated").unwrap_or(true).then_some(auto::Calibrations::FITTED);
