@@ -536,15 +536,27 @@ def auto_measured(report='docs/auto_measured_markersets.md'):
     two_columns(report, ['auto', 'auto:measured'], 'measured', 1.005, 1.005)
 
 
+def no_harm_on(runs, name, every, otherwise):
+    """The do-no-harm rule over `runs` (label, report, [as now, with]): `with` adopted if on each report at most
+    1.005 x the column as now over the long-gap levels and under random masks."""
+    ok = True
+    for label, report, cols in runs:
+        print(f'{label}:')
+        ok = two_columns(report, cols, name, 1.005, 1.005) and ok
+    print(f'{every}: ' + ('adopted' if ok else otherwise))
+
+
+def lopo_net(s):
+    """auto with the network trained without the training person `s` (cmu01, hdm05bd)."""
+    return f'auto:learned=assets/lopo/people_30k_without_{s}'
+
+
 def auto_placed(report='docs/auto_placed'):
     """auto:measured kept to the gaps the default places itself on the real take, on the three markerset files and
     the treadmill walk: adopted if on each at most 1.005 x auto as now over the long-gap levels and under random masks
     (do no harm; docs/auto_placed_notes.md). The sample-26 run, docs/auto_placed_sample26.md, is not part of it."""
-    ok = True
-    for s in ['markersets', 'treadmill']:
-        print(f'{s}:')
-        ok = two_columns(f'{report}_{s}.md', ['auto', 'auto:placed'], 'placed', 1.005, 1.005) and ok
-    print('both sets: ' + ('adopted' if ok else 'stays an option'))
+    no_harm_on([(s, f'{report}_{s}.md', ['auto', 'auto:placed']) for s in ['markersets', 'treadmill']],
+               'placed', 'both sets', 'stays an option')
 
 
 def auto_guard(report='docs/auto_guard'):
@@ -552,37 +564,25 @@ def auto_guard(report='docs/auto_guard'):
     default, on the three markerset files and the people held out of training: adopted if on each at most 1.005 x
     auto as now over the long-gap levels and under random masks (do no harm; docs/auto_guard_notes.md). The sample-26
     run, docs/auto_guard_sample26.md, is not part of it."""
-    ok = True
-    for s, cols in [('markersets', ['auto', 'auto:guard']),
-                    ('held_out', ['auto:learned=assets/lso/rgn_tpr_plus_wide_30k',
-                                  'auto:learned=assets/lso/rgn_tpr_plus_wide_30k+guard'])]:
-        print(f'{s}:')
-        ok = two_columns(f'{report}_{s}.md', cols, 'guard', 1.005, 1.005) and ok
-    print('both sets: ' + ('adopted' if ok else 'stays an option'))
+    held = 'auto:learned=assets/lso/rgn_tpr_plus_wide_30k'
+    no_harm_on([('markersets', f'{report}_markersets.md', ['auto', 'auto:guard']),
+                ('held_out', f'{report}_held_out.md', [held, held + '+guard'])], 'guard', 'both sets', 'stays an option')
 
 
 def auto_guard_lopo(report='docs/auto_guard'):
     """docs/auto_guard_notes.md, its correction: the guard against noguard on the training people each scored with
     a network trained without them (CMU 01, HDM05 bd): adopted if on each at most 1.005 x noguard over the long-gap
     levels and under random masks."""
-    ok = True
-    for s in ['cmu01', 'hdm05bd']:
-        net = f'auto:learned=assets/lopo/people_30k_without_{s}'
-        print(f'{s}:')
-        ok = two_columns(f'{report}_{s}.md', [net + '+noguard', net], 'guard', 1.005, 1.005) and ok
-    print('both people: ' + ('adopted' if ok else 'back to an option'))
+    no_harm_on([(s, f'{report}_{s}.md', [lopo_net(s) + '+noguard', lopo_net(s)]) for s in ['cmu01', 'hdm05bd']],
+               'guard', 'both people', 'back to an option')
 
 
 def auto_mirror_probes(report='docs/auto_mirror_probes'):
     """docs/auto_mirror_probes_notes.md: the learned candidate's probes without its mirror average, on the training
     people each scored with a network trained without them: adopted if on each at most 1.005 x auto as now over the
     long-gap levels and under random masks."""
-    ok = True
-    for s in ['cmu01', 'hdm05bd']:
-        net = f'auto:learned=assets/lopo/people_30k_without_{s}'
-        print(f'{s}:')
-        ok = two_columns(f'{report}_{s}.md', [net, net + '+nomirrorprobes'], 'nomirrorprobes', 1.005, 1.005) and ok
-    print('both people: ' + ('adopted' if ok else 'stays an option'))
+    no_harm_on([(s, f'{report}_{s}.md', [lopo_net(s), lopo_net(s) + '+nomirrorprobes']) for s in ['cmu01', 'hdm05bd']],
+               'nomirrorprobes', 'both people', 'stays an option')
 
 
 def no_harm(rows):
