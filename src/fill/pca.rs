@@ -171,19 +171,28 @@ impl Sums {
                 let p = t[f];
                 row[i * 3..i * 3 + 3].copy_from_slice(&[p.x, p.y, p.z]);
             }
-            for a in 0..d {
-                sum[a] += row[a];
-                let ra = row[a];
-                for b in a..d {
-                    sq[a * d + b] += ra * row[b];
-                }
-            }
+            accumulate(&mut sum, &mut sq, &row, 1.0);
         }
         Sums { sum, sq, d }
     }
 
     fn get(&self, a: usize, b: usize) -> f64 {
         self.sq[a.min(b) * self.d + a.max(b)]
+    }
+}
+
+/// Adds `sign` × one frame's `row` to Σ x and its outer product to the upper
+/// triangle of Σ x xᵀ (row-major, d × d). Each element sums its frames in the
+/// same order as a scalar loop would; the slices only let it vectorise (this
+/// was most of seeded PCA's time).
+fn accumulate(sum: &mut [f64], sq: &mut [f64], row: &[f64], sign: f64) {
+    let d = row.len();
+    for a in 0..d {
+        let ra = sign * row[a];
+        sum[a] += ra;
+        for (s, rb) in sq[a * d + a..(a + 1) * d].iter_mut().zip(&row[a..]) {
+            *s += ra * rb;
+        }
     }
 }
 
@@ -350,13 +359,13 @@ impl Pca {
             m
         };
         let excluded: Vec<usize> = (0..n).filter(|&f| !in_train[f]).collect();
-        let (mut sum, mut sq) = (vec![0.0; d], vec![vec![0.0; d]; d]);
+        let (mut sum, mut sq) = (vec![0.0; d], vec![0.0; d * d]);
         let (frames, sign) = if excluded.len() < train.len() {
             let sums = data.sums();
             for a in 0..d {
                 sum[a] = sums.sum[col(a)];
                 for b in a..d {
-                    sq[a][b] = sums.get(col(a), col(b));
+                    sq[a * d + b] = sums.get(col(a), col(b));
                 }
             }
             (&excluded, -1.0)
@@ -368,18 +377,12 @@ impl Pca {
             for c in 0..d {
                 row[c] = data.tracks[cols[c / 3]][f][c % 3];
             }
-            for a in 0..d {
-                let ra = sign * row[a];
-                sum[a] += ra;
-                for b in a..d {
-                    sq[a][b] += ra * row[b];
-                }
-            }
+            accumulate(&mut sum, &mut sq, &row, sign);
         }
         let m = train.len() as f64;
         let mean: Vec<f64> = sum.iter().map(|s| s / m).collect();
         // centred: Σ (x − μ)(x − μ)ᵀ = Σ x xᵀ − m μ μᵀ
-        let centred = |a: usize, b: usize| sq[a.min(b)][a.max(b)] - m * mean[a] * mean[b];
+        let centred = |a: usize, b: usize| sq[a.min(b) * d + a.max(b)] - m * mean[a] * mean[b];
         let scale: Vec<f64> = (0..d)
             .map(|c| {
                 let sd = (centred(c, c).max(0.0) / m).sqrt();
