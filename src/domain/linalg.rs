@@ -38,7 +38,7 @@ pub fn symmetric_eigen(a: Vec<Vec<f64>>) -> (Vec<f64>, Vec<Vec<f64>>) {
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&i, &k| d[k].total_cmp(&d[i]));
     let vals = order.iter().map(|&i| d[i].max(0.0)).collect();
-    let vecs = (0..n).map(|r| order.iter().map(|&i| v[r * n + i]).collect()).collect();
+    let vecs = (0..n).map(|r| order.iter().map(|&i| v[i * n + r]).collect()).collect();
     (vals, vecs)
 }
 
@@ -55,7 +55,7 @@ pub fn symmetric_eigenvalues(a: &[Vec<f64>]) -> Vec<f64> {
 }
 
 /// The reduction and QL steps on a non-empty `a`: its eigenvalues, unsorted,
-/// and (with `vectors`) the eigenvectors as the columns of the row-major n × n
+/// and (with `vectors`) the eigenvectors as the rows of the row-major n × n
 /// matrix beside them. None for non-finite input or where QL does not
 /// converge (the callers then fall back to Jacobi).
 fn householder_ql(a: &[Vec<f64>], vectors: bool) -> Option<(Vec<f64>, Vec<f64>)> {
@@ -72,8 +72,9 @@ fn householder_ql(a: &[Vec<f64>], vectors: bool) -> Option<(Vec<f64>, Vec<f64>)>
 
 /// Householder reduction of the symmetric v (n × n, row-major) to
 /// tridiagonal form: d the diagonal, e the sub-diagonal (e[0] = 0), v the
-/// accumulated orthogonal transformation (tred2); without `accumulate`, v
-/// is left as the reduction leaves it.
+/// transpose of the accumulated orthogonal transformation (tred2, its
+/// columns as v's rows); without `accumulate`, v is left as the reduction
+/// leaves it.
 fn tridiagonalise(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize, accumulate: bool) {
     for j in 0..n {
         d[j] = v[(n - 1) * n + j];
@@ -139,35 +140,45 @@ fn tridiagonalise(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize, accumul
         e[0] = 0.0;
         return;
     }
-    // accumulate the transformations
+    // accumulate the transformations, in v's transpose w (w[b·n + a] = v[a·n + b]): the
+    // loops below then run along rows, and vectorise, each element computed as before
+    for a in 0..n {
+        for b in a + 1..n {
+            v.swap(a * n + b, b * n + a);
+        }
+    }
+    let w = v;
     for i in 0..n - 1 {
-        v[(n - 1) * n + i] = v[i * n + i];
-        v[i * n + i] = 1.0;
+        w[i * n + n - 1] = w[i * n + i];
+        w[i * n + i] = 1.0;
         let h = d[i + 1];
         if h != 0.0 {
             for k in 0..=i {
-                d[k] = v[k * n + i + 1] / h;
+                d[k] = w[(i + 1) * n + k] / h;
             }
+            let (head, tail) = w.split_at_mut((i + 1) * n);
+            let u = &tail[..=i];
             for j in 0..=i {
-                let g: f64 = (0..=i).map(|k| v[k * n + i + 1] * v[k * n + j]).sum();
-                for k in 0..=i {
-                    v[k * n + j] -= g * d[k];
+                let row = &mut head[j * n..j * n + i + 1];
+                let g: f64 = u.iter().zip(row.iter()).map(|(a, b)| a * b).sum();
+                for (x, dk) in row.iter_mut().zip(&d[..=i]) {
+                    *x -= g * dk;
                 }
             }
         }
         for k in 0..=i {
-            v[k * n + i + 1] = 0.0;
+            w[(i + 1) * n + k] = 0.0;
         }
     }
     for j in 0..n {
-        d[j] = v[(n - 1) * n + j];
-        v[(n - 1) * n + j] = 0.0;
+        d[j] = w[j * n + n - 1];
+        w[j * n + n - 1] = 0.0;
     }
-    v[(n - 1) * n + n - 1] = 1.0;
+    w[(n - 1) * n + n - 1] = 1.0;
     e[0] = 0.0;
 }
 
-/// Eigenvalues (into d) and, with `vectors`, eigenvectors (v's columns) of
+/// Eigenvalues (into d) and, with `vectors`, eigenvectors (v's rows) of
 /// the tridiagonal matrix from [`tridiagonalise`] by the implicit QL
 /// algorithm (tql2; the values do not depend on the vectors).
 /// false if an eigenvalue has not converged in 60 iterations.
@@ -222,10 +233,12 @@ fn tridiagonal_ql(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize, vectors
                     p = c * d[i] - s * g;
                     d[i + 1] = h + s * (c * g + s * d[i]);
                     if vectors {
-                        for k in 0..n {
-                            let h = v[k * n + i + 1];
-                            v[k * n + i + 1] = s * v[k * n + i] + c * h;
-                            v[k * n + i] = c * v[k * n + i] - s * h;
+                        // rows i and i + 1 of the transposed eigenvectors
+                        let (head, tail) = v.split_at_mut((i + 1) * n);
+                        for (vi, vi1) in head[i * n..].iter_mut().zip(&mut tail[..n]) {
+                            let h = *vi1;
+                            *vi1 = s * *vi + c * h;
+                            *vi = c * *vi - s * h;
                         }
                     }
                 }
