@@ -339,6 +339,33 @@ fn the_fast_gelu_matches_candles_erf_gelu_and_its_gradient() {
 }
 
 #[test]
+fn the_residual_add_is_candles_sum_to_the_bit_with_its_gradients() {
+    use candle_core::Var;
+    // rows of 96 (the model width) and 13 (not a multiple of the kernels' lanes)
+    for shape in [(3, 7, 96), (2, 5, 13)] {
+        let a = Var::from_tensor(&Tensor::randn(0f32, 3.0, shape, &Device::Cpu).unwrap()).unwrap();
+        let b = Var::from_tensor(&Tensor::randn(0f32, 0.01, shape, &Device::Cpu).unwrap()).unwrap();
+        let w = Tensor::randn(0f32, 1.0, shape, &Device::Cpu).unwrap();
+        let ours = gapless::model::ops::residual_add(a.as_tensor(), b.as_tensor()).unwrap();
+        let theirs = (a.as_tensor() + b.as_tensor()).unwrap();
+        let bits = |t: &Tensor| {
+            t.flatten_all().unwrap().to_vec1::<f32>().unwrap().iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+        };
+        assert_eq!(bits(&ours), bits(&theirs), "{shape:?}: the sums");
+        let ga = ours.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
+        let gb = theirs.mul(&w).unwrap().sum_all().unwrap().backward().unwrap();
+        for v in [&a, &b] {
+            assert_eq!(bits(ga.get(v).unwrap()), bits(gb.get(v).unwrap()), "{shape:?}: a gradient");
+        }
+    }
+    let (x, y) = (
+        Tensor::zeros((2, 3), DType::F32, &Device::Cpu).unwrap(),
+        Tensor::zeros((3, 2), DType::F32, &Device::Cpu).unwrap(),
+    );
+    assert!(gapless::model::ops::residual_add(&x, &y).is_err(), "shapes that differ are an error, as with candle's +");
+}
+
+#[test]
 fn the_shipped_networks_fill_the_bundled_cmu_take() {
     use gapless::fill::{FillMethod, fill_quiet};
     use gapless::methods::by_name as method_by_name;

@@ -751,6 +751,42 @@ impl CustomOp2 for ReluGrad {
     }
 }
 
+struct ResidualAdd;
+
+simd_fn! {
+    fn add_kernel(a: &[f32], b: &[f32], out: &mut [f32]) {
+        for ((y, u), v) in out.iter_mut().zip(a).zip(b) {
+            *y = u + v;
+        }
+    }
+}
+
+impl CustomOp2 for ResidualAdd {
+    fn name(&self) -> &'static str {
+        "residual-add"
+    }
+
+    fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> Result<(CpuStorage, Shape)> {
+        map_rows2(s1, l1, s2, l2, self.name(), |a, b, _, out| add_kernel(a, b, out))
+    }
+
+    fn bwd(&self, _a: &Tensor, _b: &Tensor, _res: &Tensor, g: &Tensor) -> Result<(Option<Tensor>, Option<Tensor>)> {
+        Ok((Some(g.clone()), Some(g.clone())))
+    }
+}
+
+/// a + b for same-shaped tensors (the transformer's residual connections),
+/// with gradients: the same sums as candle's `+`, on the calling thread.
+/// candle's `+` shares its work out to its own thread pool, whose workers
+/// spin against the learned fill's batch threads; over one layer's
+/// activations the sum is too small to gain from that pool.
+pub fn residual_add(a: &Tensor, b: &Tensor) -> Result<Tensor> {
+    if a.dims() != b.dims() {
+        candle_core::bail!("residual-add: shapes {:?} and {:?} differ", a.dims(), b.dims());
+    }
+    a.contiguous()?.apply_op2(&b.contiguous()?, ResidualAdd)
+}
+
 /// ReLU(a + b) with the padding slots zeroed, a and b (K·N, P, c) and
 /// `present` (K · P) 1 for real joints; with gradients.
 pub fn masked_residual_relu(a: &Tensor, b: &Tensor, present: &[f32]) -> Result<Tensor> {

@@ -388,10 +388,10 @@ impl TransformerLayer {
         // over the packed [q | k | v] projections (`products::attention`)
         let qkv = self.qkv.forward(&self.ln1.forward(x)?)?;
         let y = super::products::attention(&qkv, self.heads)?;
-        let x = (x + self.out.forward(&y)?)?;
+        let x = super::ops::residual_add(x, &self.out.forward(&y)?)?;
         // eq 3.13: MLP(LN(x)) + x
         let m = self.fc2.forward(&self.fc1.forward_gelu(&self.ln2.forward(&x)?)?)?;
-        x + m
+        super::ops::residual_add(&x, &m)
     }
 }
 
