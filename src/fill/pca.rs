@@ -261,24 +261,25 @@ struct Model {
     /// Each column's standard deviation over its weight: a normalised value
     /// is (x − mean) / scale.
     scale: Vec<f64>,
-    /// N₀'s first k components over the neighbour columns, (d − 3) × k.
-    v_0: Vec<Vec<f64>>,
+    /// N₀'s first k components over the neighbour columns, one row of
+    /// d − 3 each (k × (d − 3): a score is then a dot product along a row).
+    components: Vec<Vec<f64>>,
     /// The target's coefficients on each component's score, k × 3 (mm).
     beta: Vec<[f64; 3]>,
 }
 
 impl Model {
     fn scores(&self, data: &Centred, f: usize) -> Vec<f64> {
-        let dn = self.v_0.len();
+        let dn = self.mean.len() - 3;
         let z0: Vec<f64> =
             (0..dn).map(|c| (data.tracks[self.cols[c / 3]][f][c % 3] - self.mean[c]) / self.scale[c]).collect();
-        (0..self.beta.len()).map(|b| (0..dn).map(|c| z0[c] * self.v_0[c][b]).sum()).collect()
+        self.components.iter().map(|v| z0.iter().zip(v).map(|(z, v)| z * v).sum()).collect()
     }
 
     /// The target's reconstruction (body-centred) in frame `f` of `data`.
     fn reconstruct(&self, data: &Centred, f: usize) -> DVec3 {
         let s = self.scores(data, f);
-        let dn = self.v_0.len();
+        let dn = self.mean.len() - 3;
         let mut out = DVec3::new(self.mean[dn], self.mean[dn + 1], self.mean[dn + 2]);
         for (sb, beta) in s.iter().zip(&self.beta) {
             out += *sb * DVec3::from_array(*beta);
@@ -394,10 +395,10 @@ impl Pca {
             (0..d).map(|a| (0..d).map(|b| centred(a, b) / (scale[a] * scale[b])).collect()).collect();
         let dn = d - 3;
         let cov0: Vec<Vec<f64>> = cov[..dn].iter().map(|r| r[..dn].to_vec()).collect();
-        let (vals_0, mut v_0) = symmetric_eigen(cov0);
+        let (vals_0, v_0) = symmetric_eigen(cov0);
         // N's eigenvalues only count its components
         let k = components(&symmetric_eigenvalues(&cov), self.energy).max(components(&vals_0, self.energy)).min(dn);
-        v_0.iter_mut().for_each(|r| r.truncate(k));
+        let components: Vec<Vec<f64>> = (0..k).map(|b| v_0.iter().map(|r| r[b]).collect()).collect();
         // step 5: the target regressed on N₀'s scores over the training frames. The scores are
         // uncorrelated with sums of squares λ_b, so each coefficient is the score's covariance
         // with the target over λ_b: (v_bᵀ C₀ₜ) / λ_b, in mm through the target's scale
@@ -407,14 +408,14 @@ impl Pca {
                 let mut out = [0.0; 3];
                 if lambda > 1e-12 {
                     for (x, o) in out.iter_mut().enumerate() {
-                        let c: f64 = (0..dn).map(|r| v_0[r][b] * cov[r][dn + x]).sum();
+                        let c: f64 = (0..dn).map(|r| components[b][r] * cov[r][dn + x]).sum();
                         *o = c * scale[dn + x] / lambda;
                     }
                 }
                 out
             })
             .collect();
-        Some(Model { cols, mean, scale, v_0, beta })
+        Some(Model { cols, mean, scale, components, beta })
     }
 
     /// The fill of one gap from the model, made continuous with the observed
