@@ -660,14 +660,47 @@ def calibration_error(bins):
 def calibration_fit(report='docs/expected_calibration_fit.md'):
     """docs/expected_calibration_notes.md: least squares of ln(mean actual) on ln(mean expected) over the bins of at
     least 10 gaps of the validation run's table, each bin alike: expected = a x probe^b."""
-    import math
     rho, bins = expected_bins(report)
-    pts = [(math.log(e), math.log(a)) for e, a in counted(bins)]
+    a, b = fit_map(counted(bins))
+    print(f'{len(counted(bins))} bins, Spearman {rho:.2f}, calibration error {calibration_error(bins):.3f}: '
+          f'a = {a:.4f}, b = {b:.4f}')
+
+
+def fit_map(kept):
+    """(a, b) of expected = a x probe^b: least squares of ln(mean actual) on ln(mean expected) over the bins given
+    as (mean expected, mean actual), each alike."""
+    import math
+    pts = [(math.log(e), math.log(a)) for e, a in kept]
     mx, my = sum(x for x, _ in pts) / len(pts), sum(y for _, y in pts) / len(pts)
     b = sum((x - mx) * (y - my) for x, y in pts) / sum((x - mx) ** 2 for x, _ in pts)
-    a = math.exp(my - b * mx)
-    print(f'{len(pts)} bins, Spearman {rho:.2f}, calibration error {calibration_error(bins):.3f}: '
-          f'a = {a:.4f}, b = {b:.4f}')
+    return math.exp(my - b * mx), b
+
+
+def map_error(bins, a, b):
+    """The calibration error of the map a x e^b on a run's bins of probe errors: the mean over the bins of at
+    least 10 gaps of |ln(a x (mean expected)^b / mean actual)|."""
+    import math
+    kept = counted(bins)
+    return sum(abs(math.log(a * e ** b / m)) for e, m in kept) / len(kept)
+
+
+def calibration_lopo(cmu01='docs/expected_calibration_lopo_cmu01.md',
+                     hdm05bd='docs/expected_calibration_lopo_hdm05bd.md', current=(0.6471, 0.9651)):
+    """docs/expected_calibration_lopo_notes.md: for each training person, the map fitted on the other's run (that
+    person scored with a network trained without them) calibrates this one's better than the current map; if so
+    for both, the fit on both runs is the skeleton-take map."""
+    runs = {'CMU 01': counted(expected_bins(cmu01)[1]), 'HDM05 bd': counted(expected_bins(hdm05bd)[1])}
+    ok = True
+    for person, other in [('CMU 01', 'HDM05 bd'), ('HDM05 bd', 'CMU 01')]:
+        a, b = fit_map(runs[other])
+        bins = [(10, e, m) for e, m in runs[person]]
+        e_new, e_now = map_error(bins, a, b), map_error(bins, *current)
+        print(f'{person}: the map fitted on {other} (a = {a:.4f}, b = {b:.4f}) {e_new:.3f}, the current map '
+              f'{e_now:.3f}, uncalibrated {map_error(bins, 1.0, 1.0):.3f}')
+        ok = ok and e_new < e_now
+    a, b = fit_map(runs['CMU 01'] + runs['HDM05 bd'])
+    print(f'the fit on both: a = {a:.4f}, b = {b:.4f}')
+    print('the fit on both becomes the skeleton-take map' if ok else 'the map stays as it is')
 
 
 def calibration(held_out='docs/expected_calibration_held_out.md', markersets='docs/expected_calibration_markersets.md'):
@@ -779,5 +812,5 @@ if __name__ == '__main__':
      'expected_mix': lambda: expected_rule('auto_expected_mix'), 'auto_weighted': auto_weighted,
      'bones_weighted': bones_weighted, 'bones_weighted_auto': bones_weighted_auto, 'margin4': margin4, 'mean2': mean2, 'settings2': settings2,
      'width': width, 'narrow': lambda: width('lopo_narrow', '0.5'), 'calibration_fit': calibration_fit,
-     'calibration': calibration, 'calibration_markers': calibration_markers, 'auto_guard': auto_guard, 'auto_guard_lopo': auto_guard_lopo, 'auto_mirror_probes': auto_mirror_probes,
+     'calibration': calibration, 'calibration_markers': calibration_markers, 'calibration_lopo': calibration_lopo, 'auto_guard': auto_guard, 'auto_guard_lopo': auto_guard_lopo, 'auto_mirror_probes': auto_mirror_probes,
      }.get(sys.argv[1] if sys.argv[1:] else '', settings)(*sys.argv[2:])
