@@ -133,7 +133,7 @@ fn tridiagonalise(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize, accumul
         d[i] = h;
     }
     if !accumulate {
-        // the diagonal, which the accumulation below moves into d by way of v's last row
+        // the diagonal, which the accumulation below moves into d by way of its last column
         for j in 0..n {
             d[j] = v[j * n + j];
         }
