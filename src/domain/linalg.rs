@@ -76,8 +76,17 @@ fn householder_ql(a: &[Vec<f64>], vectors: bool) -> Option<(Vec<f64>, Vec<f64>)>
 /// columns as v's rows); without `accumulate`, v is left as the reduction
 /// leaves it.
 fn tridiagonalise(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize, accumulate: bool) {
+    // The whole reduction works on v's transpose w (w[b·n + a] = v[a·n + b]), each element
+    // computed as EISPACK's tred2 computes it on v: its inner loops walk a column of v's
+    // lower triangle, which is a row of w's upper one, so they run along memory.
+    for a in 0..n {
+        for b in a + 1..n {
+            v.swap(a * n + b, b * n + a);
+        }
+    }
+    let w = v;
     for j in 0..n {
-        d[j] = v[(n - 1) * n + j];
+        d[j] = w[j * n + n - 1];
     }
     for i in (1..n).rev() {
         let scale: f64 = d[..i].iter().map(|x| x.abs()).sum();
@@ -85,9 +94,9 @@ fn tridiagonalise(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize, accumul
         if scale == 0.0 {
             e[i] = d[i - 1];
             for j in 0..i {
-                d[j] = v[(i - 1) * n + j];
-                v[i * n + j] = 0.0;
-                v[j * n + i] = 0.0;
+                d[j] = w[j * n + i - 1];
+                w[j * n + i] = 0.0;
+                w[i * n + j] = 0.0;
             }
         } else {
             for k in 0..i {
@@ -104,11 +113,14 @@ fn tridiagonalise(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize, accumul
             }
             for j in 0..i {
                 f = d[j];
-                v[j * n + i] = f;
-                let mut g = e[j] + v[j * n + j] * f;
-                for k in j + 1..i {
-                    g += v[k * n + j] * d[k];
-                    e[k] += v[k * n + j] * f;
+                w[i * n + j] = f;
+                let row = &w[j * n + j + 1..j * n + i];
+                let mut g = e[j] + w[j * n + j] * f;
+                for (x, dk) in row.iter().zip(&d[j + 1..i]) {
+                    g += x * dk;
+                }
+                for (ek, x) in e[j + 1..i].iter_mut().zip(row) {
+                    *ek += x * f;
                 }
                 e[j] = g;
             }
@@ -123,11 +135,11 @@ fn tridiagonalise(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize, accumul
             }
             for j in 0..i {
                 let (f, g) = (d[j], e[j]);
-                for k in j..i {
-                    v[k * n + j] -= f * e[k] + g * d[k];
+                for ((x, ek), dk) in w[j * n + j..j * n + i].iter_mut().zip(&e[j..i]).zip(&d[j..i]) {
+                    *x -= f * ek + g * dk;
                 }
-                d[j] = v[(i - 1) * n + j];
-                v[i * n + j] = 0.0;
+                d[j] = w[j * n + i - 1];
+                w[j * n + i] = 0.0;
             }
         }
         d[i] = h;
@@ -135,19 +147,12 @@ fn tridiagonalise(v: &mut [f64], d: &mut [f64], e: &mut [f64], n: usize, accumul
     if !accumulate {
         // the diagonal, which the accumulation below moves into d by way of its last column
         for j in 0..n {
-            d[j] = v[j * n + j];
+            d[j] = w[j * n + j];
         }
         e[0] = 0.0;
         return;
     }
-    // accumulate the transformations, in v's transpose w (w[b·n + a] = v[a·n + b]): the
-    // loops below then run along rows, and vectorise, each element computed as before
-    for a in 0..n {
-        for b in a + 1..n {
-            v.swap(a * n + b, b * n + a);
-        }
-    }
-    let w = v;
+    // accumulate the transformations, still in w: its loops run along rows too
     for i in 0..n - 1 {
         w[i * n + n - 1] = w[i * n + i];
         w[i * n + i] = 1.0;
