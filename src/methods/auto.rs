@@ -367,11 +367,6 @@ impl FillMethod for Mean {
     }
 }
 
-/// A progress that maps a method's 0..1 onto `lo..hi` of the outer one.
-fn sub<'a>(progress: &'a Progress<'a>, lo: f32, hi: f32) -> impl Fn(f32) + Sync + 'a {
-    move |f: f32| (progress.report)(lo + (hi - lo) * f)
-}
-
 /// `Auto::guard`: the fills not of the default that leave their marker's
 /// most rigid partner, filled by the default instead where its fill keeps
 /// closer to the partner's distance on average; their choices then say the
@@ -575,10 +570,14 @@ impl Auto {
             None
         };
         // every round deals the gaps, longest first, over its copies in turn; a copy none of whose
-        // gaps could be placed stays so (nothing was hidden, so each was tried on the take itself)
+        // gaps could be placed stays so (nothing was hidden, so each was tried on the take itself).
+        // Every round's probes are placed first, drawing from the generator in round order, and
+        // the rounds are then filled side by side: each round's fills depend on its probe take
+        // alone, so they are the same as one round after another (the solve of a marker take,
+        // most of the learned path's time there, runs on one thread)
         let mut exhausted = vec![false; decks.len()];
-        for (step, d) in (0..self.rounds).flat_map(|_| 0..decks.len()).enumerate() {
-            progress.check(step as f32 / steps)?;
+        let mut placed = Vec::new();
+        for d in (0..self.rounds).flat_map(|_| 0..decks.len()) {
             if exhausted[d] {
                 continue;
             }
@@ -605,11 +604,29 @@ impl Auto {
                 .into_iter()
                 .filter(|g| probes.iter().any(|p| p.track == g.track && p.start >= g.start && p.start < g.end()))
                 .collect();
-            let report = sub(progress, step as f32 / steps, (step + 1) as f32 / steps);
-            report(0.0);
             let own: Vec<Vec<Gap>> =
                 derived.iter().map(|d| if d.is_some() { vec![] } else { to_fill.clone() }).collect();
-            let mut results = run_all(candidates, Some(self), &probe, &own, cancel);
+            placed.push((probe, probes, own));
+        }
+        progress.check(0.0)?;
+        // as many rounds at a time as there are threads to run them (each holds its candidates'
+        // working memory)
+        let mut filled_rounds: Vec<Vec<Result<FillResult, FillError>>> = Vec::with_capacity(placed.len());
+        for group in placed.chunks(crate::model::products::threads().max(1)) {
+            std::thread::scope(|s| {
+                let handles: Vec<_> = group
+                    .iter()
+                    .map(|(probe, _, own)| s.spawn(move || run_all(candidates, Some(self), probe, own, cancel)))
+                    .collect();
+                for h in handles {
+                    filled_rounds.push(h.join().unwrap_or_else(|_| {
+                        (0..k).map(|_| Err(FillError::Failed("a candidate fill panicked".into()))).collect()
+                    }));
+                }
+            });
+            progress.check(filled_rounds.len() as f32 / steps)?;
+        }
+        for (step, ((probe, probes, _), mut results)) in placed.into_iter().zip(filled_rounds).enumerate() {
             for (c, d) in derived.iter().enumerate() {
                 results[c] = match d {
                     Some(Derived::Projected(b)) => results[*b].clone().map(|mut r| {
