@@ -585,6 +585,16 @@ def auto_mirror_probes(report='docs/auto_mirror_probes'):
                'nomirrorprobes', 'both people', 'stays an option')
 
 
+def auto_leave(report='docs/auto_leave'):
+    """docs/auto_leave_notes.md: a gap whose probes would leave its track less than half the frames it is observed in
+    counts as unprobed, on the three markerset files and the training people each scored with a network trained
+    without them: adopted if on each at most 1.005 x auto as now over the long-gap levels and under random masks.
+    The sample-26 run, docs/auto_leave_sample26.md, is not part of it."""
+    runs = [('markersets', f'{report}_markersets.md', ['auto', 'auto:leave=0.5'])]
+    runs += [(s, f'{report}_{s}.md', [lopo_net(s), lopo_net(s) + '+leave=0.5']) for s in ['cmu01', 'hdm05bd']]
+    no_harm_on(runs, 'leave=0.5', 'all three', 'stays an option')
+
+
 def no_harm(rows):
     """The solve's do-no-harm rule over `rows` (label, table without, column, table with, column): each with's
     six-level long-gap mean ratio to seeded PCA and four-level random mean ratio to linear at most 1.005 x
@@ -812,5 +822,5 @@ if __name__ == '__main__':
      'expected_mix': lambda: expected_rule('auto_expected_mix'), 'auto_weighted': auto_weighted,
      'bones_weighted': bones_weighted, 'bones_weighted_auto': bones_weighted_auto, 'margin4': margin4, 'mean2': mean2, 'settings2': settings2,
      'width': width, 'narrow': lambda: width('lopo_narrow', '0.5'), 'calibration_fit': calibration_fit,
-     'calibration': calibration, 'calibration_markers': calibration_markers, 'calibration_lopo': calibration_lopo, 'auto_guard': auto_guard, 'auto_guard_lopo': auto_guard_lopo, 'auto_mirror_probes': auto_mirror_probes,
+     'calibration': calibration, 'calibration_markers': calibration_markers, 'calibration_lopo': calibration_lopo, 'auto_guard': auto_guard, 'auto_guard_lopo': auto_guard_lopo, 'auto_mirror_probes': auto_mirror_probes, 'auto_leave': auto_leave,
      }.get(sys.argv[1] if sys.argv[1:] else '', settings)(*sys.argv[2:])

@@ -75,6 +75,13 @@ pub struct Auto {
     /// clear of one another counts as unprobed (1: one place is enough).
     /// Probes that overlap are much the same stretch: one sample of the error.
     pub places: usize,
+    /// A gap counts as unprobed where a probe of its length would leave its
+    /// track less than this share of the frames it is observed in: a gap of
+    /// L frames on a track observed in O, with (O − L) / O below it (0:
+    /// never). Such a probe starves a fill that learns from the track's own
+    /// frames (seeded PCA) of what the real gap leaves it, and so favours
+    /// interpolation.
+    pub leave: f64,
     /// On gaps longer than `short`, the margin protects the candidate with
     /// the lowest error over the probes of every gap of the take in the same
     /// length class, instead of the default: which fill suits gaps that long
@@ -678,12 +685,20 @@ impl Auto {
             let bin = crate::domain::gaps::HISTOGRAM_BINS.iter().position(|(lo, hi, _)| g.len >= *lo && g.len <= *hi);
             (g.track, bin.unwrap_or(0), g.is_interior(take.frames()))
         };
-        // a gap probed at too few places counts as unprobed: its probes are not pooled either
-        let mut few_places = 0;
+        // a gap probed at too few places counts as unprobed: its probes are not pooled either;
+        // and so does one whose probes left its track too little of what it is observed in
+        let (mut few_places, mut starved) = (0, 0);
         for ((t, st), g) in tally.iter_mut().zip(&starts).zip(gaps) {
-            if !st.is_empty() && places(st, g.len) < self.places {
+            if st.is_empty() {
+                continue;
+            }
+            let observed = take.tracks[g.track].valid.iter().filter(|v| **v).count();
+            if places(st, g.len) < self.places {
                 *t = Tally::new(k);
                 few_places += 1;
+            } else if (observed.saturating_sub(g.len) as f64) < self.leave * observed as f64 {
+                *t = Tally::new(k);
+                starved += 1;
             }
         }
         let mut pooled: std::collections::HashMap<_, Tally> = Default::default();
@@ -817,6 +832,12 @@ impl Auto {
             if few_places > 0 {
                 why += &format!(", or their probes at fewer than {} places clear of one another", self.places);
             }
+            if starved > 0 {
+                why += &format!(
+                    ", or probes that would leave their track less than {} of the frames it is observed in",
+                    self.leave
+                );
+            }
             out.notes
                 .push(format!("auto: {unprobed} gaps had {why}: filled by the default, {default}; no expected error"));
         }
@@ -874,6 +895,7 @@ mod tests {
             copies: 1,
             short: 0,
             places: 1,
+            leave: 0.0,
             length_default: false,
             measured_default: false,
             measured_where_placed: false,

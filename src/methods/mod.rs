@@ -196,6 +196,14 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
                and 0 means 1; docs/auto_places_notes.md says how it is chosen)",
     },
     OptionDoc {
+        syntax: "leave=S",
+        what: "a gap counts as unprobed where a probe of its length would leave its track less than the share S of \
+               the frames it is observed in (a gap of L frames on a track observed in O, with (O − L) / O below S): \
+               the default fills it, with no expected error, unless other gaps of its track and length class were \
+               probed; such a probe starves seeded PCA of the track's own frames and favours interpolation (default \
+               0, never; docs/auto_leave_notes.md says how it is chosen)",
+    },
+    OptionDoc {
         syntax: "lengthdefault / nolengthdefault",
         what: "on gaps longer than short=, the margin protects, instead of the default, the candidate with the lowest \
                error over the probes of every gap of the take in the same length class (the take's own probes say \
@@ -490,6 +498,11 @@ pub static METHODS: &[MethodInfo] = &[
             let copies = o.count("copies")?.unwrap_or(1).max(1);
             let short = o.count("short")?.unwrap_or(fill::kinematic::SHORT_GAP);
             let places = o.count("places")?.unwrap_or(1).max(1);
+            // docs/auto_leave_notes.md
+            let leave = o.number("leave")?.unwrap_or(0.0);
+            if !(0.0..=1.0).contains(&leave) {
+                return Err(format!("leave={leave}: a share of a track's observed frames, from 0 to 1"));
+            }
             let length_default = o.switch("lengthdefault", "nolengthdefault").unwrap_or(false);
             // docs/auto_markers_first_notes.md
             let markers_first = o.switch("markersfirst", "nomarkersfirst").unwrap_or(true);
@@ -581,6 +594,7 @@ pub static METHODS: &[MethodInfo] = &[
                 copies,
                 short,
                 places,
+                leave,
                 length_default,
                 measured_default,
                 measured_where_placed,
