@@ -1142,6 +1142,24 @@ mod tests {
         assert_eq!(unprobed.expected_error_cm, None);
     }
 
+    #[test]
+    fn a_gap_whose_probes_would_starve_its_track_gets_the_default_with_leave() {
+        // a 70-frame gap on a track observed in 130 frames: a probe leaves it 60 (0.46 of them)
+        let take = wave_missing(200, 1, 120..190);
+        let gaps = find_gaps(&take);
+        let probed = fill_quiet(&auto(), &take, &gaps).unwrap();
+        assert_eq!(probed.choices[0].method, "spline", "probed as before: {:?}", probed.choices[0]);
+        assert!(probed.choices[0].expected_error_cm.is_some());
+        let mut a = auto();
+        a.leave = 0.5;
+        let r = fill_quiet(&a, &take, &gaps).unwrap();
+        assert_eq!((r.choices[0].method.as_str(), r.choices[0].expected_error_cm), ("linear", None), "the default");
+        assert!(r.notes.iter().any(|n| n.contains("less than 0.5 of the frames")), "{:?}", r.notes);
+        // a share it keeps (0.46 of them, above 0.4) leaves the choice to the probes
+        a.leave = 0.4;
+        assert_eq!(fill_quiet(&a, &take, &gaps).unwrap().choices[0].method, "spline");
+    }
+
     /// A default that cannot fill (a fill that fails on every call).
     struct Failing;
     impl FillMethod for Failing {
