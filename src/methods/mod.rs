@@ -201,7 +201,8 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
                the frames it is observed in (a gap of L frames on a track observed in O, with (O − L) / O below S): \
                the default fills it, with no expected error, unless other gaps of its track and length class were \
                probed; such a probe starves seeded PCA of the track's own frames and favours interpolation (default \
-               0, never; docs/auto_leave_notes.md says how it is chosen)",
+               0.5, adopted by its rule, do no harm on the markerset files and the people the learned candidate \
+               never saw: docs/auto_leave_notes.md; leave=0 never)",
     },
     OptionDoc {
         syntax: "lengthdefault / nolengthdefault",
@@ -499,7 +500,7 @@ pub static METHODS: &[MethodInfo] = &[
             let short = o.count("short")?.unwrap_or(fill::kinematic::SHORT_GAP);
             let places = o.count("places")?.unwrap_or(1).max(1);
             // docs/auto_leave_notes.md
-            let leave = o.number("leave")?.unwrap_or(0.0);
+            let leave = o.number("leave")?.unwrap_or(0.5);
             if !(0.0..=1.0).contains(&leave) {
                 return Err(format!("leave={leave}: a share of a track's observed frames, from 0 to 1"));
             }
