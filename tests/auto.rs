@@ -13,7 +13,8 @@ fn prefilled_probes_do_not_send_long_marker_gaps_to_interpolation() {
     let removed = gapless::domain::corrupt::corrupt(&mut take, "continuous:1500".parse().unwrap(), 8);
     let build = |name: &str| MethodSpec::parse(name).unwrap().build(&Default::default()).unwrap();
     let pca = gapless::eval::score(build("pca-seeded").as_ref(), &take, &truth, &removed).unwrap();
-    let auto = build("auto:prefill");
+    // leave=0: probe them however little of their track the probes leave (what prefill is for)
+    let auto = build("auto:prefill+leave=0");
     let scored = gapless::eval::score(auto.as_ref(), &take, &truth, &removed).unwrap();
     assert!(
         scored.rmse_cm() <= 1.1 * pca.rmse_cm(),
@@ -28,5 +29,21 @@ fn prefilled_probes_do_not_send_long_marker_gaps_to_interpolation() {
     // seeded PCA or the learned path (a candidate on marker takes): not interpolation
     for c in long {
         assert!(["pca-seeded", "rgn-tpr-plus"].contains(&c.method.as_str()), "{c:?}");
+    }
+    // with auto's own leave=0.5 a 200-frame gap on a track seen in fewer than 400 frames is not
+    // probed: its probe would leave the track less than half of what the gap leaves it. It gets
+    // the default (the learned path here) and no expected error
+    let default = gapless::fill::fill_quiet(build("auto").as_ref(), &take, &gaps).unwrap();
+    let starved: Vec<_> = default
+        .choices
+        .iter()
+        .filter(|c| {
+            let seen = take.tracks[c.gap.track].valid.iter().filter(|v| **v).count();
+            2 * (seen - c.gap.len.min(seen)) < seen
+        })
+        .collect();
+    assert!(!starved.is_empty(), "the take has such gaps: {:?}", default.choices);
+    for c in starved {
+        assert_eq!((c.method.as_str(), c.expected_error_cm), ("rgn-tpr-plus", None), "{c:?}");
     }
 }
