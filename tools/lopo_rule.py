@@ -662,9 +662,7 @@ def counted(bins):
 
 def calibration_error(bins):
     """The mean over the bins of at least 10 gaps of |ln(mean expected / mean actual)|."""
-    import math
-    kept = counted(bins)
-    return sum(abs(math.log(e / a)) for e, a in kept) / len(kept)
+    return map_error(counted(bins), 1.0, 1.0)
 
 
 def calibration_fit(report='docs/expected_calibration_fit.md'):
@@ -686,11 +684,10 @@ def fit_map(kept):
     return math.exp(my - b * mx), b
 
 
-def map_error(bins, a, b):
-    """The calibration error of the map a x e^b on a run's bins of probe errors: the mean over the bins of at
-    least 10 gaps of |ln(a x (mean expected)^b / mean actual)|."""
+def map_error(kept, a, b):
+    """The calibration error of the map a x e^b on the (mean expected, mean actual) of a run's counted bins: the
+    mean over them of |ln(a x (mean expected)^b / mean actual)|."""
     import math
-    kept = counted(bins)
     return sum(abs(math.log(a * e ** b / m)) for e, m in kept) / len(kept)
 
 
@@ -703,10 +700,10 @@ def calibration_lopo(cmu01='docs/expected_calibration_lopo_cmu01.md',
     ok = True
     for person, other in [('CMU 01', 'HDM05 bd'), ('HDM05 bd', 'CMU 01')]:
         a, b = fit_map(runs[other])
-        bins = [(10, e, m) for e, m in runs[person]]
-        e_new, e_now = map_error(bins, a, b), map_error(bins, *current)
+        kept = runs[person]
+        e_new, e_now = map_error(kept, a, b), map_error(kept, *current)
         print(f'{person}: the map fitted on {other} (a = {a:.4f}, b = {b:.4f}) {e_new:.3f}, the current map '
-              f'{e_now:.3f}, uncalibrated {map_error(bins, 1.0, 1.0):.3f}')
+              f'{e_now:.3f}, uncalibrated {map_error(kept, 1.0, 1.0):.3f}')
         ok = ok and e_new < e_now
     a, b = fit_map(runs['CMU 01'] + runs['HDM05 bd'])
     print(f'the fit on both: a = {a:.4f}, b = {b:.4f}')

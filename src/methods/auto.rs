@@ -633,7 +633,8 @@ impl Auto {
             });
             progress.check(filled_rounds.len() as f32 / steps)?;
         }
-        for (step, ((probe, probes, _), mut results)) in placed.into_iter().zip(filled_rounds).enumerate() {
+        // (tallied in round order; the progress stands where the filling left it)
+        for ((probe, probes, _), mut results) in placed.into_iter().zip(filled_rounds) {
             for (c, d) in derived.iter().enumerate() {
                 results[c] = match d {
                     Some(Derived::Projected(b)) => results[*b].clone().map(|mut r| {
@@ -647,7 +648,6 @@ impl Auto {
                     None => continue,
                 };
             }
-            progress.check((step as f32 + 0.99) / steps)?;
             for (c, r) in results.into_iter().enumerate() {
                 let mut filled = probe.clone();
                 // the probes in gaps the default handed whole to its fallback measure that fallback
@@ -688,11 +688,12 @@ impl Auto {
         // a gap probed at too few places counts as unprobed: its probes are not pooled either;
         // and so does one whose probes left its track too little of what it is observed in
         let (mut few_places, mut starved) = (0, 0);
+        let observed: Vec<usize> = take.tracks.iter().map(|t| t.valid.iter().filter(|v| **v).count()).collect();
         for ((t, st), g) in tally.iter_mut().zip(&starts).zip(gaps) {
             if st.is_empty() {
                 continue;
             }
-            let observed = take.tracks[g.track].valid.iter().filter(|v| **v).count();
+            let observed = observed[g.track];
             if places(st, g.len) < self.places {
                 *t = Tally::new(k);
                 few_places += 1;
