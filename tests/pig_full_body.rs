@@ -241,3 +241,68 @@ fn a_full_body_c3d_converts_to_a_bvh_blender_reads() {
     assert_eq!(n, take.frames());
     assert!(common::blender_matches_our_fk(&bvh, &[0, n / 2, n - 1]) >= 3 * joints, "{joints} joints");
 }
+
+/// CMU's own 41-marker set names the Plug-in Gait markers its way (front and
+/// back waist for the ASIS and PSIS, shin for the tibia wand, RBAC for RBAK)
+/// and adds the fifth metatarsals. A take labelled so, with CMU's subject
+/// prefix, is read as Plug-in Gait full body: the same solve to the bit, the
+/// labels read by another name said in the report, the kinematic fill of a
+/// renamed marker the same as of the marker under its own name.
+#[test]
+fn cmus_41_marker_names_are_read_as_plug_in_gait() {
+    use gapless::fill::fill_quiet;
+    use gapless::methods::MethodSpec;
+    let (pig, _) = marker_take();
+    let cmu_name = |l: &str| -> String {
+        match l {
+            "LASI" => "LFWT",
+            "RASI" => "RFWT",
+            "LPSI" => "LBWT",
+            "RPSI" => "RBWT",
+            "LTIB" => "LSHN",
+            "RTIB" => "RSHN",
+            "RBAK" => "RBAC",
+            other => other,
+        }
+        .to_string()
+    };
+    let mut cmu = pig.clone();
+    cmu.tracks.retain(|t| t.name != "SACR");
+    for t in &mut cmu.tracks {
+        t.name = format!("02:{}", cmu_name(&t.name));
+    }
+    for side in ["L", "R"] {
+        let mut mt5 = cmu.tracks[cmu.track_index(&format!("02:{side}TOE")).unwrap()].clone();
+        mt5.name = format!("02:{side}MT5");
+        mt5.positions.iter_mut().for_each(|p| p.x += 30.0);
+        cmu.tracks.push(mt5);
+    }
+    let mut pig = pig;
+    pig.tracks.retain(|t| t.name != "SACR");
+    let (a, b) = (solve(&pig, &SolveOptions::default()).unwrap(), solve(&cmu, &SolveOptions::default()).unwrap());
+    let r = &b.report;
+    assert_eq!(r.template, "plug-in-gait-full", "{r}");
+    assert_eq!(r.fit.unused, ["LMT5", "RMT5"], "{r}");
+    assert_eq!(r.fit.read_as.len(), 7, "{r}");
+    let text = r.to_string();
+    assert!(text.contains("LFWT as LASI") && text.contains("RBAC as RBAK"), "{text}");
+    assert_eq!((r.overall_full.rms(), r.overall_full.max), (a.report.overall_full.rms(), a.report.overall_full.max));
+    let joints = a.report.bones.len() + 1;
+    for (x, y) in a.take.tracks.iter().zip(&b.take.tracks).take(joints) {
+        assert_eq!((&x.name, &x.positions), (&y.name, &y.positions), "the solved joints");
+    }
+    // a gap in the left front waist marker, filled by the skeleton under either name
+    let gap = |take: &mut Take, name: &str| {
+        let t = take.track_index(name).unwrap();
+        (100..160).for_each(|f| take.tracks[t].valid[f] = false);
+    };
+    gap(&mut pig, "LASI");
+    gap(&mut cmu, "02:LFWT");
+    let kinematic = MethodSpec::parse("kinematic:fallback=linear").unwrap().build(&Default::default()).unwrap();
+    let fill = |take: &Take| {
+        let f = fill_quiet(kinematic.as_ref(), take, &gapless::domain::find_gaps(take)).unwrap();
+        assert_eq!((f.fills.len(), f.fallback_samples), (1, 0), "the skeleton places the gap");
+        f.fills[0].positions.clone()
+    };
+    assert_eq!(fill(&pig), fill(&cmu));
+}

@@ -149,8 +149,7 @@ pub fn marker_links(take: &Take) -> Vec<(usize, usize)> {
     };
     let mean = |d: &[f64]| d.iter().sum::<f64>() / d.len() as f64;
     if let Ok((t, _)) = crate::domain::solve::template_for(take, None) {
-        let index =
-            |name: &str| markers.iter().copied().find(|&i| crate::domain::markers::bare(&take.tracks[i].name) == name);
+        let index = |name: &str| markers.iter().copied().find(|&i| t.marker_of(&take.tracks[i].name) == name);
         let present = |seg: &str| -> Vec<usize> {
             t.segments
                 .iter()

@@ -166,6 +166,11 @@ pub struct Template {
     pub alternatives: Vec<Vec<String>>,
     pub points: Vec<Point>,
     pub hierarchy: Vec<Node>,
+    /// Other names labs give the template's markers, each read as the
+    /// template's (bare label → the template's marker): CMU's `LFWT` for
+    /// `LASI`, as pyCGM2's translators do.
+    #[serde(default)]
+    pub aliases: std::collections::BTreeMap<String, String>,
 }
 
 impl Template {
@@ -175,6 +180,13 @@ impl Template {
         m.sort_unstable();
         m.dedup();
         m
+    }
+
+    /// The template's name for a take's label: bare ([`bare`]), then read
+    /// through [`Template::aliases`].
+    pub fn marker_of(&self, label: &str) -> String {
+        let b = bare(label);
+        self.aliases.get(&b).cloned().unwrap_or(b)
     }
 
     /// Check the template's own references (a broken template file says what is wrong).
@@ -206,6 +218,14 @@ impl Template {
             };
             if let Some(r) = refs.iter().find(|r| !known(r)) {
                 return bad(format!("point {} refers to {r}, which is neither a marker nor a point", p.name));
+            }
+        }
+        for (alias, marker) in &self.aliases {
+            if !self.markers().contains(&marker.as_str()) {
+                return bad(format!("alias {alias} names {marker}, which is not one of the template's markers"));
+            }
+            if self.markers().contains(&alias.as_str()) || bare(alias) != *alias {
+                return bad(format!("alias {alias} is a marker of the template or not a bare upper-case label"));
             }
         }
         for n in &self.hierarchy {
@@ -303,13 +323,16 @@ pub struct Fit {
     pub missing: Vec<String>,
     /// The take's markers the template does not use.
     pub unused: Vec<String>,
+    /// The take's labels read by another name ([`Template::aliases`]), as
+    /// `LFWT as LASI`.
+    pub read_as: Vec<String>,
     /// Share of the required markers present.
     pub score: f64,
 }
 
 /// Fit `labels` (a take's marker tracks) to `t`.
 pub fn fit(t: &Template, labels: &[&str]) -> Fit {
-    let have: std::collections::HashSet<String> = labels.iter().map(|l| bare(l)).collect();
+    let have: std::collections::HashSet<String> = labels.iter().map(|l| t.marker_of(l)).collect();
     let mut missing: Vec<String> = t.required.iter().filter(|m| !have.contains(m.as_str())).cloned().collect();
     for alt in &t.alternatives {
         if !alt.iter().any(|m| have.contains(m.as_str())) {
@@ -318,12 +341,19 @@ pub fn fit(t: &Template, labels: &[&str]) -> Fit {
     }
     let known = t.markers();
     // named as the take has them, less the prefix
-    let mut unused: Vec<String> =
-        labels.iter().filter(|l| !known.contains(&bare(l).as_str())).map(|l| unprefixed(l).to_string()).collect();
+    let mut unused: Vec<String> = labels
+        .iter()
+        .filter(|l| !known.contains(&t.marker_of(l).as_str()))
+        .map(|l| unprefixed(l).to_string())
+        .collect();
     unused.sort();
     unused.dedup();
+    let mut read_as: Vec<String> =
+        labels.iter().filter_map(|l| t.aliases.get(&bare(l)).map(|m| format!("{} as {m}", unprefixed(l)))).collect();
+    read_as.sort();
+    read_as.dedup();
     let need = (t.required.len() + t.alternatives.len()).max(1);
-    Fit { template: t.name.clone(), score: 1.0 - missing.len() as f64 / need as f64, missing, unused }
+    Fit { template: t.name.clone(), score: 1.0 - missing.len() as f64 / need as f64, missing, unused, read_as }
 }
 
 /// The template that fits `labels`, or why none does: the closest one and what it lacks.
@@ -396,5 +426,28 @@ mod tests {
             r#""thorax": ["C7", "T11", "CLAV", "STRN"], "offset": "RShoulderOffset""#,
         );
         assert!(e.contains("RSJC") && e.contains("T11"), "{e}");
+        let e = broken(r#""RBAC": "RBAK""#, r#""RBAC": "RBAX""#);
+        assert!(e.contains("RBAC") && e.contains("RBAX"), "{e}");
+        let e = broken(r#""RBAC": "RBAK""#, r#""LASI": "RBAK""#);
+        assert!(e.contains("alias LASI"), "{e}");
+    }
+
+    /// CMU's 41-marker set (mocap.cs.cmu.edu) names Plug-in Gait's markers its
+    /// own way: its labels, with a subject prefix, fit the full-body template
+    /// through the aliases, the renamed ones said, the extra ones unused.
+    #[test]
+    fn cmus_41_marker_labels_fit_plug_in_gait_full_body() {
+        let cmu = "LFHD RFHD LBHD RBHD C7 T10 CLAV STRN RBAC LSHO LUPA LELB LFRM LWRA LWRB LFIN RSHO RUPA RELB \
+                   RFRM RWRA RWRB RFIN LFWT RFWT LBWT RBWT LTHI LKNE LSHN LANK LHEE LTOE LMT5 RTHI RKNE RSHN \
+                   RANK RHEE RTOE RMT5";
+        let labels: Vec<String> = cmu.split_whitespace().map(|m| format!("86:{m}")).collect();
+        assert_eq!(labels.len(), 41);
+        let refs: Vec<&str> = labels.iter().map(|s| s.as_str()).collect();
+        let (t, fit) = detect(shipped().unwrap(), &refs).unwrap();
+        assert_eq!(t.name, "plug-in-gait-full");
+        assert!(fit.missing.is_empty(), "{fit:?}");
+        assert_eq!(fit.unused, ["LMT5", "RMT5"]);
+        assert!(fit.read_as.contains(&"LFWT as LASI".to_string()) && fit.read_as.len() == 7, "{fit:?}");
+        assert_eq!(t.marker_of("86:lshn"), "LTIB");
     }
 }

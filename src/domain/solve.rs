@@ -141,6 +141,9 @@ pub struct SolveReport {
 impl std::fmt::Display for SolveReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(f, "marker set: {} ({})", self.template, self.calibrated_on)?;
+        if !self.fit.read_as.is_empty() {
+            writeln!(f, "  labels read by the template's names: {}", self.fit.read_as.join(", "))?;
+        }
         if !self.fit.unused.is_empty() {
             writeln!(f, "  markers the template does not use: {}", self.fit.unused.join(", "))?;
         }
@@ -196,7 +199,7 @@ pub struct Solved {
     pub take: Take,
     /// Where each template point is, per frame (lab coordinates, mm).
     pub points: HashMap<String, Vec<Option<DVec3>>>,
-    /// Where each marker should be (by bare label, lab coordinates): its
+    /// Where each marker should be (by the take's bare label, lab coordinates): its
     /// segment's pose applied to its calibrated place, where three of the
     /// segment's other points are seen, else the solved skeleton's, where its
     /// joint is solved. The kinematic fill.
@@ -233,23 +236,28 @@ pub fn from_y_up(p: DVec3, up: usize) -> DVec3 {
     if up == 2 { DVec3::new(p.x, -p.z, p.y) } else { p }
 }
 
-/// Marker positions by bare label: the track with the most samples where a label repeats.
+/// Marker positions by the template's names ([`Template::marker_of`]): the
+/// track with the most samples where a name repeats.
 struct Markers<'a> {
     take: &'a Take,
     index: HashMap<String, usize>,
 }
 
 impl<'a> Markers<'a> {
-    fn new(take: &'a Take) -> Markers<'a> {
+    fn new(take: &'a Take, t: &Template) -> Markers<'a> {
         let mut index: HashMap<String, usize> = HashMap::new();
-        for (i, t) in take.tracks.iter().enumerate().filter(|(_, t)| t.kind.is_marker()) {
-            let seen = t.valid.iter().filter(|v| **v).count();
-            let e = index.entry(markers::bare(&t.name)).or_insert(i);
+        for (i, tr) in take.tracks.iter().enumerate().filter(|(_, tr)| tr.kind.is_marker()) {
+            let seen = tr.valid.iter().filter(|v| **v).count();
+            let e = index.entry(t.marker_of(&tr.name)).or_insert(i);
             if take.tracks[*e].valid.iter().filter(|v| **v).count() < seen {
                 *e = i;
             }
         }
         Markers { take, index }
+    }
+    /// The take's own bare label for a template marker (`LFWT` for `LASI`).
+    fn label_of(&self, name: &str) -> String {
+        self.index.get(name).map_or_else(|| name.to_string(), |&i| markers::bare(&self.take.tracks[i].name))
     }
     fn at(&self, name: &str, f: usize) -> Option<DVec3> {
         let t = &self.take.tracks[*self.index.get(name)?];
@@ -617,7 +625,7 @@ type Located =
 fn locate(t: &Template, take: &Take, calib_take: &Take) -> Result<Located, String> {
     // calibration on the static trial (or the take), then the same fits applied to the take
     let fit_on = |source: &Take, calibrated: Option<&HashMap<String, SegmentFit>>| {
-        let m = Markers::new(source);
+        let m = Markers::new(source, t);
         let n = source.frames();
         let calib: Vec<usize> = (0..n).collect();
         let mut pts: HashMap<String, Vec<Option<DVec3>>> = HashMap::new();
@@ -757,7 +765,7 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
     let (points, fits, static_fits, calib_frames) = locate(&t, take, calib_take)?;
     let n = take.frames();
     let up = take.up_axis();
-    let m = Markers::new(take);
+    let m = Markers::new(take, &t);
     // the skeleton: one joint per node, then each segment's markers as fixed points
     let node_idx: HashMap<&str, usize> = t.hierarchy.iter().enumerate().map(|(i, nd)| (nd.track.as_str(), i)).collect();
     let at = |p: &str, f: usize| points.get(p).and_then(|v| v[f]);
@@ -966,13 +974,13 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
         });
         let from_pose = |f: usize| posed.and_then(|(l, poses)| poses[f].map(|(q, t)| q * l + t));
         marker_fk.insert(
-            tr.name.clone(),
+            m.label_of(&tr.name),
             (0..n)
                 .map(|f| from_pose(f).or_else(|| solved[owner][f].then(|| from_y_up(fk[ti][f], up))))
                 .collect::<Vec<_>>(),
         );
         unmeasured.insert(
-            tr.name.clone(),
+            m.label_of(&tr.name),
             (0..n)
                 .map(|f| from_pose(f).is_none() && solved[owner][f] && !tr.valid[f] && !measured(f))
                 .collect::<Vec<_>>(),
@@ -992,7 +1000,7 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
         residuals.push((tr.name.clone(), r));
     }
     // the calibration's residuals on the frames it used: the static trial's fits there
-    let calm = Markers::new(calib_take);
+    let calm = Markers::new(calib_take, &t);
     let calib_fits = static_fits.as_ref().unwrap_or(&fits);
     let calibration_residuals = marker_tracks
         .iter()
