@@ -802,6 +802,21 @@ def bones_weighted_auto():
     print('auto keeps the new defaults' if new <= old else "auto's candidates keep half each")
 
 
+def adapt_strict(report='docs/adapt_strict_markersets.md'):
+    """adapt-to-take giving the network a share of the long gaps only where, alone, it beat seeded PCA on the
+    samples the fine-tune hid, on the three markerset files: adopted if its six-level mean ratio to seeded PCA and
+    its four-level random mean ratio to linear are each at most 1.005 x without it (do no harm;
+    docs/adapt_strict_notes.md)."""
+    two_columns(report, ['adapt-to-take:30', 'adapt-to-take:30+strict'], 'strict', 1.005, 1.005)
+
+
+def adapt_prefill(report='docs/adapt_prefill_markersets.md'):
+    """adapt-to-take choosing seeded PCA's share on the take prefilled by seeded PCA with the same samples hidden,
+    on the three markerset files: adopted if at most 1.005 x without it over the long-gap levels and under random
+    masks (do no harm; docs/adapt_prefill_notes.md)."""
+    two_columns(report, ['adapt-to-take:30', 'adapt-to-take:30+prefill'], 'prefill', 1.005, 1.005)
+
+
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
      'rounds': rounds, 'bones': bones, 'mean': mean, 'steps': steps,
@@ -820,4 +835,5 @@ if __name__ == '__main__':
      'bones_weighted': bones_weighted, 'bones_weighted_auto': bones_weighted_auto, 'margin4': margin4, 'mean2': mean2, 'settings2': settings2,
      'width': width, 'narrow': lambda: width('lopo_narrow', '0.5'), 'calibration_fit': calibration_fit,
      'calibration': calibration, 'calibration_markers': calibration_markers, 'calibration_lopo': calibration_lopo, 'auto_guard': auto_guard, 'auto_guard_lopo': auto_guard_lopo, 'auto_mirror_probes': auto_mirror_probes, 'auto_leave': auto_leave,
+     'adapt_strict': adapt_strict, 'adapt_prefill': adapt_prefill,
      }.get(sys.argv[1] if sys.argv[1:] else '', settings)(*sys.argv[2:])
