@@ -269,6 +269,19 @@ fn adapt_to_take_fits_a_marker_set_the_weights_do_not_cover() {
     // better classical one (before it: 8.2 cm here, worse than linear)
     assert!(a < l, "adapted fill {a:.3} cm is better than linear {l:.3} cm");
     assert!(a < 1.5 * p, "adapted fill {a:.3} cm is near seeded PCA's {p:.3} cm");
+    // `strict`: half a second of fine-tuning leaves the network far behind seeded
+    // PCA on the samples it hid, so PCA carries every long gap whole
+    let strict = AdaptFill { seconds: 0.5, strict: true, ..Default::default() };
+    let gaps = gapless::fill::select_gaps(&take, &Default::default());
+    let by_strict = gapless::fill::fill_quiet(&strict, &take, &gaps).unwrap();
+    let long: Vec<_> = gaps.iter().copied().filter(|g| g.len > 3).collect();
+    assert!(long.len() > 5);
+    let by_pca = gapless::fill::fill_quiet(&gapless::fill::pca::Pca::seeded(), &take, &long).unwrap();
+    for g in &long {
+        let [s, p] = [&by_strict, &by_pca].map(|r| &r.fills.iter().find(|f| f.gap == *g).unwrap().positions);
+        let off = s.iter().zip(p).map(|(a, b)| a.distance(*b)).fold(0.0, f64::max);
+        assert!(off < 1e-6, "a {}-frame gap is {off} mm from seeded PCA's fill", g.len);
+    }
     // a marker set whose labels repeat (C3D files can hold the same set more
     // than once): every track is the network's, none is left unfilled
     let mut twice = truth.clone();

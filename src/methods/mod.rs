@@ -263,8 +263,19 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
 /// known (docs/ablation_lso_notes.md says how it was added).
 const AUTO_CANDIDATES: [&str; 5] = ["rgn-tpr-plus", "pca-seeded", "pca-seeded+bones", "linear", "spline"];
 
-const ADAPT_OPTIONS: &[OptionDoc] =
-    &[OptionDoc { syntax: "SECONDS or seconds=S", what: "time budget of the fine-tune (default 60)" }];
+const ADAPT_OPTIONS: &[OptionDoc] = &[
+    OptionDoc { syntax: "SECONDS or seconds=S", what: "time budget of the fine-tune (default 60)" },
+    OptionDoc {
+        syntax: "strict / nostrict",
+        what: "the network takes a share of the long gaps only if, alone, it came closer than seeded PCA \
+                   on the samples the fine-tune hid from itself (default strict; docs/adapt_strict_notes.md)",
+    },
+    OptionDoc {
+        syntax: "prefill / noprefill",
+        what: "that share is chosen on the take with its own gaps filled by seeded PCA and the same samples \
+               hidden, so they do not starve PCA more than the real gaps do (default noprefill)",
+    },
+];
 
 /// Every method, in the order menus list them.
 pub static METHODS: &[MethodInfo] = &[
@@ -619,6 +630,12 @@ pub static METHODS: &[MethodInfo] = &[
                     return Err(format!("option 'seconds={s}': the time budget is a positive number of seconds"));
                 }
                 m.seconds = s;
+            }
+            if let Some(s) = o.switch("strict", "nostrict") {
+                m.strict = s;
+            }
+            if let Some(p) = o.switch("prefill", "noprefill") {
+                m.prefill = p;
             }
             if let Some(s) = c.smooth {
                 m.smooth = s;

@@ -23,11 +23,20 @@ pub struct AdaptFill {
     pub seconds: f64,
     pub smooth: usize,
     pub seed: u64,
+    /// The network takes a share of the long gaps only if, alone, it came
+    /// closer than seeded PCA on the samples the fine-tune hid from itself;
+    /// else seeded PCA carries them whole (`strict`, the default since
+    /// docs/adapt_strict_notes.md; `nostrict`: the least-squares share).
+    pub strict: bool,
+    /// The share is chosen on the take with its own interior gaps filled by
+    /// seeded PCA and the same samples hidden (`prefill`): hidden on top of
+    /// the take's own gaps they starve PCA more than the real gaps do.
+    pub prefill: bool,
 }
 
 impl Default for AdaptFill {
     fn default() -> Self {
-        AdaptFill { seconds: 60.0, smooth: 5, seed: 1 }
+        AdaptFill { seconds: 60.0, smooth: 5, seed: 1, strict: true, prefill: false }
     }
 }
 
@@ -168,28 +177,53 @@ impl FillMethod for AdaptFill {
     /// of each long gap's fill comes from the take's own seeded-PCA fill
     /// rather than the network. Then fill the take's gaps with both. On a
     /// take where a minute of fine-tuning is not enough (the real marker
-    /// captures of docs/marker_takes.md), this lets seeded PCA carry the fill.
+    /// captures of docs/marker_takes.md), this lets seeded PCA carry the fill;
+    /// with `strict` it carries the long gaps whole unless the network alone
+    /// came closer on those samples.
     fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError> {
         let mut probe = take.clone();
         let protocol = "occlusion:10".parse().map_err(FillError::Failed)?;
         let hidden = crate::domain::corrupt::corrupt(&mut probe, protocol, self.seed);
         let mut adapted = self.adapt(&probe, progress)?;
-        if let Some(w) = pca_weight_on(&mut adapted, &probe, take, &hidden)? {
+        let prefilled;
+        let scored_on = if self.prefill {
+            prefilled = prefilled_probe(take, &hidden)?;
+            &prefilled
+        } else {
+            &probe
+        };
+        if let Some(w) = pca_weight_on(&mut adapted, scored_on, take, &hidden, self.strict)? {
             adapted.meta.fill.pca_weight = w;
         }
         adapted.fill(take, gaps, progress)
     }
 }
 
+/// The take with its interior gaps filled by seeded PCA, and the `hidden`
+/// samples missing again.
+fn prefilled_probe(take: &Take, hidden: &[Gap]) -> Result<Take, FillError> {
+    use crate::fill::{apply, fill_quiet, pca::Pca};
+    let n = take.frames();
+    let interior: Vec<Gap> = crate::domain::find_gaps(take).into_iter().filter(|g| g.is_interior(n)).collect();
+    let mut out = take.clone();
+    apply(&mut out, &fill_quiet(&Pca::seeded(), take, &interior)?);
+    for g in hidden {
+        out.tracks[g.track].valid[g.start..g.end()].iter_mut().for_each(|v| *v = false);
+    }
+    Ok(out)
+}
+
 /// The weight w of seeded PCA in (1 − w) · network + w · PCA that fits the
 /// hidden samples of `probe` best (least squares, in closed form, clamped
 /// to [0, 1]), scored against `truth` on the hidden gaps the network fills
-/// (longer than its short-gap limit). None if there are none to score.
+/// (longer than its short-gap limit). With `strict`, 1 unless the network
+/// alone is closer there than PCA. None if there are none to score.
 fn pca_weight_on(
     adapted: &mut RgnTprFill,
     probe: &Take,
     truth: &Take,
     hidden: &[Gap],
+    strict: bool,
 ) -> Result<Option<f64>, FillError> {
     use crate::fill::{Edges, FillOptions, apply, fill_quiet, pca::Pca, select_gaps};
     let short = adapted.meta.fill.short_gap;
@@ -206,7 +240,8 @@ fn pca_weight_on(
     let (mut by_net, mut by_pca) = (probe.clone(), probe.clone());
     apply(&mut by_net, &net?);
     apply(&mut by_pca, &pca);
-    let (mut num, mut den) = (0.0, 0.0);
+    // Σ d·(truth − net) and Σ |d|² with d = PCA − net; Σ |truth − net|², Σ |truth − PCA|²
+    let (mut num, mut den, mut net_sq, mut pca_sq) = (0.0, 0.0, 0.0, 0.0);
     for g in scored {
         let (tn, tp, tx) = (&by_net.tracks[g.track], &by_pca.tracks[g.track], &truth.tracks[g.track]);
         for f in g.start..g.end() {
@@ -214,8 +249,13 @@ fn pca_weight_on(
                 let (n, d) = (tn.positions[f], tp.positions[f] - tn.positions[f]);
                 num += d.dot(tx.positions[f] - n);
                 den += d.length_squared();
+                net_sq += (tx.positions[f] - n).length_squared();
+                pca_sq += (tx.positions[f] - tp.positions[f]).length_squared();
             }
         }
+    }
+    if strict && den > 0.0 && net_sq >= pca_sq {
+        return Ok(Some(1.0));
     }
     Ok((den > 0.0).then(|| (num / den).clamp(0.0, 1.0)))
 }
