@@ -807,7 +807,11 @@ def adapt_strict(report='docs/adapt_strict_markersets.md'):
     samples the fine-tune hid, on the three markerset files: adopted if its six-level mean ratio to seeded PCA and
     its four-level random mean ratio to linear are each at most 1.005 x without it (do no harm;
     docs/adapt_strict_notes.md)."""
-    two_columns(report, ['adapt-to-take:30', 'adapt-to-take:30+strict'], 'strict', 1.005, 1.005)
+    # made before strict was the default; made again by the README's command, its columns are named as now
+    cols = ['adapt-to-take:30', 'adapt-to-take:30+strict']
+    if 'adapt-to-take:30+nostrict' in next(iter(table(report).values())):
+        cols = ['adapt-to-take:30+nostrict', 'adapt-to-take:30']
+    two_columns(report, cols, 'strict', 1.005, 1.005)
 
 
 def adapt_prefill(report='docs/adapt_prefill_markersets.md'):

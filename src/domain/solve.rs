@@ -241,23 +241,34 @@ pub fn from_y_up(p: DVec3, up: usize) -> DVec3 {
 struct Markers<'a> {
     take: &'a Take,
     index: HashMap<String, usize>,
+    /// Every bare label of the take read as each template marker (`LFWT`
+    /// and `LASI` both for `LASI`, where a take has both).
+    labels: HashMap<String, Vec<String>>,
 }
 
 impl<'a> Markers<'a> {
     fn new(take: &'a Take, t: &Template) -> Markers<'a> {
         let mut index: HashMap<String, usize> = HashMap::new();
+        let mut labels: HashMap<String, Vec<String>> = HashMap::new();
         for (i, tr) in take.tracks.iter().enumerate().filter(|(_, tr)| tr.kind.is_marker()) {
             let seen = tr.valid.iter().filter(|v| **v).count();
-            let e = index.entry(t.marker_of(&tr.name)).or_insert(i);
+            let name = t.marker_of(&tr.name);
+            let bare = markers::bare(&tr.name);
+            let of = labels.entry(name.clone()).or_default();
+            if !of.contains(&bare) {
+                of.push(bare);
+            }
+            let e = index.entry(name).or_insert(i);
             if take.tracks[*e].valid.iter().filter(|v| **v).count() < seen {
                 *e = i;
             }
         }
-        Markers { take, index }
+        Markers { take, index, labels }
     }
-    /// The take's own bare label for a template marker (`LFWT` for `LASI`).
-    fn label_of(&self, name: &str) -> String {
-        self.index.get(name).map_or_else(|| name.to_string(), |&i| markers::bare(&self.take.tracks[i].name))
+    /// The take's own bare labels for a template marker (`LFWT` for `LASI`;
+    /// the marker's name where the take has none).
+    fn labels_of(&self, name: &str) -> Vec<String> {
+        self.labels.get(name).cloned().unwrap_or_else(|| vec![name.to_string()])
     }
     fn at(&self, name: &str, f: usize) -> Option<DVec3> {
         let t = &self.take.tracks[*self.index.get(name)?];
@@ -973,18 +984,15 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
             Some((sf.local.get(&tr.name).copied()?, &sf.poses))
         });
         let from_pose = |f: usize| posed.and_then(|(l, poses)| poses[f].map(|(q, t)| q * l + t));
-        marker_fk.insert(
-            m.label_of(&tr.name),
-            (0..n)
-                .map(|f| from_pose(f).or_else(|| solved[owner][f].then(|| from_y_up(fk[ti][f], up))))
-                .collect::<Vec<_>>(),
-        );
-        unmeasured.insert(
-            m.label_of(&tr.name),
-            (0..n)
-                .map(|f| from_pose(f).is_none() && solved[owner][f] && !tr.valid[f] && !measured(f))
-                .collect::<Vec<_>>(),
-        );
+        let places: Vec<Option<DVec3>> =
+            (0..n).map(|f| from_pose(f).or_else(|| solved[owner][f].then(|| from_y_up(fk[ti][f], up)))).collect();
+        let unseen: Vec<bool> =
+            (0..n).map(|f| from_pose(f).is_none() && solved[owner][f] && !tr.valid[f] && !measured(f)).collect();
+        // under each label the take reads as this marker (the kinematic fill looks them up so)
+        for label in m.labels_of(&tr.name) {
+            marker_fk.insert(label.clone(), places.clone());
+            unmeasured.insert(label, unseen.clone());
+        }
         let mut r = Residual::default();
         for f in (0..n).filter(|&f| tr.valid[f] && solved[owner][f]) {
             let d = fk[ti][f].distance(tr.positions[f]);

@@ -187,7 +187,7 @@ impl FillMethod for AdaptFill {
         let mut adapted = self.adapt(&probe, progress)?;
         let prefilled;
         let scored_on = if self.prefill {
-            prefilled = prefilled_probe(take, &hidden)?;
+            prefilled = prefilled_probe(take, &probe)?;
             &prefilled
         } else {
             &probe
@@ -199,16 +199,23 @@ impl FillMethod for AdaptFill {
     }
 }
 
-/// The take with its interior gaps filled by seeded PCA, and the `hidden`
-/// samples missing again.
-fn prefilled_probe(take: &Take, hidden: &[Gap]) -> Result<Take, FillError> {
-    use crate::fill::{apply, fill_quiet, pca::Pca};
-    let n = take.frames();
-    let interior: Vec<Gap> = crate::domain::find_gaps(take).into_iter().filter(|g| g.is_interior(n)).collect();
-    let mut out = take.clone();
-    apply(&mut out, &fill_quiet(&Pca::seeded(), take, &interior)?);
-    for g in hidden {
-        out.tracks[g.track].valid[g.start..g.end()].iter_mut().for_each(|v| *v = false);
+/// The probe with the take's own interior gaps filled by seeded PCA: the
+/// fill is made on the probe, so it never sees the hidden samples, which
+/// stay missing.
+fn prefilled_probe(take: &Take, probe: &Take) -> Result<Take, FillError> {
+    use crate::fill::{fill_quiet, pca::Pca};
+    let n = probe.frames();
+    let interior: Vec<Gap> = crate::domain::find_gaps(probe).into_iter().filter(|g| g.is_interior(n)).collect();
+    let pca = fill_quiet(&Pca::seeded(), probe, &interior)?;
+    let mut out = probe.clone();
+    for fill in &pca.fills {
+        let (own, to) = (&take.tracks[fill.gap.track], &mut out.tracks[fill.gap.track]);
+        for (f, p) in (fill.gap.start..).zip(&fill.positions) {
+            if !own.valid[f] {
+                to.positions[f] = *p;
+                to.valid[f] = true;
+            }
+        }
     }
     Ok(out)
 }
@@ -217,7 +224,8 @@ fn prefilled_probe(take: &Take, hidden: &[Gap]) -> Result<Take, FillError> {
 /// hidden samples of `probe` best (least squares, in closed form, clamped
 /// to [0, 1]), scored against `truth` on the hidden gaps the network fills
 /// (longer than its short-gap limit). With `strict`, 1 unless the network
-/// alone is closer there than PCA. None if there are none to score.
+/// alone is closer there than PCA (1 too if there is nothing to score).
+/// Else None if there is nothing to score.
 fn pca_weight_on(
     adapted: &mut RgnTprFill,
     probe: &Take,
@@ -229,7 +237,7 @@ fn pca_weight_on(
     let short = adapted.meta.fill.short_gap;
     let scored: Vec<&Gap> = hidden.iter().filter(|g| g.len > short).collect();
     if scored.is_empty() {
-        return Ok(None);
+        return Ok(strict.then_some(1.0));
     }
     let gaps = select_gaps(probe, &FillOptions { edges: Edges::Hold, max_gap: None });
     let kept = adapted.meta.fill.pca_weight;
@@ -254,7 +262,7 @@ fn pca_weight_on(
             }
         }
     }
-    if strict && den > 0.0 && net_sq >= pca_sq {
+    if strict && !(den > 0.0 && net_sq < pca_sq) {
         return Ok(Some(1.0));
     }
     Ok((den > 0.0).then(|| (num / den).clamp(0.0, 1.0)))
