@@ -305,4 +305,15 @@ fn cmus_41_marker_names_are_read_as_plug_in_gait() {
         f.fills[0].positions.clone()
     };
     assert_eq!(fill(&pig), fill(&cmu));
+    // a take with both names (two subjects' labels, say): the solve reads the
+    // better-seen track, and the gap in the other is still the skeleton's
+    let mut both = cmu.clone();
+    let mut asis = pig.tracks[pig.track_index("RASI").unwrap()].clone();
+    asis.name = "RASI".into();
+    both.tracks.push(asis);
+    let t = both.track_index("02:RFWT").unwrap();
+    (300..340).for_each(|f| both.tracks[t].valid[f] = false);
+    let f = fill_quiet(kinematic.as_ref(), &both, &gapless::domain::find_gaps(&both)).unwrap();
+    assert_eq!(f.fallback_samples, 0, "the skeleton places both gaps");
+    assert!(f.fills.iter().any(|g| g.gap.track == t), "the gap in 02:RFWT is filled");
 }

@@ -809,8 +809,8 @@ def adapt_strict(report='docs/adapt_strict_markersets.md'):
     docs/adapt_strict_notes.md)."""
     # made before strict was the default; made again by the README's command, its columns are named as now
     cols = ['adapt-to-take:30', 'adapt-to-take:30+strict']
-    if 'adapt-to-take:30+nostrict' in next(iter(table(report).values())):
-        cols = ['adapt-to-take:30+nostrict', 'adapt-to-take:30']
+    if 'adapt-to-take:30+nostrict+noprefill' in next(iter(table(report).values())):
+        cols = ['adapt-to-take:30+nostrict+noprefill', 'adapt-to-take:30+noprefill']
     two_columns(report, cols, 'strict', 1.005, 1.005)
 
 
@@ -818,7 +818,11 @@ def adapt_prefill(report='docs/adapt_prefill_markersets.md'):
     """adapt-to-take choosing seeded PCA's share on the take prefilled by seeded PCA with the same samples hidden,
     on the three markerset files: adopted if at most 1.005 x without it over the long-gap levels and under random
     masks (do no harm; docs/adapt_prefill_notes.md)."""
-    two_columns(report, ['adapt-to-take:30', 'adapt-to-take:30+prefill'], 'prefill', 1.005, 1.005)
+    # made before prefill was the default; made again by the README's command, its columns are named as now
+    cols = ['adapt-to-take:30', 'adapt-to-take:30+prefill']
+    if 'adapt-to-take:30+noprefill' in next(iter(table(report).values())):
+        cols = ['adapt-to-take:30+noprefill', 'adapt-to-take:30']
+    two_columns(report, cols, 'prefill', 1.005, 1.005)
 
 
 if __name__ == '__main__':

@@ -273,7 +273,7 @@ const ADAPT_OPTIONS: &[OptionDoc] = &[
     OptionDoc {
         syntax: "prefill / noprefill",
         what: "that share is chosen on the take with its own gaps filled by seeded PCA and the same samples \
-               hidden, so they do not starve PCA more than the real gaps do (default noprefill)",
+               hidden, so they do not starve PCA more than the real gaps do (default prefill; docs/adapt_prefill_notes.md)",
     },
 ];
 

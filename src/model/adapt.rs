@@ -29,14 +29,15 @@ pub struct AdaptFill {
     /// docs/adapt_strict_notes.md; `nostrict`: the least-squares share).
     pub strict: bool,
     /// The share is chosen on the take with its own interior gaps filled by
-    /// seeded PCA and the same samples hidden (`prefill`): hidden on top of
-    /// the take's own gaps they starve PCA more than the real gaps do.
+    /// seeded PCA and the same samples hidden (`prefill`, the default since
+    /// docs/adapt_prefill_notes.md): hidden on top of the take's own gaps
+    /// they starve PCA more than the real gaps do.
     pub prefill: bool,
 }
 
 impl Default for AdaptFill {
     fn default() -> Self {
-        AdaptFill { seconds: 60.0, smooth: 5, seed: 1, strict: true, prefill: false }
+        AdaptFill { seconds: 60.0, smooth: 5, seed: 1, strict: true, prefill: true }
     }
 }
 
