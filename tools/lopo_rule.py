@@ -802,15 +802,19 @@ def bones_weighted_auto():
     print('auto keeps the new defaults' if new <= old else "auto's candidates keep half each")
 
 
+def as_named(report, as_run, as_now):
+    """A report's columns for a rule: as the run named them (made before the option was the default), or as
+    they are named now where the README's command made the report again."""
+    return as_now if as_now[0] in next(iter(table(report).values())) else as_run
+
+
 def adapt_strict(report='docs/adapt_strict_markersets.md'):
     """adapt-to-take giving the network a share of the long gaps only where, alone, it beat seeded PCA on the
     samples the fine-tune hid, on the three markerset files: adopted if its six-level mean ratio to seeded PCA and
     its four-level random mean ratio to linear are each at most 1.005 x without it (do no harm;
     docs/adapt_strict_notes.md)."""
-    # made before strict was the default; made again by the README's command, its columns are named as now
-    cols = ['adapt-to-take:30', 'adapt-to-take:30+strict']
-    if 'adapt-to-take:30+nostrict+noprefill' in next(iter(table(report).values())):
-        cols = ['adapt-to-take:30+nostrict+noprefill', 'adapt-to-take:30+noprefill']
+    cols = as_named(report, ['adapt-to-take:30', 'adapt-to-take:30+strict'],
+                    ['adapt-to-take:30+nostrict+noprefill', 'adapt-to-take:30+noprefill'])
     two_columns(report, cols, 'strict', 1.005, 1.005)
 
 
@@ -818,10 +822,8 @@ def adapt_prefill(report='docs/adapt_prefill_markersets.md'):
     """adapt-to-take choosing seeded PCA's share on the take prefilled by seeded PCA with the same samples hidden,
     on the three markerset files: adopted if at most 1.005 x without it over the long-gap levels and under random
     masks (do no harm; docs/adapt_prefill_notes.md)."""
-    # made before prefill was the default; made again by the README's command, its columns are named as now
-    cols = ['adapt-to-take:30', 'adapt-to-take:30+prefill']
-    if 'adapt-to-take:30+noprefill' in next(iter(table(report).values())):
-        cols = ['adapt-to-take:30+noprefill', 'adapt-to-take:30']
+    cols = as_named(report, ['adapt-to-take:30', 'adapt-to-take:30+prefill'],
+                    ['adapt-to-take:30+noprefill', 'adapt-to-take:30'])
     two_columns(report, cols, 'prefill', 1.005, 1.005)
 
 

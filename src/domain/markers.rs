@@ -220,11 +220,12 @@ impl Template {
                 return bad(format!("point {} refers to {r}, which is neither a marker nor a point", p.name));
             }
         }
+        let markers = self.markers();
         for (alias, marker) in &self.aliases {
-            if !self.markers().contains(&marker.as_str()) {
+            if !markers.contains(&marker.as_str()) {
                 return bad(format!("alias {alias} names {marker}, which is not one of the template's markers"));
             }
-            if self.markers().contains(&alias.as_str()) || bare(alias) != *alias {
+            if markers.contains(&alias.as_str()) || bare(alias) != *alias {
                 return bad(format!("alias {alias} is a marker of the template or not a bare upper-case label"));
             }
         }
