@@ -266,6 +266,10 @@ const AUTO_CANDIDATES: [&str; 5] = ["rgn-tpr-plus", "pca-seeded", "pca-seeded+bo
 const ADAPT_OPTIONS: &[OptionDoc] = &[
     OptionDoc { syntax: "SECONDS or seconds=S", what: "time budget of the fine-tune (default 60)" },
     OptionDoc {
+        syntax: "steps=N",
+        what: "fine-tune for N steps instead of a time budget: the same fill in every run and on every machine",
+    },
+    OptionDoc {
         syntax: "strict / nostrict",
         what: "the network takes a share of the long gaps only if, alone, it came closer than seeded PCA \
                    on the samples the fine-tune hid from itself (default strict; docs/adapt_strict_notes.md)",
@@ -274,6 +278,16 @@ const ADAPT_OPTIONS: &[OptionDoc] = &[
         syntax: "prefill / noprefill",
         what: "that share is chosen on the take with its own gaps filled by seeded PCA and the same samples \
                hidden, so they do not starve PCA more than the real gaps do (default prefill; docs/adapt_prefill_notes.md)",
+    },
+    OptionDoc {
+        syntax: "shaped / noshaped",
+        what: "the samples hidden are the gaps being filled, moved half the take along, rather than a tenth \
+               of the take in occlusion-like gaps (default noshaped; docs/adapt_shaped_notes.md)",
+    },
+    OptionDoc {
+        syntax: "margin=M",
+        what: "with strict, the network takes its share only if its error on those samples times 1 + M is \
+               below seeded PCA's (default 0; docs/adapt_margin_notes.md)",
     },
 ];
 
@@ -631,11 +645,26 @@ pub static METHODS: &[MethodInfo] = &[
                 }
                 m.seconds = s;
             }
+            if let Some(n) = o.number("steps")? {
+                if !(n >= 1.0 && n.fract() == 0.0) {
+                    return Err(format!("option 'steps={n}': the number of steps is a whole number of 1 or more"));
+                }
+                m.steps = Some(n as usize);
+            }
             if let Some(s) = o.switch("strict", "nostrict") {
                 m.strict = s;
             }
             if let Some(p) = o.switch("prefill", "noprefill") {
                 m.prefill = p;
+            }
+            if let Some(p) = o.switch("shaped", "noshaped") {
+                m.shaped = p;
+            }
+            if let Some(g) = o.number("margin")? {
+                if !(g.is_finite() && g >= 0.0) {
+                    return Err(format!("option 'margin={g}': the margin is a share of 0 or more"));
+                }
+                m.margin = g;
             }
             if let Some(s) = c.smooth {
                 m.smooth = s;
@@ -1046,6 +1075,12 @@ mod tests {
         assert!(e.contains("'abc'"), "{e}");
         let e = by_name("adapt-to-take:-3").err().unwrap().to_string();
         assert!(e.contains("positive"), "{e}");
+        assert!(by_name("adapt-to-take:30+margin=0.25+shaped").is_ok());
+        assert!(by_name("adapt-to-take:steps=200").is_ok());
+        let e = by_name("adapt-to-take:steps=2.5").err().unwrap().to_string();
+        assert!(e.contains("steps=2.5"), "{e}");
+        let e = by_name("adapt-to-take:margin=-1").err().unwrap().to_string();
+        assert!(e.contains("margin=-1"), "{e}");
         let e = by_name("nope").err().unwrap().to_string();
         assert!(e.contains("unknown method 'nope'") && e.contains("pca-seeded"), "{e}");
         let e = by_name("rgn-tpr@").err().unwrap().to_string();

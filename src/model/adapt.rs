@@ -21,6 +21,9 @@ use std::time::Instant;
 pub struct AdaptFill {
     /// Wall-clock budget for the fine-tuning.
     pub seconds: f64,
+    /// A number of steps instead of the time budget (`steps=N`): the same
+    /// fine-tune, and so the same fill, on any machine and in any run.
+    pub steps: Option<usize>,
     pub smooth: usize,
     pub seed: u64,
     /// The network takes a share of the long gaps only if, alone, it came
@@ -33,11 +36,29 @@ pub struct AdaptFill {
     /// docs/adapt_prefill_notes.md): hidden on top of the take's own gaps
     /// they starve PCA more than the real gaps do.
     pub prefill: bool,
+    /// The probe hides the gaps being filled, moved half the take along,
+    /// where the take has them (`shaped`, docs/adapt_shaped_notes.md), so
+    /// the choice is made on gaps like the real ones; else a tenth of the
+    /// take in occlusion-like gaps.
+    pub shaped: bool,
+    /// With `strict`, the network takes a share only if its RMSE on the
+    /// hidden samples times 1 + margin is below seeded PCA's (`margin=M`,
+    /// docs/adapt_margin_notes.md): they are few, as `auto`'s probes are.
+    pub margin: f64,
 }
 
 impl Default for AdaptFill {
     fn default() -> Self {
-        AdaptFill { seconds: 60.0, smooth: 5, seed: 1, strict: true, prefill: true }
+        AdaptFill {
+            seconds: 60.0,
+            steps: None,
+            smooth: 5,
+            seed: 1,
+            strict: true,
+            prefill: true,
+            shaped: false,
+            margin: 0.0,
+        }
     }
 }
 
@@ -128,8 +149,14 @@ impl AdaptFill {
         let mut rng = StdRng::seed_from_u64(self.seed);
         let start = Instant::now();
         let b = 8;
-        while start.elapsed().as_secs_f64() < self.seconds {
-            progress.check((start.elapsed().as_secs_f64() / self.seconds * 0.9) as f32)?;
+        let mut done = 0;
+        let share_done = |done: usize| match self.steps {
+            Some(n) => done as f64 / n.max(1) as f64,
+            None => start.elapsed().as_secs_f64() / self.seconds,
+        };
+        while share_done(done) < 1.0 {
+            progress.check((share_done(done) * 0.9) as f32)?;
+            done += 1;
             let (mut xs, mut ms, mut ts, mut ks) = (vec![], vec![], vec![], vec![]);
             for _ in 0..b {
                 let phase = rng.random_range(0..s);
@@ -173,7 +200,8 @@ impl FillMethod for AdaptFill {
     }
 
     /// Fine-tune on a probe: the take with a further tenth of its observed
-    /// samples hidden in occlusion-like gaps. Then choose, on those hidden
+    /// samples hidden in occlusion-like gaps (with `shaped`, the gaps being
+    /// filled, moved half the take along). Then choose, on those hidden
     /// samples (never seen in the fine-tune, known in the take), how much
     /// of each long gap's fill comes from the take's own seeded-PCA fill
     /// rather than the network. Then fill the take's gaps with both. On a
@@ -183,8 +211,12 @@ impl FillMethod for AdaptFill {
     /// came closer on those samples.
     fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError> {
         let mut probe = take.clone();
-        let protocol = "occlusion:10".parse().map_err(FillError::Failed)?;
-        let hidden = crate::domain::corrupt::corrupt(&mut probe, protocol, self.seed);
+        let hidden = if self.shaped {
+            hide_moved(&mut probe, gaps)
+        } else {
+            let protocol = "occlusion:10".parse().map_err(FillError::Failed)?;
+            crate::domain::corrupt::corrupt(&mut probe, protocol, self.seed)
+        };
         let mut adapted = self.adapt(&probe, progress)?;
         let prefilled;
         let scored_on = if self.prefill {
@@ -193,11 +225,46 @@ impl FillMethod for AdaptFill {
         } else {
             &probe
         };
-        if let Some(w) = pca_weight_on(&mut adapted, scored_on, take, &hidden, self.strict)? {
+        let strict = self.strict.then_some(self.margin);
+        if let Some(w) = pca_weight_on(&mut adapted, scored_on, take, &hidden, strict)? {
             adapted.meta.fill.pca_weight = w;
         }
         adapted.fill(take, gaps, progress)
     }
+}
+
+/// Hide, in `probe`, the samples of `gaps` moved half the take along in
+/// time (wrapping at its end) where it has them, never in its first or
+/// last frame (so every hidden stretch is interior, as `corrupt`'s are);
+/// returns the hidden stretches.
+fn hide_moved(probe: &mut Take, gaps: &[Gap]) -> Vec<Gap> {
+    let n = probe.frames();
+    let mut hide = vec![vec![false; n]; probe.tracks.len()];
+    for g in gaps {
+        for f in g.start..g.end().min(n) {
+            let moved = (f + n / 2) % n;
+            if moved > 0 && moved + 1 < n {
+                hide[g.track][moved] |= probe.tracks[g.track].valid[moved];
+            }
+        }
+    }
+    let mut hidden = Vec::new();
+    for (track, (tr, h)) in probe.tracks.iter_mut().zip(&hide).enumerate() {
+        let mut f = 0;
+        while f < n {
+            if !h[f] {
+                f += 1;
+                continue;
+            }
+            let start = f;
+            while f < n && h[f] {
+                tr.valid[f] = false;
+                f += 1;
+            }
+            hidden.push(Gap { track, start, len: f - start });
+        }
+    }
+    hidden
 }
 
 /// The probe with the take's own interior gaps filled by seeded PCA: the
@@ -224,21 +291,22 @@ fn prefilled_probe(take: &Take, probe: &Take) -> Result<Take, FillError> {
 /// The weight w of seeded PCA in (1 − w) · network + w · PCA that fits the
 /// hidden samples of `probe` best (least squares, in closed form, clamped
 /// to [0, 1]), scored against `truth` on the hidden gaps the network fills
-/// (longer than its short-gap limit). With `strict`, 1 unless the network
-/// alone is closer there than PCA (1 too if there is nothing to score).
+/// (longer than its short-gap limit). With `strict` (its margin M), 1
+/// unless the network alone is closer there than PCA, its RMSE times 1 + M
+/// below PCA's (1 too if there is nothing to score).
 /// Else None if there is nothing to score.
 fn pca_weight_on(
     adapted: &mut RgnTprFill,
     probe: &Take,
     truth: &Take,
     hidden: &[Gap],
-    strict: bool,
+    strict: Option<f64>,
 ) -> Result<Option<f64>, FillError> {
     use crate::fill::{Edges, FillOptions, apply, fill_quiet, pca::Pca, select_gaps};
     let short = adapted.meta.fill.short_gap;
     let scored: Vec<&Gap> = hidden.iter().filter(|g| g.len > short).collect();
     if scored.is_empty() {
-        return Ok(strict.then_some(1.0));
+        return Ok(strict.map(|_| 1.0));
     }
     let gaps = select_gaps(probe, &FillOptions { edges: Edges::Hold, max_gap: None });
     let kept = adapted.meta.fill.pca_weight;
@@ -263,8 +331,41 @@ fn pca_weight_on(
             }
         }
     }
-    if strict && !(den > 0.0 && net_sq < pca_sq) {
+    if strict.is_some_and(|m| !(den > 0.0 && net_sq * (1.0 + m).powi(2) < pca_sq)) {
         return Ok(Some(1.0));
     }
     Ok((den > 0.0).then(|| (num / den).clamp(0.0, 1.0)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::domain::{Provenance, Track};
+
+    #[test]
+    fn the_shaped_probe_hides_the_gaps_moved_half_the_take_along_where_the_take_has_them() {
+        let track = |name: &str| Track::complete(name.to_string(), vec![glam::DVec3::ZERO; 100]);
+        let mut take = Take {
+            frame_rate: 120.0,
+            tracks: vec![track("a"), track("b")],
+            skeleton: None,
+            provenance: Provenance::built("t"),
+        };
+        // a's gap 10..30 moves to 60..80, where a is missing from 70 to 75;
+        // b's gap 45..55 wraps past the end: 95..100 and 0..5, less the first and last frame
+        take.tracks[0].valid[10..30].fill(false);
+        take.tracks[0].valid[70..75].fill(false);
+        take.tracks[1].valid[45..55].fill(false);
+        let gaps = vec![Gap { track: 0, start: 10, len: 20 }, Gap { track: 1, start: 45, len: 10 }];
+        let mut probe = take.clone();
+        let hidden = hide_moved(&mut probe, &gaps);
+        let spans: Vec<(usize, usize, usize)> = hidden.iter().map(|g| (g.track, g.start, g.len)).collect();
+        assert_eq!(spans, vec![(0, 60, 10), (0, 75, 5), (1, 1, 4), (1, 95, 4)]);
+        for g in &hidden {
+            assert!((g.start..g.end()).all(|f| take.tracks[g.track].valid[f] && !probe.tracks[g.track].valid[f]));
+        }
+        // the take's own gaps stay missing, and nothing else is hidden
+        let missing = |t: &Take| t.tracks.iter().map(|t| t.valid.iter().filter(|v| !**v).count()).sum::<usize>();
+        assert_eq!(missing(&probe), missing(&take) + 23);
+    }
 }
