@@ -845,6 +845,15 @@ def adapt_margin(report='docs/adapt_margin_markersets.md'):
     two_columns(report, cols, 'margin=0.25', 1.005, 1.005)
 
 
+def adapt_shaped_margin(report='docs/adapt_shaped_margin_markersets.md'):
+    """adapt-to-take with the shaped probe and auto's margin together, on the three markerset files: adopted if at
+    most 1.005 x without them over the long-gap levels and under random masks (do no harm;
+    docs/adapt_shaped_margin_notes.md)."""
+    cols = as_named(report, ['adapt-to-take:30', 'adapt-to-take:30+shaped+margin=0.25'],
+                    ['adapt-to-take:30+noshaped+margin=0', 'adapt-to-take:30'])
+    two_columns(report, cols, 'shaped+margin=0.25', 1.005, 1.005)
+
+
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
      'rounds': rounds, 'bones': bones, 'mean': mean, 'steps': steps,
@@ -863,5 +872,5 @@ if __name__ == '__main__':
      'bones_weighted': bones_weighted, 'bones_weighted_auto': bones_weighted_auto, 'margin4': margin4, 'mean2': mean2, 'settings2': settings2,
      'width': width, 'narrow': lambda: width('lopo_narrow', '0.5'), 'calibration_fit': calibration_fit,
      'calibration': calibration, 'calibration_markers': calibration_markers, 'calibration_lopo': calibration_lopo, 'auto_guard': auto_guard, 'auto_guard_lopo': auto_guard_lopo, 'auto_mirror_probes': auto_mirror_probes, 'auto_leave': auto_leave,
-     'adapt_strict': adapt_strict, 'adapt_prefill': adapt_prefill, 'adapt_shaped': adapt_shaped, 'adapt_margin': adapt_margin,
+     'adapt_strict': adapt_strict, 'adapt_prefill': adapt_prefill, 'adapt_shaped': adapt_shaped, 'adapt_margin': adapt_margin, 'adapt_shaped_margin': adapt_shaped_margin,
      }.get(sys.argv[1] if sys.argv[1:] else '', settings)(*sys.argv[2:])
