@@ -802,10 +802,11 @@ def bones_weighted_auto():
     print('auto keeps the new defaults' if new <= old else "auto's candidates keep half each")
 
 
-def as_named(report, as_run, as_now):
+def as_named(report, as_run, *as_now):
     """A report's columns for a rule: as the run named them (made before the option was the default), or as
-    they are named now where the README's command made the report again."""
-    return as_now if as_now[0] in next(iter(table(report).values())) else as_run
+    they are named where the README's command (of its day: newer defaults add to the names) made it again."""
+    columns = next(iter(table(report).values()))
+    return next((a for a in as_now if a[0] in columns), as_run)
 
 
 def adapt_strict(report='docs/adapt_strict_markersets.md'):
@@ -814,7 +815,8 @@ def adapt_strict(report='docs/adapt_strict_markersets.md'):
     its four-level random mean ratio to linear are each at most 1.005 x without it (do no harm;
     docs/adapt_strict_notes.md)."""
     cols = as_named(report, ['adapt-to-take:30', 'adapt-to-take:30+strict'],
-                    ['adapt-to-take:30+nostrict+noprefill', 'adapt-to-take:30+noprefill'])
+                    ['adapt-to-take:30+nostrict+noprefill', 'adapt-to-take:30+noprefill'],
+                    ['adapt-to-take:30+nostrict+noprefill+noshaped+margin=0', 'adapt-to-take:30+noprefill+noshaped+margin=0'])
     two_columns(report, cols, 'strict', 1.005, 1.005)
 
 
@@ -823,7 +825,8 @@ def adapt_prefill(report='docs/adapt_prefill_markersets.md'):
     on the three markerset files: adopted if at most 1.005 x without it over the long-gap levels and under random
     masks (do no harm; docs/adapt_prefill_notes.md)."""
     cols = as_named(report, ['adapt-to-take:30', 'adapt-to-take:30+prefill'],
-                    ['adapt-to-take:30+noprefill', 'adapt-to-take:30'])
+                    ['adapt-to-take:30+noprefill', 'adapt-to-take:30'],
+                    ['adapt-to-take:30+noprefill+noshaped+margin=0', 'adapt-to-take:30+noshaped+margin=0'])
     two_columns(report, cols, 'prefill', 1.005, 1.005)
 
 
@@ -832,7 +835,7 @@ def adapt_shaped(report='docs/adapt_shaped_markersets.md'):
     adopted if at most 1.005 x without it over the long-gap levels and under random masks (do no harm;
     docs/adapt_shaped_notes.md)."""
     cols = as_named(report, ['adapt-to-take:30', 'adapt-to-take:30+shaped'],
-                    ['adapt-to-take:30+noshaped', 'adapt-to-take:30'])
+                    ['adapt-to-take:30+noshaped+margin=0', 'adapt-to-take:30+margin=0'])
     two_columns(report, cols, 'shaped', 1.005, 1.005)
 
 
@@ -841,7 +844,7 @@ def adapt_margin(report='docs/adapt_margin_markersets.md'):
     margin (0.25), on the three markerset files: adopted if at most 1.005 x without it over the long-gap levels and
     under random masks (do no harm; docs/adapt_margin_notes.md)."""
     cols = as_named(report, ['adapt-to-take:30', 'adapt-to-take:30+margin=0.25'],
-                    ['adapt-to-take:30+margin=0', 'adapt-to-take:30'])
+                    ['adapt-to-take:30+noshaped+margin=0', 'adapt-to-take:30+noshaped'])
     two_columns(report, cols, 'margin=0.25', 1.005, 1.005)
 
 

@@ -282,12 +282,12 @@ const ADAPT_OPTIONS: &[OptionDoc] = &[
     OptionDoc {
         syntax: "shaped / noshaped",
         what: "the samples hidden are the gaps being filled, moved half the take along, rather than a tenth \
-               of the take in occlusion-like gaps (default noshaped; docs/adapt_shaped_notes.md)",
+               of the take in occlusion-like gaps (default shaped, adopted with margin=0.25 by its rule, do no harm on the markerset files: docs/adapt_shaped_notes.md, docs/adapt_shaped_margin_notes.md)",
     },
     OptionDoc {
         syntax: "margin=M",
         what: "with strict, the network takes its share only if its error on those samples times 1 + M is \
-               below seeded PCA's (default 0; docs/adapt_margin_notes.md)",
+               below seeded PCA's (default 0.25, auto's, adopted with shaped: docs/adapt_margin_notes.md, docs/adapt_shaped_margin_notes.md)",
     },
 ];
 

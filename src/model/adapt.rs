@@ -37,13 +37,15 @@ pub struct AdaptFill {
     /// they starve PCA more than the real gaps do.
     pub prefill: bool,
     /// The probe hides the gaps being filled, moved half the take along,
-    /// where the take has them (`shaped`, docs/adapt_shaped_notes.md), so
-    /// the choice is made on gaps like the real ones; else a tenth of the
-    /// take in occlusion-like gaps.
+    /// where the take has them (`shaped`, the default with `margin=0.25`
+    /// since docs/adapt_shaped_margin_notes.md), so the choice is made on
+    /// gaps like the real ones; else a tenth of the take in occlusion-like
+    /// gaps.
     pub shaped: bool,
     /// With `strict`, the network takes a share only if its RMSE on the
     /// hidden samples times 1 + margin is below seeded PCA's (`margin=M`,
-    /// docs/adapt_margin_notes.md): they are few, as `auto`'s probes are.
+    /// 0.25 by default, `auto`'s: docs/adapt_margin_notes.md,
+    /// docs/adapt_shaped_margin_notes.md): they are few, as `auto`'s probes are.
     pub margin: f64,
 }
 
@@ -199,16 +201,16 @@ impl FillMethod for AdaptFill {
         "adapt-to-take"
     }
 
-    /// Fine-tune on a probe: the take with a further tenth of its observed
-    /// samples hidden in occlusion-like gaps (with `shaped`, the gaps being
-    /// filled, moved half the take along). Then choose, on those hidden
-    /// samples (never seen in the fine-tune, known in the take), how much
-    /// of each long gap's fill comes from the take's own seeded-PCA fill
-    /// rather than the network. Then fill the take's gaps with both. On a
-    /// take where a minute of fine-tuning is not enough (the real marker
-    /// captures of docs/marker_takes.md), this lets seeded PCA carry the fill;
-    /// with `strict` it carries the long gaps whole unless the network alone
-    /// came closer on those samples.
+    /// Fine-tune on a probe: the take with the gaps being filled, moved half
+    /// the take along, hidden where it has them (`shaped`; `noshaped`: a
+    /// further tenth of its observed samples in occlusion-like gaps). Then
+    /// choose, on those hidden samples (never seen in the fine-tune, known
+    /// in the take), how much of each long gap's fill comes from the take's
+    /// own seeded-PCA fill rather than the network. Then fill the take's
+    /// gaps with both. On a take where a minute of fine-tuning is not enough
+    /// (the real marker captures of docs/marker_takes.md), this lets seeded
+    /// PCA carry the fill; with `strict` it carries the long gaps whole
+    /// unless the network alone came closer on those samples, by `margin`.
     fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError> {
         let mut probe = take.clone();
         let hidden = if self.shaped {
