@@ -58,8 +58,8 @@ impl Default for AdaptFill {
             seed: 1,
             strict: true,
             prefill: true,
-            shaped: false,
-            margin: 0.0,
+            shaped: true,
+            margin: 0.25,
         }
     }
 }
