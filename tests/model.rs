@@ -656,7 +656,8 @@ fn the_pca_weight_averages_the_network_with_the_takes_seeded_pca_fill() {
     for (((n, p), a), h) in net.iter().zip(&pca).zip(&all_pca).zip(&half) {
         assert_eq!((n.gap, p.gap, a.gap), (h.gap, h.gap, h.gap));
         for k in 0..h.positions.len() {
-            assert!(a.positions[k].distance(p.positions[k]) < 1e-6, "weight 1: the PCA fill");
+            // to the bit: at weight 1 the network is not run for gaps PCA fills
+            assert_eq!(a.positions[k], p.positions[k], "weight 1: the PCA fill");
             let mid = (n.positions[k] + p.positions[k]) * 0.5;
             assert!(h.positions[k].distance(mid) < 1e-6, "weight 0.5: the midpoint");
             differs |= n.positions[k].distance(p.positions[k]) > 1.0;

@@ -857,6 +857,13 @@ def adapt_shaped_margin(report='docs/adapt_shaped_margin_markersets.md'):
     two_columns(report, cols, 'shaped+margin=0.25', 1.005, 1.005)
 
 
+def adapt_guard(report='docs/adapt_guard_markersets.md'):
+    """adapt-to-take with seeded PCA's partner guard, both columns fine-tuned for 2000 steps, on the three markerset
+    files: adopted if at most 1.005 x without it over the long-gap levels and under random masks (do no harm;
+    docs/adapt_guard_notes.md)."""
+    two_columns(report, ['adapt-to-take:steps=2000', 'adapt-to-take:steps=2000+guard'], 'guard', 1.005, 1.005)
+
+
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
      'rounds': rounds, 'bones': bones, 'mean': mean, 'steps': steps,
@@ -875,5 +882,5 @@ if __name__ == '__main__':
      'bones_weighted': bones_weighted, 'bones_weighted_auto': bones_weighted_auto, 'margin4': margin4, 'mean2': mean2, 'settings2': settings2,
      'width': width, 'narrow': lambda: width('lopo_narrow', '0.5'), 'calibration_fit': calibration_fit,
      'calibration': calibration, 'calibration_markers': calibration_markers, 'calibration_lopo': calibration_lopo, 'auto_guard': auto_guard, 'auto_guard_lopo': auto_guard_lopo, 'auto_mirror_probes': auto_mirror_probes, 'auto_leave': auto_leave,
-     'adapt_strict': adapt_strict, 'adapt_prefill': adapt_prefill, 'adapt_shaped': adapt_shaped, 'adapt_margin': adapt_margin, 'adapt_shaped_margin': adapt_shaped_margin,
+     'adapt_strict': adapt_strict, 'adapt_prefill': adapt_prefill, 'adapt_shaped': adapt_shaped, 'adapt_margin': adapt_margin, 'adapt_shaped_margin': adapt_shaped_margin, 'adapt_guard': adapt_guard,
      }.get(sys.argv[1] if sys.argv[1:] else '', settings)(*sys.argv[2:])

@@ -289,6 +289,12 @@ const ADAPT_OPTIONS: &[OptionDoc] = &[
         what: "with strict, the network takes its share only if its error on those samples times 1 + M is \
                below seeded PCA's (default 0.25, auto's, adopted with shaped: docs/adapt_margin_notes.md, docs/adapt_shaped_margin_notes.md)",
     },
+    OptionDoc {
+        syntax: "guard / noguard",
+        what: "a long gap whose fill leaves its marker's most rigid partner (seeded PCA's and auto's test) is \
+               filled by seeded PCA instead, where that keeps closer to the partner's distance on average \
+               (default noguard: docs/adapt_guard_notes.md)",
+    },
 ];
 
 /// Every method, in the order menus list them.
@@ -659,6 +665,9 @@ pub static METHODS: &[MethodInfo] = &[
             }
             if let Some(p) = o.switch("shaped", "noshaped") {
                 m.shaped = p;
+            }
+            if let Some(g) = o.switch("guard", "noguard") {
+                m.guard = g;
             }
             if let Some(g) = o.number("margin")? {
                 if !(g.is_finite() && g >= 0.0) {

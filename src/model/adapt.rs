@@ -47,6 +47,12 @@ pub struct AdaptFill {
     /// 0.25 by default, `auto`'s: docs/adapt_margin_notes.md,
     /// docs/adapt_shaped_margin_notes.md): they are few, as `auto`'s probes are.
     pub margin: f64,
+    /// A long gap whose fill leaves its marker's most rigid partner (seeded
+    /// PCA's test, and `auto`'s guard) is filled by seeded PCA instead, where
+    /// that keeps closer to the partner's distance (`guard`:
+    /// docs/adapt_guard_notes.md): the hidden samples can favour the network
+    /// on a take whose real gaps it fills far off the body.
+    pub guard: bool,
 }
 
 impl Default for AdaptFill {
@@ -60,6 +66,7 @@ impl Default for AdaptFill {
             prefill: true,
             shaped: true,
             margin: 0.25,
+            guard: false,
         }
     }
 }
@@ -231,8 +238,49 @@ impl FillMethod for AdaptFill {
         if let Some(w) = pca_weight_on(&mut adapted, scored_on, take, &hidden, strict)? {
             adapted.meta.fill.pca_weight = w;
         }
-        adapted.fill(take, gaps, progress)
+        let mut out = adapted.fill(take, gaps, progress)?;
+        if self.guard && adapted.meta.fill.pca_weight < 1.0 {
+            guard_with_pca(take, &mut out, adapted.meta.fill.short_gap, progress)?;
+        }
+        Ok(out)
     }
+}
+
+/// [`AdaptFill::guard`]: the long gaps' fills that stray from their
+/// marker's most rigid partner, filled by seeded PCA instead where its fill
+/// keeps closer to the partner's distance on average.
+fn guard_with_pca(take: &Take, out: &mut FillResult, short: usize, progress: &Progress) -> Result<(), FillError> {
+    use crate::fill::pca::{Pca, partner_deviations};
+    let long: Vec<usize> = (0..out.fills.len()).filter(|&i| out.fills[i].gap.len > short).collect();
+    let mine = partner_deviations(take, &long.iter().map(|&i| &out.fills[i]).collect::<Vec<_>>());
+    let straying: Vec<(usize, f64)> =
+        long.iter().zip(mine).filter_map(|(&i, d)| d.filter(|d| d.strays()).map(|d| (i, d.average))).collect();
+    if straying.is_empty() {
+        return Ok(());
+    }
+    let gaps: Vec<Gap> = straying.iter().map(|&(i, _)| out.fills[i].gap).collect();
+    let quiet = Progress { report: &|_| {}, cancel: progress.cancel };
+    let pca = Pca::seeded().fill(take, &gaps, &quiet)?;
+    let by_gap: std::collections::HashMap<Gap, &crate::fill::GapFill> = pca.fills.iter().map(|f| (f.gap, f)).collect();
+    let theirs: Vec<Option<&crate::fill::GapFill>> = gaps.iter().map(|g| by_gap.get(g).copied()).collect();
+    let found: Vec<&crate::fill::GapFill> = theirs.iter().flatten().copied().collect();
+    let mut dev = partner_deviations(take, &found).into_iter();
+    let mut replaced = 0;
+    for (&(i, average), f) in straying.iter().zip(&theirs) {
+        let Some(f) = f else { continue };
+        if dev.next().flatten().is_some_and(|d| d.average < average) {
+            out.fills[i] = (*f).clone();
+            replaced += 1;
+        }
+    }
+    if replaced > 0 {
+        out.notes.push(format!(
+            "adapt-to-take: {replaced} of {} long gaps whose fill left the marker's most rigid partner (its distance \
+             off by more than 6 standard deviations and 15 cm) were filled by seeded PCA, which keeps closer to it",
+            straying.len()
+        ));
+    }
+    Ok(())
 }
 
 /// Hide, in `probe`, the samples of `gaps` moved half the take along in

@@ -342,21 +342,38 @@ impl FillMethod for RgnTprFill {
         let n = take.frames();
         let short_gap = self.meta.fill.short_gap;
         let long: Vec<&Gap> = gaps.iter().filter(|g| g.len > short_gap).collect();
-        let mut need = vec![false; n];
-        for g in &long {
-            // the frames either side too: the boundary blend needs the estimate there
-            for v in &mut need[g.start.saturating_sub(1)..(g.end() + 1).min(n)] {
-                *v = true;
+        let need_of = |gaps: &mut dyn Iterator<Item = &&Gap>| {
+            let mut need = vec![false; n];
+            for g in gaps {
+                // the frames either side too: the boundary blend needs the estimate there
+                for v in &mut need[g.start.saturating_sub(1)..(g.end() + 1).min(n)] {
+                    *v = true;
+                }
             }
-        }
+            need
+        };
+        let need = need_of(&mut long.iter());
         // the take's own seeded-PCA fill: the prior of change (7), over every gap,
         // and the estimate averaged into the network's by change (5)
         let w_pca = self.meta.fill.pca_weight;
         let with_prior = self.meta.config.prior_input();
         let seeded_pca = |gaps: &[Gap], progress: &Progress| crate::fill::pca::Pca::seeded().fill(take, gaps, progress);
         let network = |prior: Option<&Take>| self.estimates(take, prior, &map, &need, progress);
+        let owned: Vec<Gap> = long.iter().map(|g| **g).collect();
         let (res, est) = if long.is_empty() {
             (None, vec![])
+        } else if w_pca >= 1.0 && !with_prior {
+            // seeded PCA carries every long gap whole (adapt-to-take's strict choice): the
+            // network runs only for a gap it leaves, its estimate unused elsewhere
+            let res = seeded_pca(&owned, progress)?;
+            let done: std::collections::HashSet<(usize, usize)> =
+                res.fills.iter().map(|f| (f.gap.track, f.gap.start)).collect();
+            let left = need_of(&mut long.iter().filter(|g| !done.contains(&(g.track, g.start))));
+            let est = match left.iter().any(|&v| v) {
+                true => self.estimates(take, None, &map, &left, progress)?,
+                false => vec![],
+            };
+            (Some(res), est)
         } else if with_prior {
             let every = crate::fill::select_gaps(
                 take,
@@ -370,7 +387,6 @@ impl FillMethod for RgnTprFill {
         } else if w_pca > 0.0 {
             // not the network's input here, so made on a thread of its own beside it (perf: made
             // before it, it was an eighth of auto's time); the network reports the progress
-            let owned: Vec<Gap> = long.iter().map(|g| **g).collect();
             let quiet = Progress { report: &|_| {}, cancel: progress.cancel };
             let (res, est) = std::thread::scope(|s| {
                 let res = s.spawn(|| seeded_pca(&owned, &quiet));
@@ -398,6 +414,11 @@ impl FillMethod for RgnTprFill {
                     },
                 }
             } else if let Some(jj) = map.iter().position(|&t| t == Some(g.track)) {
+                if let Some(q) = pca.get(&(g.track, g.start)).filter(|_| w_pca >= 1.0) {
+                    // what the blend below gives at weight 1, to the bit (x·0 + y·1 = y)
+                    fills.push(GapFill { gap: *g, positions: q.clone() });
+                    continue;
+                }
                 let e = |f: usize| est[f * j + jj];
                 let mut p = blend_boundaries(take, g, &e, self.smooth);
                 if let Some(q) = pca.get(&(g.track, g.start)).filter(|_| w_pca > 0.0) {
