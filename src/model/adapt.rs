@@ -418,4 +418,42 @@ mod tests {
         let missing = |t: &Take| t.tracks.iter().map(|t| t.valid.iter().filter(|v| !**v).count()).sum::<usize>();
         assert_eq!(missing(&probe), missing(&take) + 23);
     }
+
+    #[test]
+    fn the_guard_gives_seeded_pca_a_fill_that_leaves_the_markers_rigid_partner_and_keeps_the_rest() {
+        use crate::fill::{GapFill, pca::Pca};
+        use crate::io::{ReadOptions, read_take};
+        let truth = read_take(&crate::samples::c3d(), &ReadOptions::default()).unwrap();
+        let n = truth.frames();
+        // two markers seen through the middle 60 frames of the take, hidden there
+        let mid = n / 2 - 30;
+        let seen: Vec<usize> =
+            (0..truth.tracks.len()).filter(|&t| truth.tracks[t].valid[mid - 5..mid + 65].iter().all(|v| *v)).collect();
+        assert!(seen.len() >= 4, "the bundled walk has markers seen there");
+        let (off, fine) = (Gap { track: seen[0], start: mid, len: 60 }, Gap { track: seen[1], start: mid, len: 60 });
+        let mut take = truth.clone();
+        for g in [off, fine] {
+            take.tracks[g.track].valid[g.start..g.end()].fill(false);
+        }
+        let truth_of = |g: Gap| truth.tracks[g.track].positions[g.start..g.end()].to_vec();
+        // one fill 40 cm off the body, one on the truth
+        let astray: Vec<glam::DVec3> = truth_of(off).iter().map(|p| *p + glam::DVec3::new(400.0, 0.0, 0.0)).collect();
+        let mut out = FillResult {
+            fills: vec![GapFill { gap: off, positions: astray }, GapFill { gap: fine, positions: truth_of(fine) }],
+            ..Default::default()
+        };
+        let cancel = std::sync::atomic::AtomicBool::new(false);
+        let progress = Progress { report: &|_| {}, cancel: &cancel };
+        guard_with_pca(&take, &mut out, 16, &progress).unwrap();
+        let pca = crate::fill::fill_quiet(&Pca::seeded(), &take, &[off]).unwrap();
+        assert_eq!(out.fills[0].positions, pca.fills[0].positions, "the straying fill is seeded PCA's");
+        assert_eq!(out.fills[1].positions, truth_of(fine), "the fill on the body is kept");
+        assert!(out.notes.iter().any(|s| s.contains("1 of 1 long gaps")), "{:?}", out.notes);
+        // a gap no longer than the short-gap limit is not the guard's
+        let mut short = FillResult { fills: vec![out.fills[0].clone()], ..Default::default() };
+        short.fills[0].positions.iter_mut().for_each(|p| *p += glam::DVec3::new(400.0, 0.0, 0.0));
+        let before = short.fills[0].positions.clone();
+        guard_with_pca(&take, &mut short, 60, &progress).unwrap();
+        assert_eq!(short.fills[0].positions, before);
+    }
 }
