@@ -861,7 +861,9 @@ def adapt_guard(report='docs/adapt_guard_markersets.md'):
     """adapt-to-take with seeded PCA's partner guard, both columns fine-tuned for 2000 steps, on the three markerset
     files: adopted if at most 1.005 x without it over the long-gap levels and under random masks (do no harm;
     docs/adapt_guard_notes.md)."""
-    two_columns(report, ['adapt-to-take:steps=2000', 'adapt-to-take:steps=2000+guard'], 'guard', 1.005, 1.005)
+    cols = as_named(report, ['adapt-to-take:steps=2000', 'adapt-to-take:steps=2000+guard'],
+                    ['adapt-to-take:steps=2000+noguard', 'adapt-to-take:steps=2000'])
+    two_columns(report, cols, 'guard', 1.005, 1.005)
 
 
 if __name__ == '__main__':

@@ -293,7 +293,8 @@ const ADAPT_OPTIONS: &[OptionDoc] = &[
         syntax: "guard / noguard",
         what: "a long gap whose fill leaves its marker's most rigid partner (seeded PCA's and auto's test) is \
                filled by seeded PCA instead, where that keeps closer to the partner's distance on average \
-               (default noguard: docs/adapt_guard_notes.md)",
+               (default guard, adopted by its rule, do no harm on the markerset files, where it never acted: \
+               docs/adapt_guard_notes.md)",
     },
 ];
 

@@ -49,8 +49,8 @@ pub struct AdaptFill {
     pub margin: f64,
     /// A long gap whose fill leaves its marker's most rigid partner (seeded
     /// PCA's test, and `auto`'s guard) is filled by seeded PCA instead, where
-    /// that keeps closer to the partner's distance (`guard`:
-    /// docs/adapt_guard_notes.md): the hidden samples can favour the network
+    /// that keeps closer to the partner's distance (`guard`, the default
+    /// since docs/adapt_guard_notes.md): the hidden samples can favour the network
     /// on a take whose real gaps it fills far off the body.
     pub guard: bool,
 }
@@ -66,7 +66,7 @@ impl Default for AdaptFill {
             prefill: true,
             shaped: true,
             margin: 0.25,
-            guard: false,
+            guard: true,
         }
     }
 }
