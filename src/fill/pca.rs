@@ -561,6 +561,51 @@ pub(crate) fn partner_deviations(take: &Take, fills: &[&GapFill]) -> Vec<Option<
     out
 }
 
+/// What [`refill_straying`] found and replaced.
+pub(crate) struct Refilled {
+    /// How many of the fills strayed from their marker's most rigid partner.
+    pub straying: usize,
+    /// (index in the fills given, the refill that replaces it).
+    pub replaced: Vec<(usize, GapFill)>,
+    /// The refill's whole result (None where nothing strayed or there was none).
+    pub result: Option<FillResult>,
+}
+
+/// The guard `auto` and `adapt-to-take` put on their chosen fills (seeded
+/// PCA's own test, [`Deviation::strays`]): the `fills` that stray from their
+/// marker's most rigid partner are filled again by `refill` (given their
+/// gaps, in the fills' order), and each refill that keeps closer to the
+/// partner's distance on average replaces its fill. `refill` may give no
+/// result (Ok(None)): nothing is replaced.
+pub(crate) fn refill_straying(
+    take: &Take,
+    fills: &[&GapFill],
+    refill: impl FnOnce(&[Gap]) -> Result<Option<FillResult>, FillError>,
+) -> Result<Refilled, FillError> {
+    let straying: std::collections::HashMap<Gap, (usize, Deviation)> = partner_deviations(take, fills)
+        .into_iter()
+        .enumerate()
+        .filter_map(|(i, d)| d.filter(|d| d.strays()).map(|d| (fills[i].gap, (i, d))))
+        .collect();
+    let mut out = Refilled { straying: straying.len(), replaced: vec![], result: None };
+    if straying.is_empty() {
+        return Ok(out);
+    }
+    // in the fills' order (not the map's, which differs from run to run): a refill of one gap
+    // can depend on the others filled with it (a bone projection shares between them)
+    let gaps: Vec<Gap> = fills.iter().map(|f| f.gap).filter(|g| straying.contains_key(g)).collect();
+    let Some(r) = refill(&gaps)? else { return Ok(out) };
+    let theirs = partner_deviations(take, &r.fills.iter().collect::<Vec<_>>());
+    for (f, d) in r.fills.iter().zip(theirs) {
+        let Some(&(i, mine)) = straying.get(&f.gap) else { continue };
+        if d.is_some_and(|d| d.average < mine.average) {
+            out.replaced.push((i, f.clone()));
+        }
+    }
+    out.result = Some(r);
+    Ok(out)
+}
+
 /// Why: a marker observed in a small share of its take gives a model that
 /// extrapolates, and can put the marker a metre off the body (sample 26's
 /// Walking_Hybrid_2, whose R_SHANK_1 is seen in 61 of 541 frames under an

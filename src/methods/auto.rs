@@ -384,46 +384,30 @@ fn guard(
     out: &mut FillResult,
     cancel: &AtomicBool,
 ) -> Result<(), FillError> {
-    use crate::fill::pca::partner_deviations;
     let default = &candidates[0].0;
     let choice: std::collections::HashMap<Gap, usize> =
         out.choices.iter().enumerate().map(|(i, c)| (c.gap, i)).collect();
     let others: Vec<usize> = (0..out.fills.len())
         .filter(|&i| choice.get(&out.fills[i].gap).is_some_and(|&c| out.choices[c].method != *default))
         .collect();
-    let deviations = partner_deviations(take, &others.iter().map(|&i| &out.fills[i]).collect::<Vec<_>>());
-    // each straying fill's index in `out.fills` and its deviation, by gap
-    let straying: std::collections::HashMap<Gap, (usize, crate::fill::pca::Deviation)> = others
-        .iter()
-        .zip(deviations)
-        .filter_map(|(&i, d)| d.filter(|d| d.strays()).map(|d| (out.fills[i].gap, (i, d))))
-        .collect();
-    if straying.is_empty() {
-        return Ok(());
-    }
-    // in the take's order (not the map's, which differs from run to run): the default's fill of
-    // one gap can depend on the others filled with it (the bone projection shares between them)
-    let gaps: Vec<Gap> = others.iter().map(|&i| out.fills[i].gap).filter(|g| straying.contains_key(g)).collect();
-    let r = match run_all(&candidates[..1], None, take, &[gaps], cancel).pop() {
-        Some(Ok(r)) => r,
-        Some(Err(FillError::Cancelled)) => return Err(FillError::Cancelled),
-        // a default that cannot fill them leaves the fills as they were
-        _ => return Ok(()),
-    };
-    let refs: Vec<&crate::fill::GapFill> = r.fills.iter().collect();
-    let theirs = partner_deviations(take, &refs);
-    let mut replaced = (0, 0);
-    for (f, d) in r.fills.iter().zip(theirs) {
-        let Some(&(i, mine)) = straying.get(&f.gap) else { continue };
-        if d.is_some_and(|d| d.average < mine.average) {
-            let c = &mut out.choices[choice[&f.gap]];
-            c.method = default.clone();
-            c.expected_error_cm = c.candidates.iter().find(|x| x.0 == *default).map(|x| x.1);
-            out.fills[i] = f.clone();
-            replaced = (replaced.0 + 1, replaced.1 + f.gap.len);
+    let refs: Vec<&crate::fill::GapFill> = others.iter().map(|&i| &out.fills[i]).collect();
+    let refilled = crate::fill::pca::refill_straying(take, &refs, |gaps| {
+        match run_all(&candidates[..1], None, take, &[gaps.to_vec()], cancel).pop() {
+            Some(Ok(r)) => Ok(Some(r)),
+            Some(Err(FillError::Cancelled)) => Err(FillError::Cancelled),
+            // a default that cannot fill them leaves the fills as they were
+            _ => Ok(None),
         }
+    })?;
+    let mut replaced = (0, 0);
+    for (k, f) in refilled.replaced {
+        let c = &mut out.choices[choice[&f.gap]];
+        c.method = default.clone();
+        c.expected_error_cm = c.candidates.iter().find(|x| x.0 == *default).map(|x| x.1);
+        replaced = (replaced.0 + 1, replaced.1 + f.gap.len);
+        out.fills[others[k]] = f;
     }
-    if replaced.0 > 0 {
+    if let Some(r) = refilled.result.filter(|_| replaced.0 > 0) {
         // (what the replaced fills counted as their fallback's stays counted: the default's
         // own fallback samples in them are added, so the share is an upper bound)
         if r.fallback_samples > 0 {
@@ -434,8 +418,7 @@ fn guard(
             "auto: {} of {} gaps whose chosen fill left the marker's most rigid partner (its distance off by \
              more than 6 standard deviations and 15 cm) were filled by the default, {default}, which keeps closer \
              to it",
-            replaced.0,
-            straying.len()
+            replaced.0, refilled.straying
         ));
     }
     Ok(())

@@ -22,7 +22,10 @@ pub struct AdaptFill {
     /// Wall-clock budget for the fine-tuning.
     pub seconds: f64,
     /// A number of steps instead of the time budget (`steps=N`): the same
-    /// fine-tune, and so the same fill, on any machine and in any run.
+    /// work on any machine. A fresh network (a layout the shipped weights
+    /// do not fit) still starts from candle's unseedable CPU initialisation,
+    /// so only a fine-tune from the shipped weights gives the same fill in
+    /// every run.
     pub steps: Option<usize>,
     pub smooth: usize,
     pub seed: u64,
@@ -250,34 +253,21 @@ impl FillMethod for AdaptFill {
 /// marker's most rigid partner, filled by seeded PCA instead where its fill
 /// keeps closer to the partner's distance on average.
 fn guard_with_pca(take: &Take, out: &mut FillResult, short: usize, progress: &Progress) -> Result<(), FillError> {
-    use crate::fill::pca::{Pca, partner_deviations};
     let long: Vec<usize> = (0..out.fills.len()).filter(|&i| out.fills[i].gap.len > short).collect();
-    let mine = partner_deviations(take, &long.iter().map(|&i| &out.fills[i]).collect::<Vec<_>>());
-    let straying: Vec<(usize, f64)> =
-        long.iter().zip(mine).filter_map(|(&i, d)| d.filter(|d| d.strays()).map(|d| (i, d.average))).collect();
-    if straying.is_empty() {
-        return Ok(());
-    }
-    let gaps: Vec<Gap> = straying.iter().map(|&(i, _)| out.fills[i].gap).collect();
+    let refs: Vec<&crate::fill::GapFill> = long.iter().map(|&i| &out.fills[i]).collect();
     let quiet = Progress { report: &|_| {}, cancel: progress.cancel };
-    let pca = Pca::seeded().fill(take, &gaps, &quiet)?;
-    let by_gap: std::collections::HashMap<Gap, &crate::fill::GapFill> = pca.fills.iter().map(|f| (f.gap, f)).collect();
-    let theirs: Vec<Option<&crate::fill::GapFill>> = gaps.iter().map(|g| by_gap.get(g).copied()).collect();
-    let found: Vec<&crate::fill::GapFill> = theirs.iter().flatten().copied().collect();
-    let mut dev = partner_deviations(take, &found).into_iter();
-    let mut replaced = 0;
-    for (&(i, average), f) in straying.iter().zip(&theirs) {
-        let Some(f) = f else { continue };
-        if dev.next().flatten().is_some_and(|d| d.average < average) {
-            out.fills[i] = (*f).clone();
-            replaced += 1;
-        }
+    let refilled = crate::fill::pca::refill_straying(take, &refs, |gaps| {
+        crate::fill::pca::Pca::seeded().fill(take, gaps, &quiet).map(Some)
+    })?;
+    let replaced = refilled.replaced.len();
+    for (k, f) in refilled.replaced {
+        out.fills[long[k]] = f;
     }
     if replaced > 0 {
         out.notes.push(format!(
             "adapt-to-take: {replaced} of {} long gaps whose fill left the marker's most rigid partner (its distance \
              off by more than 6 standard deviations and 15 cm) were filled by seeded PCA, which keeps closer to it",
-            straying.len()
+            refilled.straying
         ));
     }
     Ok(())

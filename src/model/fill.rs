@@ -342,7 +342,7 @@ impl FillMethod for RgnTprFill {
         let n = take.frames();
         let short_gap = self.meta.fill.short_gap;
         let long: Vec<&Gap> = gaps.iter().filter(|g| g.len > short_gap).collect();
-        let need_of = |gaps: &mut dyn Iterator<Item = &&Gap>| {
+        let need_of = |gaps: &[&Gap]| {
             let mut need = vec![false; n];
             for g in gaps {
                 // the frames either side too: the boundary blend needs the estimate there
@@ -352,7 +352,7 @@ impl FillMethod for RgnTprFill {
             }
             need
         };
-        let need = need_of(&mut long.iter());
+        let need = need_of(&long);
         // the take's own seeded-PCA fill: the prior of change (7), over every gap,
         // and the estimate averaged into the network's by change (5)
         let w_pca = self.meta.fill.pca_weight;
@@ -368,7 +368,8 @@ impl FillMethod for RgnTprFill {
             let res = seeded_pca(&owned, progress)?;
             let done: std::collections::HashSet<(usize, usize)> =
                 res.fills.iter().map(|f| (f.gap.track, f.gap.start)).collect();
-            let left = need_of(&mut long.iter().filter(|g| !done.contains(&(g.track, g.start))));
+            let left: Vec<&Gap> = long.iter().copied().filter(|g| !done.contains(&(g.track, g.start))).collect();
+            let left = need_of(&left);
             let est = match left.iter().any(|&v| v) {
                 true => self.estimates(take, None, &map, &left, progress)?,
                 false => vec![],
