@@ -98,6 +98,14 @@ fn tiny_training_learns_and_its_weights_fill_gaps() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("resuming from step 250"));
     // the trained model fills a corrupted take
     fills_a_corrupted_take(&out);
+    // one seed, one network: the initial weights come from the seed too, so a run can be repeated
+    let weights = |name: &str, seed: &str| {
+        let dir = trained(data.path(), name, &["--tiny", "--steps", "20", "--batch", "4", "--seed", seed]);
+        std::fs::read(dir.join("rgn_tpr.safetensors")).unwrap()
+    };
+    let first = weights("again_a", "5");
+    assert!(first == weights("again_b", "5"), "two trainings with one seed give the same weights");
+    assert!(first != weights("again_c", "6"), "another seed, other weights");
 }
 
 /// The network in `dir` fills every gap of the bundled CMU take under
@@ -282,11 +290,24 @@ fn adapt_to_take_fits_a_marker_set_the_weights_do_not_cover() {
         let off = s.iter().zip(p).map(|(a, b)| a.distance(*b)).fold(0.0, f64::max);
         assert!(off < 1e-6, "a {}-frame gap is {off} mm from seeded PCA's fill", g.len);
     }
-    // `steps=N`: bounded by steps, not time, it fills every gap. (Not the same fill in every
-    // run: a fresh network starts from candle's CPU initialisation, which cannot be seeded.)
+    // `steps=N`: bounded by steps, not time, it fills every gap
     let stepped = AdaptFill { steps: Some(15), ..Default::default() };
     let filled = gapless::fill::fill_quiet(&stepped, &take, &gaps).unwrap();
     assert_eq!(filled.fills.len(), gaps.len());
+    // and the same network in every run: the fresh network's weights come from the seed.
+    // The network's own fill (no seeded-PCA share) shows it, the same to the bit.
+    let network_fill = |seed| {
+        let cancel = std::sync::atomic::AtomicBool::new(false);
+        let progress = gapless::fill::Progress { report: &|_| {}, cancel: &cancel };
+        let mut net = AdaptFill { steps: Some(15), seed, ..Default::default() }.adapt(&take, &progress).unwrap();
+        net.meta.fill.pca_weight = 0.0;
+        let out = gapless::fill::fill_quiet(&net, &take, &long).unwrap();
+        out.fills.iter().flat_map(|f| f.positions.clone()).collect::<Vec<_>>()
+    };
+    let first = network_fill(1);
+    assert!(!first.is_empty());
+    assert_eq!(first, network_fill(1), "two runs with one seed fill alike");
+    assert_ne!(first, network_fill(2), "another seed, another network");
     // a marker set whose labels repeat (C3D files can hold the same set more
     // than once): every track is the network's, none is left unfilled
     let mut twice = truth.clone();

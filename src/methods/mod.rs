@@ -267,10 +267,9 @@ const ADAPT_OPTIONS: &[OptionDoc] = &[
     OptionDoc { syntax: "SECONDS or seconds=S", what: "time budget of the fine-tune (default 60)" },
     OptionDoc {
         syntax: "steps=N",
-        what: "fine-tune for N steps instead of a time budget: the same work on any machine; from the shipped \
-               weights (a take in their layout) the same fill in every run, but a fresh network (any other \
-               layout) starts from candle's CPU initialisation, which cannot be seeded, so its fill varies \
-               from run to run (docs/adapt_guard_notes.md)",
+        what: "fine-tune for N steps instead of a time budget: the same work on any machine, and the same \
+               fill in every run (a fresh network, for a layout the shipped weights do not fit, starts from \
+               weights drawn from a fixed seed: docs/adapt_guard_notes.md)",
     },
     OptionDoc {
         syntax: "strict / nostrict",

@@ -12,8 +12,8 @@ use super::rgn_tpr::{self, Config, RgnTpr, Variant};
 use super::{ModelFiles, ModelMeta, parts};
 use crate::domain::{Gap, Take};
 use crate::fill::{FillError, FillMethod, FillResult, Progress};
-use candle_core::{DType, Device, Tensor};
-use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarBuilder, VarMap};
+use candle_core::{Device, Tensor};
+use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarMap};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use std::time::Instant;
@@ -22,10 +22,8 @@ pub struct AdaptFill {
     /// Wall-clock budget for the fine-tuning.
     pub seconds: f64,
     /// A number of steps instead of the time budget (`steps=N`): the same
-    /// work on any machine. A fresh network (a layout the shipped weights
-    /// do not fit) still starts from candle's unseedable CPU initialisation,
-    /// so only a fine-tune from the shipped weights gives the same fill in
-    /// every run.
+    /// work on any machine, and the same fill in every run (a fresh network
+    /// starts from weights drawn from `seed`, [`super::seeded_init`]).
     pub steps: Option<usize>,
     pub smooth: usize,
     pub seed: u64,
@@ -152,8 +150,9 @@ impl AdaptFill {
             )));
         }
         let mut varmap = VarMap::new();
-        let model =
-            RgnTpr::load(VarBuilder::from_varmap(&varmap, DType::F32, &dev), &cfg, &meta.layout).map_err(fail)?;
+        // a fresh network's weights from the seed (candle's own CPU initialisation cannot be seeded)
+        let vb = super::seeded_init::SeededVarMap::builder(&varmap, self.seed, &dev);
+        let model = RgnTpr::load(vb, &cfg, &meta.layout).map_err(fail)?;
         if from_shipped {
             varmap.load(&shipped.weights).map_err(fail)?;
         }

@@ -10,6 +10,7 @@ pub mod parts;
 pub mod plot;
 pub mod products;
 pub mod rgn_tpr;
+pub mod seeded_init;
 pub mod train;
 
 use rgn_tpr::{Config, PartLayout};

@@ -426,7 +426,8 @@ fn train_into(opts: &TrainOptions) -> Result<Manifest, String> {
     std::fs::create_dir_all(&opts.out).map_err(|e| format!("{}: {e}", opts.out.display()))?;
     let files = ModelFiles::in_dir(&opts.out);
     let mut varmap = VarMap::new();
-    let vb = VarBuilder::from_varmap(&varmap, DType::F32, &dev);
+    // the initial weights from the run's seed, so a run can be repeated
+    let vb = super::seeded_init::SeededVarMap::builder(&varmap, opts.seed, &dev);
     let model = RgnTpr::load(vb, &cfg, &layout).map_err(e)?;
     let mut step = 0usize;
     let mut elapsed_before = 0.0;

@@ -1,0 +1,139 @@
+//! Seeded initialisation of a fresh network's variables.
+//!
+//! candle draws a new variable's initial values from its CPU random
+//! generator, which cannot be seeded (`Device::set_seed` fails on the CPU),
+//! so two trainings or fine-tunes of a fresh network with the same seed
+//! started from different weights and ended with different fills. This
+//! backend draws them instead from a generator seeded by the caller, with
+//! the distributions candle's [`Init`] names (`candle_nn::init`, after
+//! PyTorch's `torch.nn.init`), and keeps them in an ordinary [`VarMap`], so
+//! saving, loading and the optimiser work as before. The model's `load`
+//! creates its variables in a fixed order, so the same seed gives the same
+//! weights.
+
+use candle_core::{DType, Device, Result, Shape, Tensor, Var};
+use candle_nn::var_builder::SimpleBackend;
+use candle_nn::{Init, VarBuilder, VarMap, init::NormalOrUniform};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+use rand_distr::{Distribution, Normal};
+use std::sync::Mutex;
+
+/// A [`VarMap`] whose missing variables are created from a seeded generator.
+pub struct SeededVarMap {
+    vars: VarMap,
+    rng: Mutex<StdRng>,
+}
+
+impl SeededVarMap {
+    pub fn new(vars: &VarMap, seed: u64) -> SeededVarMap {
+        SeededVarMap { vars: vars.clone(), rng: Mutex::new(StdRng::seed_from_u64(seed)) }
+    }
+
+    /// A builder for a model's `load` whose new variables land in `vars`.
+    pub fn builder(vars: &VarMap, seed: u64, dev: &Device) -> VarBuilder<'static> {
+        VarBuilder::from_backend(Box::new(SeededVarMap::new(vars, seed)), DType::F32, dev.clone())
+    }
+}
+
+/// The values `init` gives a variable of `shape`, drawn from `rng`; as
+/// `candle_nn::Init::var` computes them, with its fan and gain for Kaiming.
+pub fn draw(init: Init, shape: &Shape, rng: &mut StdRng) -> Result<Vec<f32>> {
+    let n = shape.elem_count();
+    let uniform = |rng: &mut StdRng, lo: f64, up: f64| -> Vec<f32> {
+        if up > lo { (0..n).map(|_| rng.random_range(lo..up) as f32).collect() } else { vec![lo as f32; n] }
+    };
+    let normal = |rng: &mut StdRng, mean: f64, stdev: f64| -> Result<Vec<f32>> {
+        let d = Normal::new(mean, stdev).map_err(|e| candle_core::Error::Msg(format!("initialisation: {e}")))?;
+        Ok((0..n).map(|_| d.sample(rng) as f32).collect())
+    };
+    Ok(match init {
+        Init::Const(v) => vec![v as f32; n],
+        Init::Uniform { lo, up } => uniform(rng, lo, up),
+        Init::Randn { mean, stdev } => normal(rng, mean, stdev)?,
+        Init::Kaiming { dist, fan, non_linearity } => {
+            let std = non_linearity.gain() / (fan.for_shape(shape) as f64).sqrt();
+            match dist {
+                NormalOrUniform::Uniform => {
+                    let bound = 3f64.sqrt() * std;
+                    uniform(rng, -bound, bound)
+                }
+                NormalOrUniform::Normal => normal(rng, 0.0, std)?,
+            }
+        }
+    })
+}
+
+impl SimpleBackend for SeededVarMap {
+    fn get(&self, s: Shape, name: &str, h: Init, dtype: DType, dev: &Device) -> Result<Tensor> {
+        let lock_failed = || candle_core::Error::Msg("initialisation: a lock was poisoned".into());
+        let mut vars = self.vars.data().lock().map_err(|_| lock_failed())?;
+        if let Some(v) = vars.get(name) {
+            if v.shape() != &s {
+                candle_core::bail!("shape mismatch on {name}: {s:?} <> {:?}", v.shape())
+            }
+            return Ok(v.as_tensor().clone());
+        }
+        let values = draw(h, &s, &mut *self.rng.lock().map_err(|_| lock_failed())?)?;
+        let var = Var::from_tensor(&Tensor::from_vec(values, s, dev)?.to_dtype(dtype)?)?;
+        let t = var.as_tensor().clone();
+        vars.insert(name.to_string(), var);
+        Ok(t)
+    }
+
+    fn get_unchecked(&self, name: &str, _dtype: DType, _dev: &Device) -> Result<Tensor> {
+        let vars = self.vars.data().lock().map_err(|_| candle_core::Error::Msg("a lock was poisoned".into()))?;
+        match vars.get(name) {
+            Some(v) => Ok(v.as_tensor().clone()),
+            None => candle_core::bail!("no variable {name} to get without its shape"),
+        }
+    }
+
+    fn contains_tensor(&self, name: &str) -> bool {
+        self.vars.data().lock().map(|v| v.contains_key(name)).unwrap_or(false)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use candle_nn::init::{FanInOut, NonLinearity};
+
+    #[test]
+    fn the_draws_follow_the_distribution_candle_names() {
+        let mut rng = StdRng::seed_from_u64(3);
+        let shape = Shape::from((64, 100));
+        let k =
+            Init::Kaiming { dist: NormalOrUniform::Uniform, fan: FanInOut::FanIn, non_linearity: NonLinearity::ReLU };
+        let w = draw(k, &shape, &mut rng).unwrap();
+        // fan-in 100, ReLU gain sqrt(2): uniform on ±sqrt(3)·sqrt(2)/10
+        let bound = (6f64).sqrt() / 10.0;
+        assert!(w.iter().all(|v| (v.abs() as f64) < bound));
+        let max = w.iter().fold(0f32, |m, v| m.max(v.abs())) as f64;
+        assert!(max > 0.95 * bound, "{max} fills the range up to {bound}");
+        let n = draw(Init::Randn { mean: 1.0, stdev: 0.5 }, &shape, &mut rng).unwrap();
+        let mean = n.iter().map(|v| *v as f64).sum::<f64>() / n.len() as f64;
+        let sd = (n.iter().map(|v| (*v as f64 - mean).powi(2)).sum::<f64>() / n.len() as f64).sqrt();
+        assert!((mean - 1.0).abs() < 0.03 && (sd - 0.5).abs() < 0.03, "mean {mean}, sd {sd}");
+        assert!(draw(Init::Const(0.25), &shape, &mut rng).unwrap().iter().all(|v| *v == 0.25));
+    }
+
+    #[test]
+    fn the_same_seed_builds_the_same_variables_and_another_seed_others() {
+        let dev = Device::Cpu;
+        let build = |seed| {
+            let vars = VarMap::new();
+            let vb = SeededVarMap::builder(&vars, seed, &dev);
+            let a = candle_nn::linear(8, 4, vb.pp("a")).unwrap();
+            let b = candle_nn::linear(4, 2, vb.pp("b")).unwrap();
+            // a variable asked for again is the one made before
+            let again = vb.pp("a").get((4, 8), "weight").unwrap();
+            assert_eq!(again.to_vec2::<f32>().unwrap(), a.weight().to_vec2::<f32>().unwrap());
+            assert!(vb.pp("a").get((3, 8), "weight").is_err(), "a shape mismatch is an error");
+            assert_eq!(vars.all_vars().len(), 4);
+            [a.weight(), b.weight()].map(|w| w.flatten_all().unwrap().to_vec1::<f32>().unwrap())
+        };
+        assert_eq!(build(1), build(1));
+        assert_ne!(build(1), build(2));
+    }
+}
