@@ -862,6 +862,7 @@ def adapt_guard(report='docs/adapt_guard_markersets.md'):
     files: adopted if at most 1.005 x without it over the long-gap levels and under random masks (do no harm;
     docs/adapt_guard_notes.md)."""
     cols = as_named(report, ['adapt-to-take:steps=2000', 'adapt-to-take:steps=2000+guard'],
+                    ['adapt-to-take:steps=2000+noguard', 'adapt-to-take:steps=2000+guard'],
                     ['adapt-to-take:steps=2000+noguard', 'adapt-to-take:steps=2000'])
     two_columns(report, cols, 'guard', 1.005, 1.005)
 

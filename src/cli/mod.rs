@@ -144,6 +144,7 @@ enum Command {
         steps: usize,
         #[arg(long, default_value_t = 16)]
         batch: usize,
+        /// Seeds the initial weights, the windows and the masks: one seed, one network
         #[arg(long, default_value_t = 1)]
         seed: u64,
         #[arg(long, default_value_t = 1e-3)]
