@@ -806,7 +806,7 @@ def as_named(report, as_run, *as_now):
     """A report's columns for a rule: as the run named them (made before the option was the default), or as
     they are named where the README's command (of its day: newer defaults add to the names) made it again."""
     columns = next(iter(table(report).values()))
-    return next((a for a in as_now if a[0] in columns), as_run)
+    return next((a for a in as_now if all(c in columns for c in a)), as_run)
 
 
 def adapt_strict(report='docs/adapt_strict_markersets.md'):

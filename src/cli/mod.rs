@@ -144,7 +144,8 @@ enum Command {
         steps: usize,
         #[arg(long, default_value_t = 16)]
         batch: usize,
-        /// Seeds the initial weights, the windows and the masks: one seed, one network
+        /// Seeds the initial weights, the windows and the masks: a run stopped by --steps (not
+        /// --minutes, and not resumed) gives one network per seed
         #[arg(long, default_value_t = 1)]
         seed: u64,
         #[arg(long, default_value_t = 1e-3)]

@@ -151,7 +151,7 @@ impl AdaptFill {
         }
         let mut varmap = VarMap::new();
         // a fresh network's weights from the seed (candle's own CPU initialisation cannot be seeded)
-        let vb = super::seeded_init::SeededVarMap::builder(&varmap, self.seed, &dev);
+        let vb = super::seeded_init::SeededInit::builder(&varmap, self.seed, &dev);
         let model = RgnTpr::load(vb, &cfg, &meta.layout).map_err(fail)?;
         if from_shipped {
             varmap.load(&shipped.weights).map_err(fail)?;

@@ -19,44 +19,53 @@ use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
 use std::sync::Mutex;
 
-/// A [`VarMap`] whose missing variables are created from a seeded generator.
-pub struct SeededVarMap {
+/// A builder backend over a [`VarMap`]: variables it lacks are created there,
+/// drawn from a seeded generator.
+pub struct SeededInit {
     vars: VarMap,
     rng: Mutex<StdRng>,
 }
 
-impl SeededVarMap {
-    pub fn new(vars: &VarMap, seed: u64) -> SeededVarMap {
-        SeededVarMap { vars: vars.clone(), rng: Mutex::new(StdRng::seed_from_u64(seed)) }
+impl SeededInit {
+    fn new(vars: &VarMap, seed: u64) -> SeededInit {
+        SeededInit { vars: vars.clone(), rng: Mutex::new(StdRng::seed_from_u64(seed)) }
     }
 
     /// A builder for a model's `load` whose new variables land in `vars`.
     pub fn builder(vars: &VarMap, seed: u64, dev: &Device) -> VarBuilder<'static> {
-        VarBuilder::from_backend(Box::new(SeededVarMap::new(vars, seed)), DType::F32, dev.clone())
+        VarBuilder::from_backend(Box::new(SeededInit::new(vars, seed)), DType::F32, dev.clone())
     }
 }
 
-/// The values `init` gives a variable of `shape`, drawn from `rng`; as
-/// `candle_nn::Init::var` computes them, with its fan and gain for Kaiming.
-pub fn draw(init: Init, shape: &Shape, rng: &mut StdRng) -> Result<Vec<f32>> {
+/// The values `init` gives a variable of `shape` (`name`, for errors), drawn
+/// from `rng` in f32 (the model's type) from the distributions
+/// `candle_nn::Init::var` draws from, with its fan and gain for Kaiming.
+pub fn draw(init: Init, shape: &Shape, name: &str, rng: &mut StdRng) -> Result<Vec<f32>> {
     let n = shape.elem_count();
-    let uniform = |rng: &mut StdRng, lo: f64, up: f64| -> Vec<f32> {
-        if up > lo { (0..n).map(|_| rng.random_range(lo..up) as f32).collect() } else { vec![lo as f32; n] }
+    let uniform = |rng: &mut StdRng, lo: f64, up: f64| -> Result<Vec<f32>> {
+        if up > lo {
+            Ok((0..n).map(|_| rng.random_range(lo..up) as f32).collect())
+        } else if up == lo {
+            Ok(vec![lo as f32; n])
+        } else {
+            candle_core::bail!("initialisation of {name}: uniform from {lo} to {up} is not a range")
+        }
     };
     let normal = |rng: &mut StdRng, mean: f64, stdev: f64| -> Result<Vec<f32>> {
-        let d = Normal::new(mean, stdev).map_err(|e| candle_core::Error::Msg(format!("initialisation: {e}")))?;
+        let d = Normal::new(mean, stdev)
+            .map_err(|e| candle_core::Error::Msg(format!("initialisation of {name}: normal({mean}, {stdev}): {e}")))?;
         Ok((0..n).map(|_| d.sample(rng) as f32).collect())
     };
     Ok(match init {
         Init::Const(v) => vec![v as f32; n],
-        Init::Uniform { lo, up } => uniform(rng, lo, up),
+        Init::Uniform { lo, up } => uniform(rng, lo, up)?,
         Init::Randn { mean, stdev } => normal(rng, mean, stdev)?,
         Init::Kaiming { dist, fan, non_linearity } => {
             let std = non_linearity.gain() / (fan.for_shape(shape) as f64).sqrt();
             match dist {
                 NormalOrUniform::Uniform => {
                     let bound = 3f64.sqrt() * std;
-                    uniform(rng, -bound, bound)
+                    uniform(rng, -bound, bound)?
                 }
                 NormalOrUniform::Normal => normal(rng, 0.0, std)?,
             }
@@ -64,9 +73,9 @@ pub fn draw(init: Init, shape: &Shape, rng: &mut StdRng) -> Result<Vec<f32>> {
     })
 }
 
-impl SimpleBackend for SeededVarMap {
+impl SimpleBackend for SeededInit {
     fn get(&self, s: Shape, name: &str, h: Init, dtype: DType, dev: &Device) -> Result<Tensor> {
-        let lock_failed = || candle_core::Error::Msg("initialisation: a lock was poisoned".into());
+        let lock_failed = || candle_core::Error::Msg(format!("initialisation of {name}: a lock was poisoned"));
         let mut vars = self.vars.data().lock().map_err(|_| lock_failed())?;
         if let Some(v) = vars.get(name) {
             if v.shape() != &s {
@@ -74,7 +83,7 @@ impl SimpleBackend for SeededVarMap {
             }
             return Ok(v.as_tensor().clone());
         }
-        let values = draw(h, &s, &mut *self.rng.lock().map_err(|_| lock_failed())?)?;
+        let values = draw(h, &s, name, &mut *self.rng.lock().map_err(|_| lock_failed())?)?;
         let var = Var::from_tensor(&Tensor::from_vec(values, s, dev)?.to_dtype(dtype)?)?;
         let t = var.as_tensor().clone();
         vars.insert(name.to_string(), var);
@@ -82,7 +91,11 @@ impl SimpleBackend for SeededVarMap {
     }
 
     fn get_unchecked(&self, name: &str, _dtype: DType, _dev: &Device) -> Result<Tensor> {
-        let vars = self.vars.data().lock().map_err(|_| candle_core::Error::Msg("a lock was poisoned".into()))?;
+        let vars = self
+            .vars
+            .data()
+            .lock()
+            .map_err(|_| candle_core::Error::Msg(format!("initialisation of {name}: a lock was poisoned")))?;
         match vars.get(name) {
             Some(v) => Ok(v.as_tensor().clone()),
             None => candle_core::bail!("no variable {name} to get without its shape"),
@@ -105,17 +118,28 @@ mod tests {
         let shape = Shape::from((64, 100));
         let k =
             Init::Kaiming { dist: NormalOrUniform::Uniform, fan: FanInOut::FanIn, non_linearity: NonLinearity::ReLU };
-        let w = draw(k, &shape, &mut rng).unwrap();
+        let w = draw(k, &shape, "w", &mut rng).unwrap();
         // fan-in 100, ReLU gain sqrt(2): uniform on ±sqrt(3)·sqrt(2)/10
         let bound = (6f64).sqrt() / 10.0;
         assert!(w.iter().all(|v| (v.abs() as f64) < bound));
         let max = w.iter().fold(0f32, |m, v| m.max(v.abs())) as f64;
         assert!(max > 0.95 * bound, "{max} fills the range up to {bound}");
-        let n = draw(Init::Randn { mean: 1.0, stdev: 0.5 }, &shape, &mut rng).unwrap();
-        let mean = n.iter().map(|v| *v as f64).sum::<f64>() / n.len() as f64;
-        let sd = (n.iter().map(|v| (*v as f64 - mean).powi(2)).sum::<f64>() / n.len() as f64).sqrt();
+        let moments = |v: &[f32]| {
+            let mean = v.iter().map(|x| *x as f64).sum::<f64>() / v.len() as f64;
+            (mean, (v.iter().map(|x| (*x as f64 - mean).powi(2)).sum::<f64>() / v.len() as f64).sqrt())
+        };
+        let (mean, sd) = moments(&draw(Init::Randn { mean: 1.0, stdev: 0.5 }, &shape, "n", &mut rng).unwrap());
         assert!((mean - 1.0).abs() < 0.03 && (sd - 0.5).abs() < 0.03, "mean {mean}, sd {sd}");
-        assert!(draw(Init::Const(0.25), &shape, &mut rng).unwrap().iter().all(|v| *v == 0.25));
+        // candle_nn::linear's weights: Kaiming normal, fan-in (100 here) or fan-out (64)
+        for (fan, n) in [(FanInOut::FanIn, 100.0), (FanInOut::FanOut, 64.0)] {
+            let k = Init::Kaiming { dist: NormalOrUniform::Normal, fan, non_linearity: NonLinearity::ReLU };
+            let (mean, sd) = moments(&draw(k, &shape, "k", &mut rng).unwrap());
+            let want = 2f64.sqrt() / f64::sqrt(n);
+            assert!(mean.abs() < 0.01 && (sd / want - 1.0).abs() < 0.05, "{fan:?}: mean {mean}, sd {sd}, want {want}");
+        }
+        assert!(draw(Init::Const(0.25), &shape, "c", &mut rng).unwrap().iter().all(|v| *v == 0.25));
+        let e = draw(Init::Uniform { lo: 1.0, up: 0.0 }, &shape, "bad", &mut rng).unwrap_err();
+        assert!(e.to_string().contains("bad"), "{e}");
     }
 
     #[test]
@@ -123,7 +147,7 @@ mod tests {
         let dev = Device::Cpu;
         let build = |seed| {
             let vars = VarMap::new();
-            let vb = SeededVarMap::builder(&vars, seed, &dev);
+            let vb = SeededInit::builder(&vars, seed, &dev);
             let a = candle_nn::linear(8, 4, vb.pp("a")).unwrap();
             let b = candle_nn::linear(4, 2, vb.pp("b")).unwrap();
             // a variable asked for again is the one made before

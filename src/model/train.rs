@@ -427,7 +427,7 @@ fn train_into(opts: &TrainOptions) -> Result<Manifest, String> {
     let files = ModelFiles::in_dir(&opts.out);
     let mut varmap = VarMap::new();
     // the initial weights from the run's seed, so a run can be repeated
-    let vb = super::seeded_init::SeededVarMap::builder(&varmap, opts.seed, &dev);
+    let vb = super::seeded_init::SeededInit::builder(&varmap, opts.seed, &dev);
     let model = RgnTpr::load(vb, &cfg, &layout).map_err(e)?;
     let mut step = 0usize;
     let mut elapsed_before = 0.0;
