@@ -6,8 +6,8 @@ use super::parts;
 use super::rgn_tpr::{self, Config, RgnTpr};
 use super::{ModelError, ModelFiles};
 use crate::io::{ReadOptions, read_take};
-use candle_core::{DType, Device, Tensor};
-use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarBuilder, VarMap};
+use candle_core::{Device, Tensor};
+use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarMap};
 use indicatif::{ProgressBar, ProgressStyle};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
@@ -462,7 +462,8 @@ fn train_into(opts: &TrainOptions) -> Result<Manifest, String> {
     let interpolation_loss = if cfg.predicts_correction() {
         // an untrained correcting network returns its input: the interpolation's (or prior's) loss
         let fresh =
-            RgnTpr::load(VarBuilder::from_varmap(&VarMap::new(), DType::F32, &dev), &cfg, &layout).map_err(e)?;
+            RgnTpr::load(super::seeded_init::SeededInit::builder(&VarMap::new(), opts.seed, &dev), &cfg, &layout)
+                .map_err(e)?;
         let l = held_loss(&fresh)?;
         eprintln!("held-out loss of the untrained network (= its interpolated or prior input): {l:.6}");
         Some(l)
