@@ -269,7 +269,12 @@ const ADAPT_OPTIONS: &[OptionDoc] = &[
         syntax: "steps=N",
         what: "fine-tune for N steps instead of a time budget: the same work on any machine, and the same \
                fill in every run (a fresh network, for a layout the shipped weights do not fit, starts from \
-               weights drawn from a fixed seed: docs/adapt_guard_notes.md)",
+               weights drawn from seed=N: docs/adapt_guard_notes.md)",
+    },
+    OptionDoc {
+        syntax: "seed=N",
+        what: "the seed of the fine-tune: a fresh network's initial weights, its windows and masks (default \
+               1): another seed, another network",
     },
     OptionDoc {
         syntax: "strict / nostrict",
@@ -671,6 +676,12 @@ pub static METHODS: &[MethodInfo] = &[
             }
             if let Some(g) = o.switch("guard", "noguard") {
                 m.guard = g;
+            }
+            if let Some(n) = o.number("seed")? {
+                if !(n >= 0.0 && n.fract() == 0.0 && n <= u32::MAX as f64) {
+                    return Err(format!("option 'seed={n}': the seed is a whole number of 0 or more"));
+                }
+                m.seed = n as u64;
             }
             if let Some(g) = o.number("margin")? {
                 if !(g.is_finite() && g >= 0.0) {
@@ -1089,6 +1100,9 @@ mod tests {
         assert!(e.contains("positive"), "{e}");
         assert!(by_name("adapt-to-take:30+margin=0.25+shaped").is_ok());
         assert!(by_name("adapt-to-take:steps=200").is_ok());
+        assert!(by_name("adapt-to-take:steps=200+seed=7").is_ok());
+        let e = by_name("adapt-to-take:seed=-2").err().unwrap().to_string();
+        assert!(e.contains("seed=-2"), "{e}");
         let e = by_name("adapt-to-take:steps=2.5").err().unwrap().to_string();
         assert!(e.contains("steps=2.5"), "{e}");
         let e = by_name("adapt-to-take:margin=-1").err().unwrap().to_string();
