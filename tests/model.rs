@@ -294,20 +294,31 @@ fn adapt_to_take_fits_a_marker_set_the_weights_do_not_cover() {
     let stepped = AdaptFill { steps: Some(15), ..Default::default() };
     let filled = gapless::fill::fill_quiet(&stepped, &take, &gaps).unwrap();
     assert_eq!(filled.fills.len(), gaps.len());
-    // and the same network in every run: the fresh network's weights come from the seed.
-    // The network's own fill (no seeded-PCA share) shows it, the same to the bit.
-    let network_fill = |seed| {
+    assert!(filled.notes.iter().any(|n| n.contains("15 steps (seed 1)")), "{:?}", filled.notes);
+    // the same network in every run: the fresh network's weights come from the seed. The
+    // network's own fill (no seeded-PCA share) shows it, the same to the bit.
+    let network_fill = |fine_tune: AdaptFill| {
         let cancel = std::sync::atomic::AtomicBool::new(false);
         let progress = gapless::fill::Progress { report: &|_| {}, cancel: &cancel };
-        let mut net = AdaptFill { steps: Some(15), seed, ..Default::default() }.adapt(&take, &progress).unwrap();
+        let adapted = fine_tune.adapt(&take, &progress).unwrap();
+        let mut net = adapted.fill;
         net.meta.fill.pca_weight = 0.0;
         let out = gapless::fill::fill_quiet(&net, &take, &long).unwrap();
-        out.fills.iter().flat_map(|f| f.positions.clone()).collect::<Vec<_>>()
+        (adapted.steps, out.fills.iter().flat_map(|f| f.positions.clone()).collect::<Vec<_>>())
     };
-    let first = network_fill(1);
+    let seeded = |seed| network_fill(AdaptFill { steps: Some(15), seed, ..Default::default() });
+    let (steps, first) = seeded(1);
+    assert_eq!(steps, 15);
     assert!(!first.is_empty());
-    assert_eq!(first, network_fill(1), "two runs with one seed fill alike");
-    assert_ne!(first, network_fill(2), "another seed, another network");
+    assert_eq!(first, seeded(1).1, "two runs with one seed fill alike");
+    assert_ne!(first, seeded(2).1, "another seed, another network");
+    // a time-bounded fine-tune says how many steps it ran, and `steps=N` with that number
+    // repeats its network
+    let note = by_strict.notes.iter().find(|n| n.contains("in place of the time budget repeats")).expect("a note");
+    assert!(note.contains("steps in 0.5 s (seed 1)"), "{note}");
+    let (ran, timed) = network_fill(AdaptFill { seconds: 0.5, ..Default::default() });
+    assert!(ran > 0);
+    assert_eq!(network_fill(AdaptFill { steps: Some(ran), ..Default::default() }).1, timed, "{ran} steps repeat it");
     // a marker set whose labels repeat (C3D files can hold the same set more
     // than once): every track is the network's, none is left unfilled
     let mut twice = truth.clone();

@@ -100,9 +100,16 @@ fn layout_for(take: &Take) -> (rgn_tpr::PartLayout, Vec<(usize, usize)>) {
     parts::derive_markers(&names, &mean, take.up_axis())
 }
 
+/// A fine-tuned network's fill, and how many steps made it: `steps=N` with
+/// that number repeats a time-bounded fine-tune.
+pub struct Adapted {
+    pub fill: RgnTprFill,
+    pub steps: usize,
+}
+
 impl AdaptFill {
     /// Fine-tune on the take and return the adapted fill.
-    pub fn adapt(&self, take: &Take, progress: &Progress) -> Result<RgnTprFill, FillError> {
+    pub fn adapt(&self, take: &Take, progress: &Progress) -> Result<Adapted, FillError> {
         let fail = |e: candle_core::Error| FillError::Failed(format!("adapt: {e}"));
         let names: Vec<String> = take.tracks.iter().map(|t| t.name.clone()).collect();
         let dev = Device::Cpu;
@@ -201,7 +208,7 @@ impl AdaptFill {
         }
         let mut fill = RgnTprFill::from_model(model, meta);
         fill.smooth = self.smooth;
-        Ok(fill)
+        Ok(Adapted { fill, steps: done })
     }
 }
 
@@ -228,7 +235,7 @@ impl FillMethod for AdaptFill {
             let protocol = "occlusion:10".parse().map_err(FillError::Failed)?;
             crate::domain::corrupt::corrupt(&mut probe, protocol, self.seed)
         };
-        let mut adapted = self.adapt(&probe, progress)?;
+        let Adapted { fill: mut adapted, steps } = self.adapt(&probe, progress)?;
         let prefilled;
         let scored_on = if self.prefill {
             prefilled = prefilled_probe(take, &probe)?;
@@ -244,6 +251,19 @@ impl FillMethod for AdaptFill {
         if self.guard && adapted.meta.fill.pca_weight < 1.0 {
             guard_with_pca(take, &mut out, adapted.meta.fill.short_gap, progress)?;
         }
+        let share = 1.0 - adapted.meta.fill.pca_weight.clamp(0.0, 1.0);
+        out.notes.push(match self.steps {
+            Some(_) => format!(
+                "adapt-to-take: {steps} steps (seed {}); the network's share of the long gaps {share:.2}",
+                self.seed
+            ),
+            // a time budget does different work on another machine or load: say how to repeat it
+            None => format!(
+                "adapt-to-take: {steps} steps in {} s (seed {}), so steps={steps} in place of the time budget repeats \
+                 this fill; the network's share of the long gaps {share:.2}",
+                self.seconds, self.seed
+            ),
+        });
         Ok(out)
     }
 }
