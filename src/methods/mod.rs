@@ -679,7 +679,7 @@ pub static METHODS: &[MethodInfo] = &[
             }
             if let Some(n) = o.number("seed")? {
                 if !(n >= 0.0 && n.fract() == 0.0 && n <= u32::MAX as f64) {
-                    return Err(format!("option 'seed={n}': the seed is a whole number of 0 or more"));
+                    return Err(format!("option 'seed={n}': the seed is a whole number from 0 to {}", u32::MAX));
                 }
                 m.seed = n as u64;
             }

@@ -251,19 +251,19 @@ impl FillMethod for AdaptFill {
         if self.guard && adapted.meta.fill.pca_weight < 1.0 {
             guard_with_pca(take, &mut out, adapted.meta.fill.short_gap, progress)?;
         }
+        // a time budget does different work on another machine or load: say how to repeat it
+        let (budget, repeat) = match self.steps {
+            Some(_) => (String::new(), String::new()),
+            None => (
+                format!(" in {} s", self.seconds),
+                format!(", so steps={steps} in place of the time budget repeats this fill"),
+            ),
+        };
         let share = 1.0 - adapted.meta.fill.pca_weight.clamp(0.0, 1.0);
-        out.notes.push(match self.steps {
-            Some(_) => format!(
-                "adapt-to-take: {steps} steps (seed {}); the network's share of the long gaps {share:.2}",
-                self.seed
-            ),
-            // a time budget does different work on another machine or load: say how to repeat it
-            None => format!(
-                "adapt-to-take: {steps} steps in {} s (seed {}), so steps={steps} in place of the time budget repeats \
-                 this fill; the network's share of the long gaps {share:.2}",
-                self.seconds, self.seed
-            ),
-        });
+        out.notes.push(format!(
+            "adapt-to-take: {steps} steps{budget} (seed {}){repeat}; the network's share of the long gaps {share:.2}",
+            self.seed
+        ));
         Ok(out)
     }
 }

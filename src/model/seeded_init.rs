@@ -17,7 +17,8 @@ use candle_nn::{Init, VarBuilder, VarMap, init::NormalOrUniform};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
-use std::sync::Mutex;
+use std::collections::HashMap;
+use std::sync::{Mutex, MutexGuard};
 
 /// A builder backend over a [`VarMap`]: variables it lacks are created there,
 /// drawn from a seeded generator.
@@ -35,12 +36,20 @@ impl SeededInit {
     pub fn builder(vars: &VarMap, seed: u64, dev: &Device) -> VarBuilder<'static> {
         VarBuilder::from_backend(Box::new(SeededInit::new(vars, seed)), DType::F32, dev.clone())
     }
+
+    /// The variables, locked for a lookup of `name`.
+    fn vars(&self, name: &str) -> Result<MutexGuard<'_, HashMap<String, Var>>> {
+        self.vars
+            .data()
+            .lock()
+            .map_err(|_| candle_core::Error::Msg(format!("initialisation of {name}: a lock was poisoned")))
+    }
 }
 
 /// The values `init` gives a variable of `shape` (`name`, for errors), drawn
 /// from `rng` in f32 (the model's type) from the distributions
 /// `candle_nn::Init::var` draws from, with its fan and gain for Kaiming.
-pub fn draw(init: Init, shape: &Shape, name: &str, rng: &mut StdRng) -> Result<Vec<f32>> {
+fn draw(init: Init, shape: &Shape, name: &str, rng: &mut StdRng) -> Result<Vec<f32>> {
     let n = shape.elem_count();
     let uniform = |rng: &mut StdRng, lo: f64, up: f64| -> Result<Vec<f32>> {
         if up > lo {
@@ -75,15 +84,18 @@ pub fn draw(init: Init, shape: &Shape, name: &str, rng: &mut StdRng) -> Result<V
 
 impl SimpleBackend for SeededInit {
     fn get(&self, s: Shape, name: &str, h: Init, dtype: DType, dev: &Device) -> Result<Tensor> {
-        let lock_failed = || candle_core::Error::Msg(format!("initialisation of {name}: a lock was poisoned"));
-        let mut vars = self.vars.data().lock().map_err(|_| lock_failed())?;
+        let mut vars = self.vars(name)?;
         if let Some(v) = vars.get(name) {
             if v.shape() != &s {
                 candle_core::bail!("shape mismatch on {name}: {s:?} <> {:?}", v.shape())
             }
             return Ok(v.as_tensor().clone());
         }
-        let values = draw(h, &s, name, &mut *self.rng.lock().map_err(|_| lock_failed())?)?;
+        let mut rng = self
+            .rng
+            .lock()
+            .map_err(|_| candle_core::Error::Msg(format!("initialisation of {name}: a lock was poisoned")))?;
+        let values = draw(h, &s, name, &mut rng)?;
         let var = Var::from_tensor(&Tensor::from_vec(values, s, dev)?.to_dtype(dtype)?)?;
         let t = var.as_tensor().clone();
         vars.insert(name.to_string(), var);
@@ -91,12 +103,7 @@ impl SimpleBackend for SeededInit {
     }
 
     fn get_unchecked(&self, name: &str, _dtype: DType, _dev: &Device) -> Result<Tensor> {
-        let vars = self
-            .vars
-            .data()
-            .lock()
-            .map_err(|_| candle_core::Error::Msg(format!("initialisation of {name}: a lock was poisoned")))?;
-        match vars.get(name) {
+        match self.vars(name)?.get(name) {
             Some(v) => Ok(v.as_tensor().clone()),
             None => candle_core::bail!("no variable {name} to get without its shape"),
         }
