@@ -357,6 +357,21 @@ fn methods_lists_every_registered_method_and_a_bad_option_is_named() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("'soon'") && err.contains("Walking_Hybrid_1_2.c3d"), "{err}");
     assert!(!d.path().join("out.trc").exists(), "nothing written on failure");
+    // a time budget and a step count together, in the name or through --adapt, are refused
+    for args in [&["--method", "adapt-to-take:30+steps=9"][..], &["--adapt-seconds", "30"][..]] {
+        let o = common::gapless()
+            .arg("fill")
+            .arg(gapless::samples::c3d())
+            .arg("-o")
+            .arg(d.path().join("out.trc"))
+            .args(args)
+            .output()
+            .unwrap();
+        assert_ne!(o.status.code(), Some(0), "{args:?}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains("not both") || err.contains("--adapt"), "{args:?}: {err}");
+        assert!(!d.path().join("out.trc").exists(), "nothing written on failure");
+    }
 }
 
 #[test]

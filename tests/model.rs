@@ -260,11 +260,11 @@ fn the_interpolated_input_network_can_fit_a_fixed_batch_better_than_interpolatio
 
 #[test]
 fn adapt_to_take_fits_a_marker_set_the_weights_do_not_cover() {
-    use gapless::model::adapt::AdaptFill;
+    use gapless::model::adapt::{AdaptFill, Budget};
     let truth = read_take(&gapless::samples::c3d(), &ReadOptions::default()).unwrap();
     let mut take = truth.clone();
     let removed = gapless::domain::corrupt::corrupt(&mut take, "occlusion:5".parse().unwrap(), 3);
-    let adapt = AdaptFill { seconds: 4.0, ..Default::default() };
+    let adapt = AdaptFill { budget: Budget::Seconds(4.0), ..Default::default() };
     // markers: parts from L/R prefixes and heights
     let s_adapt = gapless::eval::score(&adapt, &take, &truth, &removed).unwrap();
     let s_lin = gapless::eval::score(&gapless::fill::interp::Linear, &take, &truth, &removed).unwrap();
@@ -279,7 +279,7 @@ fn adapt_to_take_fits_a_marker_set_the_weights_do_not_cover() {
     assert!(a < 1.5 * p, "adapted fill {a:.3} cm is near seeded PCA's {p:.3} cm");
     // `strict`: half a second of fine-tuning leaves the network far behind seeded
     // PCA on the samples it hid, so PCA carries every long gap whole
-    let strict = AdaptFill { seconds: 0.5, strict: true, ..Default::default() };
+    let strict = AdaptFill { budget: Budget::Seconds(0.5), strict: true, ..Default::default() };
     let gaps = gapless::fill::select_gaps(&take, &Default::default());
     let by_strict = gapless::fill::fill_quiet(&strict, &take, &gaps).unwrap();
     let long: Vec<_> = gaps.iter().copied().filter(|g| g.len > 3).collect();
@@ -291,7 +291,7 @@ fn adapt_to_take_fits_a_marker_set_the_weights_do_not_cover() {
         assert!(off < 1e-6, "a {}-frame gap is {off} mm from seeded PCA's fill", g.len);
     }
     // `steps=N`: bounded by steps, not time, it fills every gap
-    let stepped = AdaptFill { steps: Some(15), ..Default::default() };
+    let stepped = AdaptFill { budget: Budget::Steps(15), ..Default::default() };
     let filled = gapless::fill::fill_quiet(&stepped, &take, &gaps).unwrap();
     assert_eq!(filled.fills.len(), gaps.len());
     assert!(filled.notes.iter().any(|n| n.contains("15 steps (seed 1)")), "{:?}", filled.notes);
@@ -306,7 +306,7 @@ fn adapt_to_take_fits_a_marker_set_the_weights_do_not_cover() {
         let out = gapless::fill::fill_quiet(&net, &take, &long).unwrap();
         (adapted.steps, out.fills.iter().flat_map(|f| f.positions.clone()).collect::<Vec<_>>())
     };
-    let seeded = |seed| network_fill(AdaptFill { steps: Some(15), seed, ..Default::default() });
+    let seeded = |seed| network_fill(AdaptFill { budget: Budget::Steps(15), seed, ..Default::default() });
     let (steps, first) = seeded(1);
     assert_eq!(steps, 15);
     assert!(!first.is_empty());
@@ -316,9 +316,13 @@ fn adapt_to_take_fits_a_marker_set_the_weights_do_not_cover() {
     // repeats its network
     let note = by_strict.notes.iter().find(|n| n.contains("in place of the time budget repeats")).expect("a note");
     assert!(note.contains("steps in 0.5 s (seed 1)"), "{note}");
-    let (ran, timed) = network_fill(AdaptFill { seconds: 0.5, ..Default::default() });
+    let (ran, timed) = network_fill(AdaptFill { budget: Budget::Seconds(0.5), ..Default::default() });
     assert!(ran > 0);
-    assert_eq!(network_fill(AdaptFill { steps: Some(ran), ..Default::default() }).1, timed, "{ran} steps repeat it");
+    assert_eq!(
+        network_fill(AdaptFill { budget: Budget::Steps(ran), ..Default::default() }).1,
+        timed,
+        "{ran} steps repeat it"
+    );
     // a marker set whose labels repeat (C3D files can hold the same set more
     // than once): every track is the network's, none is left unfilled
     let mut twice = truth.clone();
@@ -326,7 +330,7 @@ fn adapt_to_take_fits_a_marker_set_the_weights_do_not_cover() {
     twice.tracks.extend(copies);
     let mut holed = twice.clone();
     let removed = gapless::domain::corrupt::corrupt(&mut holed, "occlusion:5".parse().unwrap(), 4);
-    let quick = AdaptFill { seconds: 2.0, ..Default::default() };
+    let quick = AdaptFill { budget: Budget::Seconds(2.0), ..Default::default() };
     let s_twice = gapless::eval::score(&quick, &holed, &twice, &removed).unwrap();
     assert_eq!(s_twice.unfilled, 0, "repeated labels leave no gap unfilled");
     // too short a take for one window is a clear error

@@ -106,9 +106,9 @@ enum Command {
         /// Fine-tune the learned fill on this take first (any skeleton or marker set)
         #[arg(long)]
         adapt: bool,
-        /// Time budget for --adapt
-        #[arg(long, default_value_t = 60.0)]
-        adapt_seconds: f64,
+        /// A time budget in seconds for --adapt, instead of its default step count
+        #[arg(long, requires = "adapt")]
+        adapt_seconds: Option<f64>,
         /// Write a per-gap table here (CSV): track, frames, method, expected error (cm; `auto` measures it)
         #[arg(long)]
         report: Option<PathBuf>,
@@ -339,7 +339,11 @@ fn run(cli: Cli) -> Result<(), CliError> {
             solve,
         }) => {
             let opts = FillOptions { edges, max_gap };
-            let method = if adapt { format!("adapt-to-take:{adapt_seconds}") } else { method };
+            let method = match (adapt, adapt_seconds) {
+                (true, Some(s)) => format!("adapt-to-take:{s}"),
+                (true, None) => "adapt-to-take".to_string(),
+                (false, _) => method,
+            };
             let solve = solve.options(&read)?;
             fill_cmd(&input, &output, &method, &opts, in_place, report.as_deref(), &read, &solve)
         }

@@ -264,12 +264,17 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
 const AUTO_CANDIDATES: [&str; 5] = ["rgn-tpr-plus", "pca-seeded", "pca-seeded+bones", "linear", "spline"];
 
 const ADAPT_OPTIONS: &[OptionDoc] = &[
-    OptionDoc { syntax: "SECONDS or seconds=S", what: "time budget of the fine-tune (default 60)" },
     OptionDoc {
         syntax: "steps=N",
-        what: "fine-tune for N steps instead of a time budget: the same work on any machine, and the same \
-               fill in every run (a fresh network, for a layout the shipped weights do not fit, starts from \
-               weights drawn from seed=N: docs/adapt_guard_notes.md)",
+        what: "fine-tune for N steps (default 2000, the count the reports of these defaults ran: \
+               docs/adapt_steps_default_notes.md): the same work on any machine, and the same fill in every run \
+               (a fresh network, for a layout the shipped weights do not fit, starts from weights drawn from \
+               seed=N: docs/adapt_guard_notes.md)",
+    },
+    OptionDoc {
+        syntax: "SECONDS or seconds=S",
+        what: "a time budget for the fine-tune instead of steps=N: the steps it buys depend on the machine, so \
+               the fill notes how many it ran, and steps= that number repeats it",
     },
     OptionDoc {
         syntax: "seed=N",
@@ -647,23 +652,31 @@ pub static METHODS: &[MethodInfo] = &[
     },
     MethodInfo {
         name: "adapt-to-take",
-        summary: "the plus network fine-tuned on the take's own observed samples for a bounded time, then filled \
-                  (any skeleton or marker set)",
+        summary: "the plus network fine-tuned on the take's own observed samples for a bounded number of steps, \
+                  then filled (any skeleton or marker set)",
         options: ADAPT_OPTIONS,
         learned: true,
         build: |o, c, _| {
+            use model::adapt::Budget;
             let mut m = model::adapt::AdaptFill::default();
-            if let Some(s) = o.number("seconds")?.or(o.bare_number()?) {
+            let seconds = o.number("seconds")?.or(o.bare_number()?);
+            let steps = o.number("steps")?;
+            if let (Some(s), Some(n)) = (seconds, steps) {
+                return Err(format!(
+                    "options '{s}' and 'steps={n}': give a time budget or a number of steps, not both"
+                ));
+            }
+            if let Some(s) = seconds {
                 if !(s.is_finite() && s > 0.0) {
                     return Err(format!("option 'seconds={s}': the time budget is a positive number of seconds"));
                 }
-                m.seconds = s;
+                m.budget = Budget::Seconds(s);
             }
-            if let Some(n) = o.number("steps")? {
+            if let Some(n) = steps {
                 if !(n >= 1.0 && n.fract() == 0.0) {
                     return Err(format!("option 'steps={n}': the number of steps is a whole number of 1 or more"));
                 }
-                m.steps = Some(n as usize);
+                m.budget = Budget::Steps(n as usize);
             }
             if let Some(s) = o.switch("strict", "nostrict") {
                 m.strict = s;
@@ -1103,6 +1116,10 @@ mod tests {
         assert!(by_name("adapt-to-take:steps=200+seed=7").is_ok());
         let e = by_name("adapt-to-take:seed=-2").err().unwrap().to_string();
         assert!(e.contains("seed=-2"), "{e}");
+        let e = by_name("adapt-to-take:30+steps=200").err().unwrap().to_string();
+        assert!(e.contains("not both"), "{e}");
+        let e = by_name("adapt-to-take:seconds=30+steps=200").err().unwrap().to_string();
+        assert!(e.contains("not both"), "{e}");
         let e = by_name("adapt-to-take:steps=2.5").err().unwrap().to_string();
         assert!(e.contains("steps=2.5"), "{e}");
         let e = by_name("adapt-to-take:margin=-1").err().unwrap().to_string();

@@ -1,5 +1,6 @@
 //! Adapt-to-take (`--adapt`, the editor's "adapt-to-take"): fine-tune the
-//! plus network on the take's own observed samples for a bounded time, then
+//! plus network on the take's own observed samples for a bounded number of steps
+//! (or a time budget), then
 //! fill with it. Masks are drawn from the training mixture on top of the
 //! take's own gaps, and only samples the take really has count in the loss.
 //! Parts come from the hierarchy, or for marker sets from L/R label prefixes
@@ -18,13 +19,25 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use std::time::Instant;
 
+/// How long the fine-tune runs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Budget {
+    /// A number of steps (`steps=N`; the default, [`DEFAULT_STEPS`]): the
+    /// same work on any machine, and the same fill in every run (a fresh
+    /// network starts from weights drawn from `seed`, [`super::seeded_init`]).
+    Steps(usize),
+    /// Wall-clock seconds (`SECONDS`, `seconds=S`): the steps it buys depend
+    /// on the machine and its load, so the fill says how many it ran.
+    Seconds(f64),
+}
+
+/// The default fine-tune: the step count the reports of `adapt-to-take`'s
+/// defaults ran (docs/adapt_guard_notes.md), so the default fill is the one
+/// they score, on any machine (docs/adapt_steps_default_notes.md).
+pub const DEFAULT_STEPS: usize = 2000;
+
 pub struct AdaptFill {
-    /// Wall-clock budget for the fine-tuning.
-    pub seconds: f64,
-    /// A number of steps instead of the time budget (`steps=N`): the same
-    /// work on any machine, and the same fill in every run (a fresh network
-    /// starts from weights drawn from `seed`, [`super::seeded_init`]).
-    pub steps: Option<usize>,
+    pub budget: Budget,
     pub smooth: usize,
     pub seed: u64,
     /// The network takes a share of the long gaps only if, alone, it came
@@ -59,8 +72,7 @@ pub struct AdaptFill {
 impl Default for AdaptFill {
     fn default() -> Self {
         AdaptFill {
-            seconds: 60.0,
-            steps: None,
+            budget: Budget::Steps(DEFAULT_STEPS),
             smooth: 5,
             seed: 1,
             strict: true,
@@ -168,9 +180,9 @@ impl AdaptFill {
         let start = Instant::now();
         let b = 8;
         let mut done = 0;
-        let share_done = |done: usize| match self.steps {
-            Some(n) => done as f64 / n.max(1) as f64,
-            None => start.elapsed().as_secs_f64() / self.seconds,
+        let share_done = |done: usize| match self.budget {
+            Budget::Steps(n) => done as f64 / n.max(1) as f64,
+            Budget::Seconds(s) => start.elapsed().as_secs_f64() / s,
         };
         while share_done(done) < 1.0 {
             progress.check((share_done(done) * 0.9) as f32)?;
@@ -252,12 +264,11 @@ impl FillMethod for AdaptFill {
             guard_with_pca(take, &mut out, adapted.meta.fill.short_gap, progress)?;
         }
         // a time budget does different work on another machine or load: say how to repeat it
-        let (budget, repeat) = match self.steps {
-            Some(_) => (String::new(), String::new()),
-            None => (
-                format!(" in {} s", self.seconds),
-                format!(", so steps={steps} in place of the time budget repeats this fill"),
-            ),
+        let (budget, repeat) = match self.budget {
+            Budget::Steps(_) => (String::new(), String::new()),
+            Budget::Seconds(s) => {
+                (format!(" in {s} s"), format!(", so steps={steps} in place of the time budget repeats this fill"))
+            }
         };
         let share = 1.0 - adapted.meta.fill.pca_weight.clamp(0.0, 1.0);
         out.notes.push(format!(
