@@ -3,6 +3,7 @@
 //! Layers, from the bottom: [`domain`] (takes, skeletons, gaps), [`io`]
 //! (readers and writers), [`fill`] (classical fills), [`model`] (RGN-TPR), [`methods`] (every fill by name, above both), [`render`] (wgpu, no UI knowledge) and [`app`] (the egui editor).
 
+pub mod alloc;
 pub mod app;
 pub mod cli;
 pub mod domain;

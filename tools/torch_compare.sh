@@ -7,15 +7,18 @@ cd "$(dirname "$0")/.."
 threads=${1:-1}
 repeats=${2:-5}
 export CANDLE_NUM_THREADS=$threads RAYON_NUM_THREADS=$threads
-export GLIBC_TUNABLES=glibc.malloc.mmap_threshold=33554432:glibc.malloc.trim_threshold=4294967295
+# gapless times its networks twice, the second time with freed memory kept (src/alloc.rs, as every other
+# command runs): the ratios are of that second pass, the last lines read
 target/release/gapless bench --network-only --repeats "$repeats" | tee /tmp/gapless_candle.txt
-python3 tools/torch_rgn_tpr_bench.py --threads "$threads" --repeats "$repeats" | tee /tmp/gapless_torch.txt
+# PyTorch with the same allocator settings, through glibc's tunables
+GLIBC_TUNABLES=glibc.malloc.mmap_threshold=33554432:glibc.malloc.trim_threshold=1073741824 \
+  python3 tools/torch_rgn_tpr_bench.py --threads "$threads" --repeats "$repeats" | tee /tmp/gapless_torch.txt
 python3 - <<'PY'
 import re
 def read(p):
     out = {}
     for line in open(p):
-        m = re.match(r"(\S+)\s+\d+ params\s+forward\s+([\d.]+) ms\s+step\s+([\d.]+) ms", line)
+        m = re.match(r"(\S+)\s+\d+ params\s+forward\s+([\d.]+) ms\s+step\s+([\d.]+) ms", line.strip())
         if m:
             out[m.group(1)] = (float(m.group(2)), float(m.group(3)))
     return out

@@ -311,6 +311,10 @@ fn file_err(path: &Path, what: impl std::fmt::Display) -> CliError {
 
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
+    // the benchmark measures with and without it
+    if !matches!(cli.command, Some(Command::Bench { .. })) {
+        crate::alloc::keep_freed_memory();
+    }
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(CliError(msg)) => {
@@ -926,20 +930,64 @@ fn network_bench(repeats: usize) -> Result<(), CliError> {
         bench::FILL_BATCH,
         bench::TRAIN_BATCH
     );
-    for (name, v) in [("rgn-tpr", Variant::Paper), ("rgn-tpr-plus", Variant::Plus)] {
-        let t = bench::time_network(&meta, v, repeats).map_err(|e| CliError(e.to_string()))?;
+    // glibc's allocator settings as they come first, then with freed memory kept (src/alloc.rs),
+    // in this one process; a fine-tune of adapt-to-take on the bundled marker take beside the networks
+    let sample = gapless_sample_take()?;
+    let adapt_steps = 100 * repeats.max(1);
+    bench::time_adapt(&sample, 20).map_err(|e| CliError(e.to_string()))?; // warm-up
+    let mut rows = Vec::new();
+    for kept in [false, true] {
+        if kept && !crate::alloc::keep_freed_memory() {
+            say!("(this C library's allocator has no setting to keep freed memory: one pass only)");
+            break;
+        }
+        say!("{}", if kept { "freed memory kept (src/alloc.rs):" } else { "glibc's allocator settings as they come:" });
+        let mut row = Vec::new();
+        let s = bench::time_adapt(&sample, adapt_steps).map_err(|e| CliError(e.to_string()))?;
         say!(
-            "{name:<12} {:>8} params  forward {:>8.1} ms  step {:>8.1} ms",
-            t.parameters,
-            t.take_forward_s * 1e3,
-            t.train_step_s * 1e3
+            "  adapt-to-take fine-tune, {} ({} tracks), {adapt_steps} steps: {:.1} ms a step",
+            crate::samples::c3d().file_name().unwrap_or_default().to_string_lossy(),
+            sample.tracks.len(),
+            s * 1e3 / adapt_steps as f64
+        );
+        row.push(s);
+        for (name, v) in [("rgn-tpr", Variant::Paper), ("rgn-tpr-plus", Variant::Plus)] {
+            let t = bench::time_network(&meta, v, repeats).map_err(|e| CliError(e.to_string()))?;
+            say!(
+                "  {name:<12} {:>8} params  forward {:>8.1} ms  step {:>8.1} ms",
+                t.parameters,
+                t.take_forward_s * 1e3,
+                t.train_step_s * 1e3
+            );
+            row.extend([t.take_forward_s, t.train_step_s]);
+        }
+        rows.push(row);
+    }
+    if let [before, after] = &rows[..] {
+        let r: Vec<f64> = before.iter().zip(after).map(|(b, a)| b / a).collect();
+        say!(
+            "speed-up with freed memory kept (as they come / kept): adapt-to-take fine-tune {:.2} x; \
+             rgn-tpr forward {:.2} x, step {:.2} x; rgn-tpr-plus forward {:.2} x, step {:.2} x",
+            r[0],
+            r[1],
+            r[2],
+            r[3],
+            r[4]
         );
     }
     Ok(())
 }
 
+/// The bundled marker take (`adapt-to-take`'s case: a layout the shipped weights do not fit).
+fn gapless_sample_take() -> Result<Take, CliError> {
+    let path = crate::samples::c3d();
+    Ok(crate::io::read_take(&path, &Default::default())?)
+}
+
 fn bench_cmd(methods: &str, repeats: usize) -> Result<(), CliError> {
     use std::time::Instant;
+    // the fills timed as every other command runs them (the network benchmark measures this setting)
+    crate::alloc::keep_freed_memory();
     let truth = bench_take(2000)?;
     let mut take = truth.clone();
     corrupt(&mut take, Protocol::Random { percent: 20.0 }, 1);

@@ -95,3 +95,15 @@ pub fn time_network(meta: &ModelMeta, variant: Variant, repeats: usize) -> candl
     let train_step_s = t0.elapsed().as_secs_f64() / steps as f64;
     Ok(NetworkTimings { parameters, take_forward_s, train_step_s })
 }
+
+/// Seconds `adapt-to-take` takes to fine-tune for `steps` steps on `take`
+/// (the fine-tune alone: no probe, no fill).
+pub fn time_adapt(take: &crate::domain::Take, steps: usize) -> Result<f64, crate::fill::FillError> {
+    use super::adapt::{AdaptFill, Budget};
+    let cancel = std::sync::atomic::AtomicBool::new(false);
+    let progress = crate::fill::Progress { report: &|_| {}, cancel: &cancel };
+    let fine_tune = AdaptFill { budget: Budget::Steps(steps), ..Default::default() };
+    let t0 = Instant::now();
+    fine_tune.adapt(take, &progress)?;
+    Ok(t0.elapsed().as_secs_f64())
+}
