@@ -369,7 +369,7 @@ fn methods_lists_every_registered_method_and_a_bad_option_is_named() {
             .unwrap();
         assert_ne!(o.status.code(), Some(0), "{args:?}");
         let err = String::from_utf8_lossy(&o.stderr);
-        assert!(err.contains("not both") || err.contains("--adapt"), "{args:?}: {err}");
+        assert!(err.contains("not both") || err.contains("required arguments were not provided"), "{args:?}: {err}");
         assert!(!d.path().join("out.trc").exists(), "nothing written on failure");
     }
 }

@@ -941,7 +941,7 @@ fn network_bench(repeats: usize) -> Result<(), CliError> {
             say!("(this C library's allocator has no setting to keep freed memory: one pass only)");
             break;
         }
-        say!("{}", if kept { "freed memory kept (src/alloc.rs):" } else { "glibc's allocator settings as they come:" });
+        say!("{}", if kept { "freed memory kept (src/alloc.rs):" } else { "the allocator's settings as they come:" });
         let mut row = Vec::new();
         let s = bench::time_adapt(&sample, adapt_steps).map_err(|e| CliError(e.to_string()))?;
         say!(
@@ -986,8 +986,9 @@ fn gapless_sample_take() -> Result<Take, CliError> {
 
 fn bench_cmd(methods: &str, repeats: usize) -> Result<(), CliError> {
     use std::time::Instant;
-    // the fills timed as every other command runs them (the network benchmark measures this setting)
-    crate::alloc::keep_freed_memory();
+    // first the networks, with the allocator as it comes and then with freed memory kept (it cannot be
+    // undone); then the fills with it kept, as every other command runs them
+    network_bench(repeats)?;
     let truth = bench_take(2000)?;
     let mut take = truth.clone();
     corrupt(&mut take, Protocol::Random { percent: 20.0 }, 1);
@@ -1015,7 +1016,6 @@ fn bench_cmd(methods: &str, repeats: usize) -> Result<(), CliError> {
         let s = time(m.as_ref())?;
         say!("{:<12} {:>10.2} ms {:>12.0} frames/s {:>8.1}x linear", name, s * 1e3, take.frames() as f64 / s, s / base);
     }
-    network_bench(repeats)?;
     say!("reader benchmark: best of {repeats}");
     for p in [crate::samples::c3d(), crate::samples::cmu_amc()] {
         let bytes = std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0) as f64;

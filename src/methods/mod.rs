@@ -659,7 +659,11 @@ pub static METHODS: &[MethodInfo] = &[
         build: |o, c, _| {
             use model::adapt::Budget;
             let mut m = model::adapt::AdaptFill::default();
-            let seconds = o.number("seconds")?.or(o.bare_number()?);
+            let (named, bare) = (o.number("seconds")?, o.bare_number()?);
+            if let (Some(s), Some(b)) = (named, bare) {
+                return Err(format!("options 'seconds={s}' and '{b}': give one time budget"));
+            }
+            let seconds = named.or(bare);
             let steps = o.number("steps")?;
             if let (Some(s), Some(n)) = (seconds, steps) {
                 return Err(format!(
@@ -1120,6 +1124,8 @@ mod tests {
         assert!(e.contains("not both"), "{e}");
         let e = by_name("adapt-to-take:seconds=30+steps=200").err().unwrap().to_string();
         assert!(e.contains("not both"), "{e}");
+        let e = by_name("adapt-to-take:seconds=30+20").err().unwrap().to_string();
+        assert!(e.contains("one time budget"), "{e}");
         let e = by_name("adapt-to-take:steps=2.5").err().unwrap().to_string();
         assert!(e.contains("steps=2.5"), "{e}");
         let e = by_name("adapt-to-take:margin=-1").err().unwrap().to_string();

@@ -139,7 +139,7 @@ impl AdaptFill {
                 let (layout, bones) = layout_for(take);
                 let mut cfg = Config::tiny(names.len(), layout.parts[0].len());
                 cfg.variant = Variant::Plus;
-                // a fresh network trained for a minute: start from the interpolation and learn a correction
+                // a fresh network fine-tuned briefly: start from the interpolation and learn a correction
                 cfg.interpolated_input = Some(true);
                 cfg.output_scale = 0.1;
                 cfg.d_model = 32;
@@ -235,7 +235,7 @@ impl FillMethod for AdaptFill {
     /// choose, on those hidden samples (never seen in the fine-tune, known
     /// in the take), how much of each long gap's fill comes from the take's
     /// own seeded-PCA fill rather than the network. Then fill the take's
-    /// gaps with both. On a take where a minute of fine-tuning is not enough
+    /// gaps with both. On a take where the fine-tune is not enough
     /// (the real marker captures of docs/marker_takes.md), this lets seeded
     /// PCA carry the fill; with `strict` it carries the long gaps whole
     /// unless the network alone came closer on those samples, by `margin`.
