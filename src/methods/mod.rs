@@ -1107,29 +1107,25 @@ mod tests {
         assert!(by_name("linear").is_ok());
         assert!(by_name("pca-seeded+bones").is_ok());
         assert!(by_name("pca:short=8+continuity").is_ok());
-        let e = by_name("pca:short=x").err().unwrap().to_string();
-        assert!(e.contains("short=x"), "{e}");
-        let e = by_name("spline:wobble").err().unwrap().to_string();
-        assert!(e.contains("unknown option 'wobble'"), "{e}");
-        let e = by_name("adapt-to-take:abc").err().unwrap().to_string();
-        assert!(e.contains("'abc'"), "{e}");
-        let e = by_name("adapt-to-take:-3").err().unwrap().to_string();
-        assert!(e.contains("positive"), "{e}");
         assert!(by_name("adapt-to-take:30+margin=0.25+shaped").is_ok());
         assert!(by_name("adapt-to-take:steps=200").is_ok());
         assert!(by_name("adapt-to-take:steps=200+seed=7").is_ok());
-        let e = by_name("adapt-to-take:seed=-2").err().unwrap().to_string();
-        assert!(e.contains("seed=-2"), "{e}");
-        let e = by_name("adapt-to-take:30+steps=200").err().unwrap().to_string();
-        assert!(e.contains("not both"), "{e}");
-        let e = by_name("adapt-to-take:seconds=30+steps=200").err().unwrap().to_string();
-        assert!(e.contains("not both"), "{e}");
-        let e = by_name("adapt-to-take:seconds=30+20").err().unwrap().to_string();
-        assert!(e.contains("one time budget"), "{e}");
-        let e = by_name("adapt-to-take:steps=2.5").err().unwrap().to_string();
-        assert!(e.contains("steps=2.5"), "{e}");
-        let e = by_name("adapt-to-take:margin=-1").err().unwrap().to_string();
-        assert!(e.contains("margin=-1"), "{e}");
+        // each bad name's error names what is wrong with it
+        for (name, says) in [
+            ("pca:short=x", "short=x"),
+            ("spline:wobble", "unknown option 'wobble'"),
+            ("adapt-to-take:abc", "'abc'"),
+            ("adapt-to-take:-3", "positive"),
+            ("adapt-to-take:seed=-2", "seed=-2"),
+            ("adapt-to-take:30+steps=200", "not both"),
+            ("adapt-to-take:seconds=30+steps=200", "not both"),
+            ("adapt-to-take:seconds=30+20", "one time budget"),
+            ("adapt-to-take:steps=2.5", "steps=2.5"),
+            ("adapt-to-take:margin=-1", "margin=-1"),
+        ] {
+            let e = by_name(name).err().unwrap_or_else(|| panic!("{name} is refused")).to_string();
+            assert!(e.contains(says), "{name}: {e}");
+        }
         let e = by_name("nope").err().unwrap().to_string();
         assert!(e.contains("unknown method 'nope'") && e.contains("pca-seeded"), "{e}");
         let e = by_name("rgn-tpr@").err().unwrap().to_string();
