@@ -932,7 +932,8 @@ fn network_bench(repeats: usize) -> Result<(), CliError> {
     );
     // glibc's allocator settings as they come first, then with freed memory kept (src/alloc.rs),
     // in this one process; a fine-tune of adapt-to-take on the bundled marker take beside the networks
-    let sample = gapless_sample_take()?;
+    // the bundled marker take: adapt-to-take's case, a layout the shipped weights do not fit
+    let sample = io::read_take(&crate::samples::c3d(), &ReadOptions::default())?;
     let adapt_steps = 100 * repeats.max(1);
     bench::time_adapt(&sample, 20).map_err(|e| CliError(e.to_string()))?; // warm-up
     let mut rows = Vec::new();
@@ -976,12 +977,6 @@ fn network_bench(repeats: usize) -> Result<(), CliError> {
         );
     }
     Ok(())
-}
-
-/// The bundled marker take (`adapt-to-take`'s case: a layout the shipped weights do not fit).
-fn gapless_sample_take() -> Result<Take, CliError> {
-    let path = crate::samples::c3d();
-    Ok(crate::io::read_take(&path, &Default::default())?)
 }
 
 fn bench_cmd(methods: &str, repeats: usize) -> Result<(), CliError> {

@@ -1,7 +1,6 @@
 //! Adapt-to-take (`--adapt`, the editor's "adapt-to-take"): fine-tune the
-//! plus network on the take's own observed samples for a bounded number of steps
-//! (or a time budget), then
-//! fill with it. Masks are drawn from the training mixture on top of the
+//! plus network on the take's own observed samples for a bounded number of
+//! steps (or a time budget), then fill with it. Masks are drawn from the training mixture on top of the
 //! take's own gaps, and only samples the take really has count in the loss.
 //! Parts come from the hierarchy, or for marker sets from L/R label prefixes
 //! and heights ([`super::parts::derive_markers`]). Where the take has the

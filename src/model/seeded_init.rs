@@ -39,11 +39,12 @@ impl SeededInit {
 
     /// The variables, locked for a lookup of `name`.
     fn vars(&self, name: &str) -> Result<MutexGuard<'_, HashMap<String, Var>>> {
-        self.vars
-            .data()
-            .lock()
-            .map_err(|_| candle_core::Error::Msg(format!("initialisation of {name}: a lock was poisoned")))
+        self.vars.data().lock().map_err(|_| poisoned(name))
     }
+}
+
+fn poisoned(name: &str) -> candle_core::Error {
+    candle_core::Error::Msg(format!("initialisation of {name}: a lock was poisoned"))
 }
 
 /// The values `init` gives a variable of `shape` (`name`, for errors), drawn
@@ -91,10 +92,7 @@ impl SimpleBackend for SeededInit {
             }
             return Ok(v.as_tensor().clone());
         }
-        let mut rng = self
-            .rng
-            .lock()
-            .map_err(|_| candle_core::Error::Msg(format!("initialisation of {name}: a lock was poisoned")))?;
+        let mut rng = self.rng.lock().map_err(|_| poisoned(name))?;
         let values = draw(h, &s, name, &mut rng)?;
         let var = Var::from_tensor(&Tensor::from_vec(values, s, dev)?.to_dtype(dtype)?)?;
         let t = var.as_tensor().clone();
