@@ -213,6 +213,9 @@ pub fn truncate(take: &mut Take, max_frames: usize) {
     for t in take.tracks.iter_mut() {
         t.positions.truncate(max_frames);
         t.valid.truncate(max_frames);
+        if let Some(r) = t.residual.as_mut() {
+            r.truncate(max_frames);
+        }
     }
     if let Some(s) = take.skeleton.as_mut() {
         s.motion.truncate(max_frames);

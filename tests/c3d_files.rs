@@ -246,6 +246,7 @@ fn synthetic(frames: usize, points: usize) -> gapless::domain::Take {
             warnings: vec![],
             subject: Default::default(),
             filled: vec![],
+            c3d: None,
         },
     }
 }

@@ -34,11 +34,106 @@ fn c3d_round_trip_is_float32_exact_with_the_same_mask() {
     let a = read(&gapless::samples::c3d());
     let out = dir.path().join("out.c3d");
     let warnings = write_take(&out, &a).unwrap();
-    // the sample has 16 analog channels, which the writer drops and says so
-    assert!(warnings.iter().any(|w| w.contains("analog")), "{warnings:?}");
+    // the sample's 16 analog channels are written back, so nothing is said about them
+    assert!(!warnings.iter().any(|w| w.contains("analog")), "{warnings:?}");
     let b = read(&out);
     same_take(&a, &b);
     assert_eq!(find_gaps(&a), find_gaps(&b));
+    // what it held beside its points reads back as it was read
+    let (ka, kb) = (a.provenance.c3d.as_deref().unwrap(), b.provenance.c3d.as_deref().unwrap());
+    assert_eq!(ka.analog_per_frame, 16);
+    assert_eq!((&ka.analog, ka.analog_per_frame, ka.first_frame), (&kb.analog, kb.analog_per_frame, kb.first_frame));
+    let others = |k: &gapless::domain::C3dKept| -> Vec<gapless::domain::C3dParam> {
+        k.params.iter().filter(|p| !["POINT", "ANALOG", "TRIAL"].contains(&p.group.as_str())).cloned().collect()
+    };
+    assert!(others(ka).iter().any(|p| p.group == "FORCE_PLATFORM"));
+    assert_eq!(others(ka), others(kb));
+}
+
+/// A take cut short no longer has its source's analog samples: the writer
+/// leaves them out, says so, and the file still reads in ezc3d (whose check
+/// of the analog rate against the header's is strict).
+#[test]
+fn a_c3d_cut_short_drops_its_analog_channels_and_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut a = read(&gapless::samples::c3d());
+    gapless::eval::truncate(&mut a, 100);
+    let out = dir.path().join("cut.c3d");
+    let warnings = write_take(&out, &a).unwrap();
+    assert!(
+        warnings.iter().any(|w| w.contains("analog: 16 channels are dropped") && w.contains("100 frames")),
+        "{warnings:?}"
+    );
+    let b = read(&out);
+    assert_eq!(b.frames(), 100);
+    assert_eq!(b.provenance.c3d.as_deref().unwrap().analog_per_frame, 0);
+    if let Some(py) = common::python_with("a_c3d_cut_short_drops_its_analog_channels", &["ezc3d", "c3d", "numpy"]) {
+        for reader in ["extras-ezc3d", "extras-py-c3d"] {
+            let j = common::crosscheck(&py, reader, &out);
+            assert!(
+                j["analog"].as_array().unwrap().iter().all(|c| c.as_array().is_none_or(|c| c.is_empty())),
+                "{reader}"
+            );
+            // (ezc3d adds an empty FORCE_PLATFORM group to a file without one)
+            let plates = j["params"].get("FORCE_PLATFORM:USED").map_or(0.0, |u| u[0].as_f64().unwrap());
+            assert_eq!(plates, 0.0, "{reader}: force plates without their channels");
+        }
+    }
+}
+
+/// A C3D filled as a user fills it keeps everything its source held beside
+/// the points, as ezc3d and py-c3d read them: the analog channels (force
+/// plates, EMG) after their offsets and scales, the first frame (which the
+/// events' times count from), and every parameter: force plates, events,
+/// subjects, the lab's `PROCESSING` measurements, the manufacturer. Only the
+/// point layout's own (`DATA_START`, `SCALE`: float data in the file's unit)
+/// may differ.
+#[test]
+fn a_filled_c3d_keeps_its_analog_channels_events_and_parameters() {
+    let Some(py) = common::python_with("a_filled_c3d_keeps_its_analog_channels", &["ezc3d", "c3d", "numpy"]) else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    for src in [gapless::samples::c3d(), gapless::samples::treadmill()] {
+        let out = dir.path().join("filled.c3d");
+        let o = common::gapless()
+            .args(["fill", src.to_str().unwrap(), "-o", out.to_str().unwrap(), "--method", "linear"])
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success(), "{stderr}");
+        assert!(!stderr.contains("dropped"), "{stderr}");
+        for reader in ["extras-ezc3d", "extras-py-c3d"] {
+            let (a, b) = (common::crosscheck(&py, reader, &src), common::crosscheck(&py, reader, &out));
+            let (aa, ba) = (a["analog"].as_array().unwrap(), b["analog"].as_array().unwrap());
+            assert!(aa.len() >= 16, "{reader}: {} channels in {}", aa.len(), src.display());
+            assert_eq!(aa.len(), ba.len(), "{reader}");
+            for (ca, cb) in aa.iter().zip(ba) {
+                let (ca, cb) = (ca.as_array().unwrap(), cb.as_array().unwrap());
+                assert_eq!(ca.len(), cb.len(), "{reader}");
+                for (x, y) in ca.iter().zip(cb) {
+                    let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+                    assert!((x - y).abs() <= 1e-6 * x.abs().max(1.0), "{reader}: analog {x} became {y}");
+                }
+            }
+            assert_eq!(a["first_frame"], b["first_frame"], "{reader}");
+            let (pa, pb) = (a["params"].as_object().unwrap(), b["params"].as_object().unwrap());
+            let mut compared = 0;
+            for (k, v) in pa {
+                if ["POINT:DATA_START", "POINT:SCALE"].contains(&k.as_str()) {
+                    continue;
+                }
+                assert_eq!(pb.get(k), Some(v), "{reader}: {k} in {}", src.display());
+                compared += 1;
+            }
+            assert!(compared > 20, "{reader}: {compared} parameters compared");
+            assert!(pa.keys().any(|k| k.starts_with("FORCE_PLATFORM:")), "{reader}");
+        }
+    }
+    // the treadmill walk's gait events and subject measurements, by name
+    let j = common::crosscheck(&py, "extras-ezc3d", &dir.path().join("filled.c3d"));
+    assert_eq!(j["params"]["EVENT:USED"][0].as_f64(), Some(43.0));
+    assert!(j["params"]["PROCESSING:LLegLength"][0].as_f64().unwrap() > 800.0);
 }
 
 #[test]
@@ -244,4 +339,36 @@ fn c3d_fill_records_survive_a_space_at_a_parameter_boundary() {
     write_take(&out, &take).unwrap();
     let back = read_take(&out, &ReadOptions::default()).unwrap();
     assert_eq!(back.provenance.filled, take.provenance.filled, "{:?}", back.provenance.notes);
+}
+
+/// Every C3D in `../shared/data` (Vicon, Motion Analysis and c3d.org
+/// samples; integer and float), read and written back, keeps its analog
+/// channels, first frame and parameters, as ezc3d and py-c3d read them.
+#[test]
+fn every_shared_c3d_written_back_keeps_what_it_held_beside_its_points() {
+    let Some(d) = common::shared_data("every_shared_c3d_written_back_keeps_what_it_held") else { return };
+    let Some(py) = common::python_with("every_shared_c3d_written_back_keeps_what_it_held", &["ezc3d", "c3d", "numpy"])
+    else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let files = common::files(&d.join("c3d"), &["c3d"]);
+    assert!(files.len() >= 10, "{files:?}");
+    let mut with_analog = 0;
+    for src in &files {
+        let a = read(src);
+        with_analog += usize::from(a.provenance.c3d.as_deref().is_some_and(|k| k.analog_per_frame > 0));
+        let out = dir.path().join("back.c3d");
+        let warnings = write_take(&out, &a).unwrap();
+        assert!(!warnings.iter().any(|w| w.contains("dropped")), "{}: {warnings:?}", src.display());
+        let o = std::process::Command::new(&py)
+            .arg(common::repo().join("tests/tools/c3d_crosscheck.py"))
+            .args(["compare-extras".as_ref(), src.as_os_str(), out.as_os_str()])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}: {}", src.display(), String::from_utf8_lossy(&o.stderr));
+        let lost: Vec<String> = serde_json::from_slice(&o.stdout).unwrap();
+        assert!(lost.is_empty(), "{}: {lost:#?}", src.display());
+    }
+    assert!(with_analog >= 10, "{with_analog} files with analog channels");
 }

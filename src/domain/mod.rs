@@ -30,4 +30,6 @@ pub mod take;
 
 pub use gaps::{Gap, GapStats, find_gaps, mask_gaps};
 pub use skeleton::Skeleton;
-pub use take::{FillRecord, Format, InvalidTake, LengthUnit, OutputKind, Provenance, Take, Track, TrackKind};
+pub use take::{
+    C3dKept, C3dParam, FillRecord, Format, InvalidTake, LengthUnit, OutputKind, Provenance, Take, Track, TrackKind,
+};

@@ -935,6 +935,7 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
             warnings: vec![],
             subject: take.provenance.subject.clone(),
             filled: vec![],
+            c3d: None,
         },
     };
     // the root placed by every marker and centre below it, not held at the pelvis centre

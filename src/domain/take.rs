@@ -134,6 +134,50 @@ pub struct Provenance {
     /// reopened file still says what was filled, and by what.
     #[serde(default)]
     pub filled: Vec<FillRecord>,
+    /// What a C3D source holds beside its points (analog samples, force
+    /// plates, events, …), written back with the take. Not in a session
+    /// file: a session re-reads its source.
+    #[serde(skip)]
+    pub c3d: Option<std::sync::Arc<C3dKept>>,
+}
+
+/// What a C3D file holds beside its points, kept so that a take filled and
+/// written back as C3D loses nothing a lab relies on: every parameter Gapless
+/// does not write itself (force plates, events, subjects, the `PROCESSING`
+/// measurements, the manufacturer, …) and the analog samples (force plates,
+/// EMG), as they were stored. `src/io/c3d.rs` reads and writes it.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct C3dKept {
+    /// Groups in file order: name (as stored) and description.
+    pub groups: Vec<(String, String)>,
+    /// Parameters in file order.
+    pub params: Vec<C3dParam>,
+    /// The header's first frame: frame numbers, and so events, count from it.
+    pub first_frame: usize,
+    /// Frames the analog samples were read for (the take's frames then).
+    pub frames: usize,
+    /// The point rate the file was read at (Hz).
+    pub rate: f64,
+    /// Analog samples per point frame (channels × samples per channel).
+    pub analog_per_frame: usize,
+    /// Analog samples per channel per point frame.
+    pub analog_per_channel: usize,
+    /// The analog samples, frame-major, as stored (before `ANALOG:OFFSET`,
+    /// `SCALE` and `GEN_SCALE` are applied, which the kept parameters still say).
+    pub analog: Vec<f32>,
+}
+
+/// One stored C3D parameter: its group's name, its name and description as
+/// stored, its type (−1 characters, 1 byte, 2 integer, 4 float), dimensions
+/// and data (little-endian, whatever processor the file was written on).
+#[derive(Debug, Clone, PartialEq)]
+pub struct C3dParam {
+    pub group: String,
+    pub name: String,
+    pub description: String,
+    pub kind: i8,
+    pub dims: Vec<u8>,
+    pub data: Vec<u8>,
 }
 
 impl Provenance {
@@ -148,6 +192,7 @@ impl Provenance {
             warnings: vec![],
             subject: Default::default(),
             filled: vec![],
+            c3d: None,
         }
     }
 }

@@ -370,6 +370,7 @@ pub fn read(asf_path: &Path, asf_bytes: &[u8], amc_path: &Path, amc_bytes: &[u8]
             warnings: vec![],
             subject: Default::default(),
             filled: vec![],
+            c3d: None,
         },
     })
 }

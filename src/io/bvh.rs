@@ -299,6 +299,7 @@ pub fn read(path: &Path, bytes: &[u8], unit: LengthUnit) -> IoResult<Take> {
             warnings: vec![],
             subject: Default::default(),
             filled: vec![],
+            c3d: None,
         },
     })
 }

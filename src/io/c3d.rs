@@ -13,9 +13,13 @@
 //!   a header at 65,535 frames with `POINT:FRAMES` of -1 or 65,535 and
 //!   nothing else means "read to the end" (as ezc3d does). A file that holds
 //!   fewer frames than it declares is read as far as it goes, and says so.
-//! - **Analog data** is skipped (Gapless keeps points only): its size per
-//!   frame comes from `ANALOG:USED` × the rate ratio, or the header's count
-//!   where those are absent or do not fit the data section.
+//! - **Analog data** (force plates, EMG) is not edited, only kept: its size
+//!   per frame comes from `ANALOG:USED` × the rate ratio, or the header's
+//!   count where those are absent or do not fit the data section. Where the
+//!   parameters account for it exactly, the samples are kept as stored, with
+//!   every parameter and group (events, force plates, subjects, …), in the
+//!   take's [`C3dKept`], and the writer writes them back; otherwise they are
+//!   skipped, and a written C3D says it dropped them.
 //! - **Units**: `POINT:UNITS`, millimetres when absent (and said so).
 //! - **Scale**: `POINT:SCALE`, else the header's; negative means float data.
 //! - **Validity** from the fourth word, per the spec: negative as a signed
@@ -29,7 +33,7 @@
 //!   higher) and SGI/MIPS (big-endian) files, integer and float.
 
 use super::{IoError, IoResult};
-use crate::domain::{Format, LengthUnit, Provenance, Take, Track, TrackKind};
+use crate::domain::{C3dKept, C3dParam, Format, LengthUnit, Provenance, Take, Track, TrackKind};
 use glam::DVec3;
 use std::collections::HashMap;
 use std::path::Path;
@@ -123,10 +127,15 @@ impl Param {
     }
 }
 
-/// The parameter section: GROUP:NAME → value (names upper-cased, as py-c3d does).
-fn parameters(path: &Path, r: &Bytes, start: usize, end: usize) -> IoResult<HashMap<String, Param>> {
+/// The parameter section: GROUP:NAME → value (names upper-cased, as py-c3d
+/// does), and every group and parameter as stored, in file order, to write back.
+type Parameters = (HashMap<String, Param>, Vec<(String, String)>, Vec<C3dParam>);
+
+fn parameters(path: &Path, r: &Bytes, start: usize, end: usize) -> IoResult<Parameters> {
     let mut groups: HashMap<i8, String> = HashMap::new();
     let mut raw: Vec<(i8, String, Param)> = Vec::new();
+    let mut stored_groups: Vec<(i8, String, String)> = Vec::new();
+    let mut stored: Vec<(i8, C3dParam)> = Vec::new();
     let mut at = start + 4;
     let end = end.min(r.b.len());
     let bad = |at: usize, what: &str| IoError::at_byte(path, at as u64, format!("parameter section: {what}"));
@@ -138,16 +147,22 @@ fn parameters(path: &Path, r: &Bytes, start: usize, end: usize) -> IoResult<Hash
         }
         let name_at = at + 2;
         let name = r.b.get(name_at..name_at + len).ok_or_else(|| bad(name_at, "a name runs past the end"))?;
-        let name = String::from_utf8_lossy(name).trim().to_ascii_uppercase();
+        let as_stored = String::from_utf8_lossy(name).trim().to_string();
+        let name = as_stored.to_ascii_uppercase();
         let off_at = name_at + len;
         let next = r.i16(off_at).ok_or_else(|| bad(off_at, "ends early"))?;
         let body = off_at + 2;
         if id < 0 {
             groups.insert(-id, name);
+            let description = description(r, body).unwrap_or_default();
+            stored_groups.push((-id, as_stored, description));
         } else if id > 0 {
             // type, dimensions, data; a malformed parameter is skipped, not fatal
             if let Some(p) = parameter(r, body) {
                 raw.push((id, name, p));
+                if let Some(kept) = stored_parameter(r, body, as_stored) {
+                    stored.push((id, kept));
+                }
             }
         }
         if next <= 0 {
@@ -161,7 +176,41 @@ fn parameters(path: &Path, r: &Bytes, start: usize, end: usize) -> IoResult<Hash
             out.insert(format!("{g}:{name}"), p);
         }
     }
-    Ok(out)
+    // a parameter whose group is never declared has no name to be written under
+    let group_name = |id: i8| stored_groups.iter().find(|g| g.0 == id).map(|g| g.1.clone());
+    let kept = stored
+        .into_iter()
+        .filter_map(|(id, mut p)| {
+            p.group = group_name(id)?;
+            Some(p)
+        })
+        .collect();
+    Ok((out, stored_groups.into_iter().map(|(_, n, d)| (n, d)).collect(), kept))
+}
+
+/// A parameter as stored, its numbers made little-endian: type, dimensions,
+/// data, description. `group` is filled in by the caller.
+fn stored_parameter(r: &Bytes, at: usize, name: String) -> Option<C3dParam> {
+    let kind = r.u8(at)? as i8;
+    let nd = r.u8(at + 1)? as usize;
+    let dims: Vec<u8> = r.b.get(at + 2..at + 2 + nd)?.to_vec();
+    let count = dims.iter().try_fold(1usize, |a, d| a.checked_mul(*d as usize))?;
+    let from = at + 2 + nd;
+    let data: Vec<u8> = match kind {
+        -1 | 1 => r.b.get(from..from + count)?.to_vec(),
+        2 => (0..count).map(|i| r.i16(from + 2 * i).map(i16::to_le_bytes)).collect::<Option<Vec<_>>>()?.concat(),
+        4 => (0..count).map(|i| r.f32(from + 4 * i).map(f32::to_le_bytes)).collect::<Option<Vec<_>>>()?.concat(),
+        _ => return None,
+    };
+    let size = kind.unsigned_abs() as usize * count;
+    let description = description(r, from + size).unwrap_or_default();
+    Some(C3dParam { group: String::new(), name, description, kind, dims, data })
+}
+
+/// The description that ends a group or parameter record: a length byte, then text.
+fn description(r: &Bytes, at: usize) -> Option<String> {
+    let len = r.u8(at)? as usize;
+    Some(String::from_utf8_lossy(r.b.get(at + 1..at + 1 + len)?).trim().to_string())
 }
 
 fn parameter(r: &Bytes, at: usize) -> Option<Param> {
@@ -216,7 +265,7 @@ pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
         ));
     }
     let base = (data_start - 1) * 512;
-    let params = parameters(path, &r, pstart, base)?;
+    let (params, stored_groups, stored_params) = parameters(path, &r, pstart, base)?;
     let get = |k: &str| params.get(k);
     let mut notes: Vec<String> = Vec::new();
     let mut warnings: Vec<String> = Vec::new();
@@ -316,9 +365,23 @@ pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
     if frames == 0 {
         return Err(IoError::new(path, "zero frames"));
     }
-    if analog_words > 0 {
+    // analog samples are kept, to be written back, where the parameters account for them exactly
+    let keep_analog =
+        analog_words > 0 && analog_used > 0 && from_params == Some(analog_words) && analog_words % analog_used == 0;
+    let unsigned = get("ANALOG:FORMAT")
+        .map(Param::strings)
+        .and_then(|v| v.into_iter().next())
+        .is_some_and(|f| f.eq_ignore_ascii_case("UNSIGNED"));
+    if keep_analog {
+        let per_channel = analog_words / analog_used;
+        notes.push(format!(
+            "analog: {analog_used} channels at {} Hz (kept, written back to C3D)",
+            analog_rate.unwrap_or(rate * per_channel as f64)
+        ));
+    } else if analog_words > 0 {
         notes.push(format!("analog: {analog_used} channels (not kept)"));
     }
+    let mut analog: Vec<f32> = Vec::with_capacity(if keep_analog { frames * analog_words } else { 0 });
     // model outputs, by the lists that name them
     let mut kinds = vec![TrackKind::Marker; points];
     let names: Vec<String> = (0..points)
@@ -371,7 +434,31 @@ pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
                 res[f] = ((word4 & 0xff) as f64 * int_scale * factor(t.kind)) as f32;
             }
         }
+        if keep_analog {
+            let at = row + point_bytes;
+            analog.extend((0..analog_words).map(|i| {
+                let at = at + i * word;
+                let v = if float {
+                    r.f32(at)
+                } else if unsigned {
+                    r.u16(at).map(f32::from)
+                } else {
+                    r.i16(at).map(f32::from)
+                };
+                v.unwrap_or(0.0)
+            }));
+        }
     }
+    let kept = C3dKept {
+        groups: stored_groups,
+        params: stored_params,
+        first_frame: first,
+        frames,
+        rate,
+        analog_per_frame: if keep_analog { analog_words } else { 0 },
+        analog_per_channel: if keep_analog { analog_words / analog_used } else { 0 },
+        analog,
+    };
     // a subject's measurements (Vicon keeps leg length, knee and ankle widths in PROCESSING)
     let subject = params
         .iter()
@@ -413,6 +500,7 @@ pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
             warnings,
             subject,
             filled,
+            c3d: Some(std::sync::Arc::new(kept)),
         },
     })
 }
@@ -476,7 +564,15 @@ impl ParamWriter {
                 }
             }
         }
-        self.record(group, name, body);
+        self.record(group, name, body, "");
+    }
+
+    /// A parameter as a source file stored it (its group's id given here).
+    fn param_stored(&mut self, group: u8, p: &C3dParam) {
+        let mut body = vec![p.kind as u8, p.dims.len() as u8];
+        body.extend_from_slice(&p.dims);
+        body.extend_from_slice(&p.data);
+        self.record(group, &p.name, body, &p.description);
     }
 
     /// A character parameter of 255-byte rows, kept as they are (not trimmed or filtered).
@@ -487,13 +583,15 @@ impl ParamWriter {
             b.resize(255, b' ');
             body.extend_from_slice(&b);
         }
-        self.record(group, name, body);
+        self.record(group, name, body, "");
     }
 
     /// A parameter's record: name, group, offset to the next, then `body`
-    /// (type, dimensions, data) and an empty description.
-    fn record(&mut self, group: u8, name: &str, mut body: Vec<u8>) {
-        body.push(0);
+    /// (type, dimensions, data) and the description.
+    fn record(&mut self, group: u8, name: &str, mut body: Vec<u8>, description: &str) {
+        let description = &description.as_bytes()[..description.len().min(255)];
+        body.push(description.len() as u8);
+        body.extend_from_slice(description);
         self.bytes.push(name.len() as u8);
         self.bytes.push(group);
         self.bytes.extend_from_slice(name.as_bytes());
@@ -510,6 +608,14 @@ fn fit_label(s: &str) -> String {
 
 /// The C3D bytes for a take (Intel, float). Warnings say what was dropped.
 ///
+/// A take read from a C3D gets back what its source held beside the points
+/// ([`C3dKept`]): every parameter the writer does not write from the take
+/// (the source's groups after `POINT`, `ANALOG`, `TRIAL` and `GAPLESS`), the
+/// points' descriptions by label, and, while the take still has the
+/// source's frames and rate, its first frame and analog samples (as floats,
+/// with the source's `ANALOG` parameters, so readers scale them as before).
+/// Force plates go only with their analog channels.
+///
 /// Past 255 points the labels continue in `POINT:LABELS2`, `LABELS3`, …;
 /// past 65,535 frames the header says 65,535, `POINT:FRAMES` is -1 (what
 /// ezc3d writes and reads to the end of the file from), and
@@ -524,19 +630,64 @@ pub fn write(take: &Take, warnings: &mut Vec<String>) -> Vec<u8> {
         warnings.push(format!("C3D writer keeps the first {MAX_POINTS} of {} tracks", take.tracks.len()));
     }
     for note in &take.provenance.notes {
-        if note.starts_with("analog:") {
+        if note.starts_with("analog:") && note.ends_with("(not kept)") {
             warnings.push(format!("{note}: analog data is dropped from the written C3D"));
         }
     }
     let frames = take.frames();
+    // what the source held beside its points: its analog samples and first frame only while
+    // the take still has the source's frames
+    let kept = take.provenance.c3d.as_deref();
+    let same_frames = kept.is_some_and(|k| k.frames == frames && (k.rate - take.frame_rate).abs() <= 1e-9 * k.rate);
+    let analog = kept.filter(|k| same_frames && k.analog_per_frame > 0);
+    if let Some(k) = kept.filter(|k| k.analog_per_frame > 0 && !same_frames) {
+        warnings.push(format!(
+            "analog: {} channels are dropped from the written C3D: the take has {frames} frames at {} Hz, \
+             its source {} at {} Hz",
+            k.analog_per_frame / k.analog_per_channel.max(1),
+            take.frame_rate,
+            k.frames,
+            k.rate
+        ));
+    }
+    let stored = |group| stored_params(kept, group);
+    let labels: Vec<String> = take.tracks[..n].iter().map(|t| fit_label(&t.name)).collect();
+    // each point's description as the source gave it: by place while the points are the source's
+    // (a file may give two points one label), else found by label
+    let descriptions: Vec<String> = {
+        let (ls, ds) = (stored_strings(kept, "POINT", "LABELS"), stored_strings(kept, "POINT", "DESCRIPTIONS"));
+        let in_place = ls.len() == labels.len() && ls.iter().zip(&labels).all(|(a, b)| fit_label(a) == *b);
+        let of = |j: usize, l: &String| {
+            let i = if in_place { Some(j) } else { ls.iter().position(|x| x == l) };
+            i.and_then(|i| ds.get(i)).map(|d| fit_label(d))
+        };
+        labels.iter().enumerate().map(|(j, l)| of(j, l).unwrap_or_default()).collect()
+    };
+    // the source's ANALOG parameters describe what is written: its samples, or none where it had none
+    let not_kept = take.provenance.notes.iter().any(|n| n.starts_with("analog:") && n.ends_with("(not kept)"));
+    let source_analog =
+        analog.is_some() || (same_frames && !not_kept && stored("ANALOG").any(|p| p.name.eq_ignore_ascii_case("USED")));
+    // the source's other groups, after the four written here; force plates only with their analog channels
+    let other_groups: Vec<(u8, &(String, String))> = kept
+        .into_iter()
+        .flat_map(|k| &k.groups)
+        .filter(|(name, _)| {
+            let name = name.to_ascii_uppercase();
+            !WRITTEN_GROUPS.contains(&name.as_str()) && (analog.is_some() || name != "FORCE_PLATFORM")
+        })
+        .zip(5u8..=127)
+        .map(|(g, id)| (id, g))
+        .collect();
     let unit = match take.provenance.unit {
         u @ (LengthUnit::Millimetre | LengthUnit::Centimetre | LengthUnit::Metre) => u,
         _ => LengthUnit::Millimetre,
     };
     let rate = take.frame_rate as f32;
-    let labels: Vec<String> = take.tracks[..n].iter().map(|t| fit_label(&t.name)).collect();
     let header_frames = frames.min(65535);
     let long = frames > 65535;
+    // frame numbers (and the times of the source's events) count from the source's first frame
+    let first =
+        kept.filter(|k| same_frames && !long && k.first_frame + frames - 1 <= 65535).map_or(1, |k| k.first_frame);
     // parameter section, then pad to blocks; data start follows it
     // float data; the scale's size is what one step of a residual is worth: 1 mm in any unit
     let scale = -(1.0 / unit.to_mm()) as f32;
@@ -545,7 +696,8 @@ pub fn write(take: &Take, warnings: &mut Vec<String>) -> Vec<u8> {
         p.group(1, "POINT", "3-D point parameters");
         p.param(1, "USED", Value::I16(&[n as i16], vec![]));
         p.param(1, "FRAMES", Value::I16(&[if long { -1 } else { frames as u16 as i16 }], vec![]));
-        if long {
+        // (and where the source gave it, as some writers do for any length)
+        if long || stored("POINT").any(|sp| sp.name.eq_ignore_ascii_case("LONG_FRAMES")) {
             p.param(1, "LONG_FRAMES", Value::F32(&[frames as f32], vec![]));
         }
         p.param(1, "DATA_START", Value::I16(&[data_start as i16], vec![]));
@@ -556,7 +708,7 @@ pub fn write(take: &Take, warnings: &mut Vec<String>) -> Vec<u8> {
             let name = if k == 0 { "LABELS".to_string() } else { format!("LABELS{}", k + 1) };
             p.param(1, &name, Value::Strings(chunk));
             let dname = if k == 0 { "DESCRIPTIONS".to_string() } else { format!("DESCRIPTIONS{}", k + 1) };
-            p.param(1, &dname, Value::Strings(&vec![String::new(); chunk.len()]));
+            p.param(1, &dname, Value::Strings(&descriptions[k * 255..k * 255 + chunk.len()]));
         }
         for kind in TrackKind::LISTED {
             let listed: Vec<String> =
@@ -567,13 +719,23 @@ pub fn write(take: &Take, warnings: &mut Vec<String>) -> Vec<u8> {
                 }
             }
         }
+        for sp in stored("POINT").filter(|sp| !point_param_written(&sp.name)) {
+            p.param_stored(1, sp);
+        }
         p.group(2, "ANALOG", "Analog data parameters");
-        p.param(2, "USED", Value::I16(&[0], vec![]));
-        // no analog samples: a rate of 0 keeps ANALOG:RATE / POINT:RATE equal to the header's 0
-        p.param(2, "RATE", Value::F32(&[0.0], vec![]));
-        p.param(2, "GEN_SCALE", Value::F32(&[1.0], vec![]));
-        p.param(2, "BITS", Value::I16(&[16], vec![]));
-        p.param(2, "FORMAT", Value::Strings(&["SIGNED".to_string()]));
+        if source_analog {
+            // the source's channels, as it described them: their samples follow each frame's points
+            for sp in stored("ANALOG") {
+                p.param_stored(2, sp);
+            }
+        } else {
+            p.param(2, "USED", Value::I16(&[0], vec![]));
+            // no analog samples: a rate of 0 keeps ANALOG:RATE / POINT:RATE equal to the header's 0
+            p.param(2, "RATE", Value::F32(&[0.0], vec![]));
+            p.param(2, "GEN_SCALE", Value::F32(&[1.0], vec![]));
+            p.param(2, "BITS", Value::I16(&[16], vec![]));
+            p.param(2, "FORMAT", Value::Strings(&["SIGNED".to_string()]));
+        }
         if !take.provenance.filled.is_empty() {
             // which samples a fill made, by which method, with what expected error (JSON in 255-byte rows)
             let json = serde_json::to_string(&take.provenance.filled).unwrap_or_default();
@@ -587,9 +749,21 @@ pub fn write(take: &Take, warnings: &mut Vec<String>) -> Vec<u8> {
             }
         }
         p.group(3, "TRIAL", "Trial information");
-        p.param(3, "ACTUAL_START_FIELD", Value::I16(&[1, 0], vec![2]));
-        let end = frames as u32;
-        p.param(3, "ACTUAL_END_FIELD", Value::I16(&[(end & 0xffff) as u16 as i16, (end >> 16) as i16], vec![2]));
+        // a 32-bit frame number in two 16-bit words, low first
+        let words = |v: usize| [(v & 0xffff) as u16 as i16, (v >> 16) as u16 as i16];
+        p.param(3, "ACTUAL_START_FIELD", Value::I16(&words(first), vec![2]));
+        p.param(3, "ACTUAL_END_FIELD", Value::I16(&words(first + frames - 1), vec![2]));
+        let trial_written =
+            |n: &str| n.eq_ignore_ascii_case("ACTUAL_START_FIELD") || n.eq_ignore_ascii_case("ACTUAL_END_FIELD");
+        for sp in stored("TRIAL").filter(|sp| !trial_written(&sp.name)) {
+            p.param_stored(3, sp);
+        }
+        for (id, (name, description)) in &other_groups {
+            p.group(*id, name, description);
+            for sp in stored(name) {
+                p.param_stored(*id, sp);
+            }
+        }
         // the last record's "next" offset of 0 ends the section; a zero
         // record after it stops readers that look for one instead
         let mut b = p.bytes;
@@ -607,16 +781,17 @@ pub fn write(take: &Take, warnings: &mut Vec<String>) -> Vec<u8> {
     h[0] = 2;
     h[1] = 0x50;
     h[2..4].copy_from_slice(&(n.min(65535) as u16).to_le_bytes());
-    h[4..6].copy_from_slice(&0u16.to_le_bytes());
-    h[6..8].copy_from_slice(&1u16.to_le_bytes());
-    h[8..10].copy_from_slice(&(header_frames.max(1) as u16).to_le_bytes());
+    let (analog_per_frame, analog_per_channel) = analog.map_or((0, 0), |k| (k.analog_per_frame, k.analog_per_channel));
+    h[4..6].copy_from_slice(&(analog_per_frame as u16).to_le_bytes());
+    h[6..8].copy_from_slice(&(first as u16).to_le_bytes());
+    h[8..10].copy_from_slice(&((first + header_frames.max(1) - 1) as u16).to_le_bytes());
     h[10..12].copy_from_slice(&0u16.to_le_bytes());
     h[12..16].copy_from_slice(&scale.to_le_bytes());
     h[16..18].copy_from_slice(&(data_start as u16).to_le_bytes());
-    h[18..20].copy_from_slice(&0u16.to_le_bytes());
+    h[18..20].copy_from_slice(&(analog_per_channel as u16).to_le_bytes());
     h[20..24].copy_from_slice(&rate.to_le_bytes());
     let mut out = h;
-    out.reserve(params.len() + frames * n * 16);
+    out.reserve(params.len() + frames * (n * 16 + analog_per_frame * 4));
     out.extend_from_slice(&params);
     let s = 1.0 / unit.to_mm();
     let filled = take.filled_mask();
@@ -640,6 +815,43 @@ pub fn write(take: &Take, warnings: &mut Vec<String>) -> Vec<u8> {
                 out.extend_from_slice(&v.to_le_bytes());
             }
         }
+        if let Some(k) = analog {
+            for v in &k.analog[f * analog_per_frame..(f + 1) * analog_per_frame] {
+                out.extend_from_slice(&v.to_le_bytes());
+            }
+        }
     }
     out
+}
+
+/// A source's parameters of one group, in file order.
+fn stored_params<'a>(kept: Option<&'a C3dKept>, group: &'a str) -> impl Iterator<Item = &'a C3dParam> + 'a {
+    kept.into_iter().flat_map(|k| &k.params).filter(move |p| p.group.eq_ignore_ascii_case(group))
+}
+
+/// A source's character parameter continued past 255 rows (`LABELS`, `LABELS2`, …), as strings.
+fn stored_strings(kept: Option<&C3dKept>, group: &str, name: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    for k in 1.. {
+        let key = if k == 1 { name.to_string() } else { format!("{name}{k}") };
+        let Some(p) = stored_params(kept, group).find(|p| p.name.eq_ignore_ascii_case(&key) && p.kind == -1) else {
+            break;
+        };
+        let dims = p.dims.iter().map(|d| *d as usize).collect();
+        out.extend(Param::Chars { dims, bytes: p.data.clone() }.strings());
+    }
+    out
+}
+
+/// Groups the writer writes itself; a source's others are written back as they were.
+const WRITTEN_GROUPS: [&str; 4] = ["POINT", "ANALOG", "TRIAL", "GAPLESS"];
+
+/// Is a `POINT` parameter one the writer writes from the take (its layout,
+/// labels and lists), rather than one to keep from the source?
+fn point_param_written(name: &str) -> bool {
+    let name = name.to_ascii_uppercase();
+    ["USED", "FRAMES", "LONG_FRAMES", "DATA_START", "SCALE", "RATE", "UNITS"].contains(&name.as_str())
+        || name.starts_with("LABELS")
+        || name.starts_with("DESCRIPTIONS")
+        || TrackKind::LISTED.iter().filter_map(|k| k.c3d_list()).any(|list| name.starts_with(list))
 }

@@ -110,6 +110,7 @@ pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
             warnings: vec![],
             subject: Default::default(),
             filled: vec![],
+            c3d: None,
         },
     })
 }
