@@ -247,6 +247,8 @@ fn synthetic(frames: usize, points: usize) -> gapless::domain::Take {
             subject: Default::default(),
             filled: vec![],
             c3d: None,
+            first_frame: 1,
+            start_time: 0.0,
         },
     }
 }

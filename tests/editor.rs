@@ -48,7 +48,8 @@ fn open_select_fill_preview_accept_undo_redo_export() {
     let rows = h.state().gap_list.rows(&h.state().doc);
     let first = rows.iter().map(|r| r.gap).find(|g| g.is_interior(take.frames())).unwrap();
     let name = take.tracks[first.track].name.clone();
-    let row_label = format!("{name:<12} {:>6} {:>5}", first.start + 1, first.len);
+    // numbered as the file numbers its frames (the walk starts at frame 602)
+    let row_label = format!("{name:<12} {:>6} {:>5}", first.start + take.provenance.first_frame, first.len);
     h.get_by_label_contains(&row_label).click();
     h.run_steps(2);
     assert!(h.state().gap_list.is_selected(&first));

@@ -42,7 +42,9 @@ fn c3d_round_trip_is_float32_exact_with_the_same_mask() {
     // what it held beside its points reads back as it was read
     let (ka, kb) = (a.provenance.c3d.as_deref().unwrap(), b.provenance.c3d.as_deref().unwrap());
     assert_eq!(ka.analog_per_frame, 16);
-    assert_eq!((&ka.analog, ka.analog_per_frame, ka.first_frame), (&kb.analog, kb.analog_per_frame, kb.first_frame));
+    assert_eq!((&ka.analog, ka.analog_per_frame), (&kb.analog, kb.analog_per_frame));
+    assert!(a.provenance.first_frame > 1, "the sample starts at frame {}", a.provenance.first_frame);
+    assert_eq!(a.provenance.first_frame, b.provenance.first_frame);
     let others = |k: &gapless::domain::C3dKept| -> Vec<gapless::domain::C3dParam> {
         k.params.iter().filter(|p| !["POINT", "ANALOG", "TRIAL"].contains(&p.group.as_str())).cloned().collect()
     };
@@ -227,10 +229,10 @@ fn trc_round_trip_keeps_values_and_empty_cells() {
     let text = std::fs::read_to_string(&out).unwrap();
     assert!(text.lines().all(|l| !l.ends_with('\t')), "no trailing tabs");
     assert!(text.lines().next().unwrap().ends_with("\tout.trc"), "no absolute paths");
-    // time column from frame 1 at the take's rate
+    // frames numbered from the source's first (602), timed at the take's rate as its events are
     let row2: Vec<&str> = text.lines().nth(7).unwrap().split('\t').collect();
-    assert_eq!(row2[0], "2");
-    assert_eq!(row2[1].parse::<f64>().unwrap(), 1.0 / 240.0);
+    assert_eq!(row2[0], "603");
+    assert_eq!(row2[1].parse::<f64>().unwrap(), 601.0 / 240.0 + 1.0 / 240.0);
     let b = read(&out);
     same_take(&a, &b);
 }
@@ -371,4 +373,38 @@ fn every_shared_c3d_written_back_keeps_what_it_held_beside_its_points() {
         assert!(lost.is_empty(), "{}: {lost:#?}", src.display());
     }
     assert!(with_analog >= 10, "{with_analog} files with analog channels");
+}
+
+/// Frame numbers and times go with the take: a C3D's first frame (602 in the
+/// bundled walk) numbers a TRC's `Frame#` rows, with its time counted as the
+/// C3D's events count it ((frame − 1) / rate); a TRC keeps its own first
+/// `Frame#` and `Time` (so it stays in step with force data beside it, as
+/// OpenSim lines them up), and a C3D made from it starts at that frame.
+#[test]
+fn frame_numbers_and_times_survive_every_writer() {
+    let dir = tempfile::tempdir().unwrap();
+    let c3d = read(&gapless::samples::c3d());
+    let first = c3d.provenance.first_frame;
+    assert_eq!(first, 602);
+    let trc_path = dir.path().join("walk.trc");
+    write_take(&trc_path, &c3d).unwrap();
+    let text = std::fs::read_to_string(&trc_path).unwrap();
+    let row =
+        |i: usize| text.lines().filter(|l| l.starts_with(|c: char| c.is_ascii_digit())).nth(i).unwrap().to_string();
+    let cells = |l: String| l.split('\t').take(2).map(|c| c.parse::<f64>().unwrap()).collect::<Vec<_>>();
+    // the header's rate line, then the first data row
+    assert_eq!(cells(row(1)), vec![602.0, 601.0 / 240.0], "{}", row(1));
+    let trc = read(&trc_path);
+    assert_eq!((trc.provenance.first_frame, trc.provenance.start_time), (602, 601.0 / 240.0));
+    // a TRC numbered and timed its own way keeps both
+    let mut shifted = trc.clone();
+    shifted.provenance.first_frame = 17;
+    shifted.provenance.start_time = 3.25;
+    let p2 = dir.path().join("shifted.trc");
+    write_take(&p2, &shifted).unwrap();
+    let back = read(&p2);
+    assert_eq!((back.provenance.first_frame, back.provenance.start_time), (17, 3.25));
+    let p3 = dir.path().join("shifted.c3d");
+    write_take(&p3, &back).unwrap();
+    assert_eq!(read(&p3).provenance.first_frame, 17);
 }

@@ -149,7 +149,9 @@ impl GapList {
                     (true, None) => format!("preview ({})", doc.preview_method),
                     (false, _) => "missing".into(),
                 };
-                let text = format!("{:<12} {:>6} {:>5}  {status}", take.tracks[g.track].name, g.start + 1, g.len);
+                // the file's own frame numbers, as the CLI's gap report and Nexus give them
+                let first = take.provenance.first_frame;
+                let text = format!("{:<12} {:>6} {:>5}  {status}", take.tracks[g.track].name, g.start + first, g.len);
                 let mut rich = egui::RichText::new(text).monospace();
                 if let Some(e) = choice.and_then(|c| c.expected_error_cm) {
                     rich = rich.color(expected_error_colour(e));

@@ -145,7 +145,14 @@ impl SuspectsPanel {
                     if ui.button("Mark missing").clicked() {
                         cmd = Some(Command::ConfirmSuspect(i));
                     }
-                    ui.label(format!("{} {}..{} {}", name(s.track), s.start + 1, s.start + s.len, s.reason));
+                    let first = doc.take.as_ref().map_or(1, |t| t.provenance.first_frame);
+                    ui.label(format!(
+                        "{} {}..{} {}",
+                        name(s.track),
+                        s.start + first,
+                        s.start + s.len + first - 1,
+                        s.reason
+                    ));
                 });
             }
         });
@@ -362,8 +369,10 @@ pub fn status_bar(ui: &mut egui::Ui, doc: &Document, path: Option<&std::path::Pa
             let missing: usize = doc.gaps.iter().map(|g| g.len).sum();
             let outputs = t.tracks.len() - markers;
             ui.label(format!(
-                "{}  |  frame {}/{}  |  {} Hz  |  {} markers{}  |  missing {:.2} %  |  {} gaps{}",
+                "{}  |  frame {} ({}/{})  |  {} Hz  |  {} markers{}  |  missing {:.2} %  |  {} gaps{}",
                 path.and_then(|p| p.file_name()).map(|s| s.to_string_lossy().to_string()).unwrap_or_default(),
+                // the file's frame number, then the place in the take
+                frame + t.provenance.first_frame,
                 frame + 1,
                 t.frames(),
                 t.frame_rate,

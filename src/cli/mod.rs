@@ -620,8 +620,8 @@ pub fn gap_report(take: &Take, method: &str, result: &fill::FillResult) -> Strin
         s.push_str(&format!(
             "{},{},{},{},{},{},{}\n",
             take.tracks[g.track].name,
-            g.start + 1,
-            g.end(),
+            g.start + take.provenance.first_frame,
+            g.end() - 1 + take.provenance.first_frame,
             g.len,
             choice.map_or(method, |c| c.method.as_str()),
             choice.and_then(|c| c.expected_error_cm).map_or(String::new(), |e| format!("{e:.3}")),

@@ -936,6 +936,8 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
             subject: take.provenance.subject.clone(),
             filled: vec![],
             c3d: None,
+            first_frame: take.provenance.first_frame,
+            start_time: take.provenance.start_time,
         },
     };
     // the root placed by every marker and centre below it, not held at the pelvis centre

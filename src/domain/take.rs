@@ -139,6 +139,20 @@ pub struct Provenance {
     /// file: a session re-reads its source.
     #[serde(skip)]
     pub c3d: Option<std::sync::Arc<C3dKept>>,
+    /// The number the source gave the take's first frame (a C3D header's
+    /// first frame, a TRC's first `Frame#`; 1 where it gives none): writers
+    /// and the gap report number frames from it, as Nexus and QTM show them.
+    #[serde(default = "first_frame_one")]
+    pub first_frame: usize,
+    /// The time of the first frame (s): a TRC's first `Time`, or a C3D's
+    /// (first frame − 1) / rate, as its events' times count. TRC writes it
+    /// back, so the take stays in step with force data beside it (OpenSim).
+    #[serde(default)]
+    pub start_time: f64,
+}
+
+fn first_frame_one() -> usize {
+    1
 }
 
 /// What a C3D file holds beside its points, kept so that a take filled and
@@ -152,8 +166,6 @@ pub struct C3dKept {
     pub groups: Vec<(String, String)>,
     /// Parameters in file order.
     pub params: Vec<C3dParam>,
-    /// The header's first frame: frame numbers, and so events, count from it.
-    pub first_frame: usize,
     /// Frames the analog samples were read for (the take's frames then).
     pub frames: usize,
     /// The point rate the file was read at (Hz).
@@ -193,6 +205,8 @@ impl Provenance {
             subject: Default::default(),
             filled: vec![],
             c3d: None,
+            first_frame: 1,
+            start_time: 0.0,
         }
     }
 }

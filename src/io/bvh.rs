@@ -300,6 +300,8 @@ pub fn read(path: &Path, bytes: &[u8], unit: LengthUnit) -> IoResult<Take> {
             subject: Default::default(),
             filled: vec![],
             c3d: None,
+            first_frame: 1,
+            start_time: 0.0,
         },
     })
 }

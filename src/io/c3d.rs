@@ -452,7 +452,6 @@ pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
     let kept = C3dKept {
         groups: stored_groups,
         params: stored_params,
-        first_frame: first,
         frames,
         rate,
         analog_per_frame: if keep_analog { analog_words } else { 0 },
@@ -501,6 +500,9 @@ pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
             subject,
             filled,
             c3d: Some(std::sync::Arc::new(kept)),
+            first_frame: first,
+            // frame 1 is time 0, as the events' times count
+            start_time: first.saturating_sub(1) as f64 / rate,
         },
     })
 }
@@ -686,8 +688,7 @@ pub fn write(take: &Take, warnings: &mut Vec<String>) -> Vec<u8> {
     let header_frames = frames.min(65535);
     let long = frames > 65535;
     // frame numbers (and the times of the source's events) count from the source's first frame
-    let first =
-        kept.filter(|k| same_frames && !long && k.first_frame + frames - 1 <= 65535).map_or(1, |k| k.first_frame);
+    let first = Some(take.provenance.first_frame).filter(|f| !long && f + frames - 1 <= 65535).unwrap_or(1);
     // parameter section, then pad to blocks; data start follows it
     // float data; the scale's size is what one step of a residual is worth: 1 mm in any unit
     let scale = -(1.0 / unit.to_mm()) as f32;

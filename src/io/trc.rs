@@ -45,6 +45,8 @@ pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
     let m = names.len();
     let mut tracks: Vec<Track> = names.into_iter().map(|n| Track::new(n, 0)).collect();
     let scale = unit.to_mm();
+    // the first row's frame number and time, which a writer numbers from again
+    let mut first: Option<(usize, f64)> = None;
     // data starts after the X1/Y1/Z1 line (and an optional blank line)
     for (i, raw) in lines.iter().enumerate().skip(5) {
         let ln = i + 1;
@@ -69,7 +71,12 @@ pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
                 "space-separated row with missing cells (use tabs for empty cells)",
             ));
         }
-        parse_finite(path, ln, c[0])?;
+        let number = parse_finite(path, ln, c[0])?;
+        if first.is_none() {
+            let time = c[1].parse::<f64>().ok().filter(|t| t.is_finite());
+            let number = if number >= 0.0 && number.fract() == 0.0 { number as usize } else { 1 };
+            first = Some((number, time.unwrap_or((number.max(1) - 1) as f64 / rate)));
+        }
         for (k, t) in tracks.iter_mut().enumerate() {
             let xyz: Vec<&str> = (0..3).map(|a| c.get(2 + 3 * k + a).copied().unwrap_or("")).collect();
             let empty = xyz.iter().filter(|s| s.is_empty()).count();
@@ -111,12 +118,15 @@ pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
             subject: Default::default(),
             filled: vec![],
             c3d: None,
+            first_frame: first.map_or(1, |f| f.0),
+            start_time: first.map_or(0.0, |f| f.1),
         },
     })
 }
 
-/// TRC text: missing samples as empty cells, time from frame 1 at the take's
-/// rate, the output's own file name only (no absolute paths), no trailing tabs.
+/// TRC text: missing samples as empty cells, frames numbered from the
+/// source's first frame and timed from its start time at the take's rate, the
+/// output's own file name only (no absolute paths), no trailing tabs.
 pub fn write(take: &Take, out_path: &Path) -> Vec<u8> {
     let unit = match take.provenance.unit {
         u @ (LengthUnit::Millimetre | LengthUnit::Centimetre | LengthUnit::Metre) => u,
@@ -128,7 +138,8 @@ pub fn write(take: &Take, out_path: &Path) -> Vec<u8> {
     let mut s = format!("PathFileType\t4\t(X/Y/Z)\t{name}\n");
     s.push_str("DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\n");
     let r = take.frame_rate;
-    s.push_str(&format!("{r}\t{r}\t{n}\t{}\t{}\t{r}\t1\t{n}\n", take.tracks.len(), unit.label()));
+    let (first, start) = (take.provenance.first_frame, take.provenance.start_time);
+    s.push_str(&format!("{r}\t{r}\t{n}\t{}\t{}\t{r}\t{first}\t{n}\n", take.tracks.len(), unit.label()));
     s.push_str("Frame#\tTime");
     for t in &take.tracks {
         s.push_str(&format!("\t{}\t\t", t.name));
@@ -142,7 +153,7 @@ pub fn write(take: &Take, out_path: &Path) -> Vec<u8> {
     }
     s.push_str("\n\n");
     for f in 0..n {
-        let mut row = format!("{}\t{}", f + 1, f as f64 / r);
+        let mut row = format!("{}\t{}", first + f, start + f as f64 / r);
         for t in &take.tracks {
             if t.valid[f] {
                 let p = t.positions[f] * scale;
