@@ -512,7 +512,8 @@ impl GaplessApp {
             cmds.extend(self.gap_list.ui(ui, &self.doc).map(Command::JumpTo));
         });
         egui::Panel::bottom("timeline").default_size(340.0).min_size(260.0).resizable(true).show(ui, |ui| {
-            self.timeline.transport_ui(ui, frames, rate);
+            let first = self.doc.take.as_ref().map_or(1, |t| t.provenance.first_frame);
+            self.timeline.transport_ui(ui, frames, rate, first);
             let h = ui.available_height();
             ui.allocate_ui(egui::vec2(ui.available_width(), h * 0.45), |ui| {
                 self.timeline.lanes_ui(ui, &self.doc, &mut self.selected_track);

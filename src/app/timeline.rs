@@ -78,7 +78,8 @@ impl Timeline {
         self.play_pos = self.frame as f64;
     }
 
-    pub fn transport_ui(&mut self, ui: &mut egui::Ui, frames: usize, rate: f64) {
+    /// Play, speed, the frame (numbered as the file numbers it, from `first`) and the scrub bar.
+    pub fn transport_ui(&mut self, ui: &mut egui::Ui, frames: usize, rate: f64, first: usize) {
         ui.horizontal(|ui| {
             if ui.button(if self.playing { "Pause" } else { "Play" }).clicked() {
                 self.playing = !self.playing;
@@ -89,14 +90,14 @@ impl Timeline {
                     ui.selectable_value(&mut self.speed, s, format!("{s}x"));
                 }
             });
-            let mut f = self.frame + 1;
-            let max = frames.max(1);
-            ui.add(egui::DragValue::new(&mut f).range(1..=max).prefix("frame "));
-            ui.label(format!("/ {frames}  ({:.2} s)", self.frame as f64 / rate.max(1e-9)));
+            let mut f = self.frame + first;
+            let last = first + frames.max(1) - 1;
+            ui.add(egui::DragValue::new(&mut f).range(first..=last).prefix("frame "));
+            ui.label(format!("of {first}–{last}  ({:.2} s into the take)", self.frame as f64 / rate.max(1e-9)));
             ui.spacing_mut().slider_width = (ui.available_width() - 60.0).max(50.0);
-            ui.add(egui::Slider::new(&mut f, 1..=max).show_value(false).text("scrub"));
-            if f != self.frame + 1 {
-                self.set_frame(f - 1, frames);
+            ui.add(egui::Slider::new(&mut f, first..=last).show_value(false).text("scrub"));
+            if f != self.frame + first {
+                self.set_frame(f.saturating_sub(first), frames);
             }
         });
     }
