@@ -411,3 +411,31 @@ fn auto_fill_records_survive_the_file() {
         }
     }
 }
+
+/// `fill --report` numbers frames as the file does: the bundled walk starts
+/// at frame 602, so a gap at the take's first frame is reported at 602.
+#[test]
+fn the_gap_report_gives_the_files_frame_numbers() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = gapless::samples::c3d();
+    let take = gapless::io::read_take(&src, &gapless::io::ReadOptions::default()).unwrap();
+    let first = take.provenance.first_frame;
+    assert_eq!(first, 602);
+    let (out, report) = (dir.path().join("out.c3d"), dir.path().join("gaps.csv"));
+    let o = common::gapless()
+        .args(["fill", src.to_str().unwrap(), "-o", out.to_str().unwrap(), "--method", "linear", "--edges", "hold"])
+        .args(["--report", report.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&report).unwrap();
+    let mut rows = 0;
+    for (g, line) in gapless::domain::find_gaps(&take).iter().zip(text.lines().skip(1)) {
+        let cells: Vec<&str> = line.split(',').collect();
+        assert_eq!(cells[0], take.tracks[g.track].name);
+        assert_eq!(cells[1].parse::<usize>().unwrap(), g.start + first, "{line}");
+        assert_eq!(cells[2].parse::<usize>().unwrap(), g.start + g.len - 1 + first, "{line}");
+        rows += 1;
+    }
+    assert!(rows >= 30, "{rows} rows:\n{text}");
+}

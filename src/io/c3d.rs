@@ -153,9 +153,10 @@ fn parameters(path: &Path, r: &Bytes, start: usize, end: usize) -> IoResult<Para
         let next = r.i16(off_at).ok_or_else(|| bad(off_at, "ends early"))?;
         let body = off_at + 2;
         if id < 0 {
-            groups.insert(-id, name);
+            // (a crafted id of -128 has no positive twin: its group is never used)
+            groups.insert(id.wrapping_neg(), name);
             let description = description(r, body).unwrap_or_default();
-            stored_groups.push((-id, as_stored, description));
+            stored_groups.push((id.wrapping_neg(), as_stored, description));
         } else if id > 0 {
             // type, dimensions, data; a malformed parameter is skipped, not fatal
             if let Some(p) = parameter(r, body) {
@@ -524,6 +525,7 @@ enum Value<'a> {
 
 impl ParamWriter {
     fn group(&mut self, id: u8, name: &str, desc: &str) {
+        let desc = &desc[..desc.floor_char_boundary(255)];
         self.bytes.push(name.len() as u8);
         self.bytes.push((-(id as i8)) as u8);
         self.bytes.extend_from_slice(name.as_bytes());
@@ -614,9 +616,11 @@ fn fit_label(s: &str) -> String {
 /// ([`C3dKept`]): every parameter the writer does not write from the take
 /// (the source's groups after `POINT`, `ANALOG`, `TRIAL` and `GAPLESS`), the
 /// points' descriptions by label, and, while the take still has the
-/// source's frames and rate, its first frame and analog samples (as floats,
-/// with the source's `ANALOG` parameters, so readers scale them as before).
-/// Force plates go only with their analog channels.
+/// source's frames and rate, its analog samples (as floats, with the
+/// source's `ANALOG` parameters, so readers scale them as before). Force
+/// plates go only with their analog channels. Frames are numbered from the
+/// take's first frame (`Provenance::first_frame`) where a header can hold it.
+/// Not kept: the header's event block, camera masks, lock flags.
 ///
 /// Past 255 points the labels continue in `POINT:LABELS2`, `LABELS3`, …;
 /// past 65,535 frames the header says 65,535, `POINT:FRAMES` is -1 (what
@@ -637,11 +641,21 @@ pub fn write(take: &Take, warnings: &mut Vec<String>) -> Vec<u8> {
         }
     }
     let frames = take.frames();
-    // what the source held beside its points: its analog samples and first frame only while
-    // the take still has the source's frames
+    // what the source held beside its points: its analog samples only while the take still has
+    // the source's frames and rate
     let kept = take.provenance.c3d.as_deref();
     let same_frames = kept.is_some_and(|k| k.frames == frames && (k.rate - take.frame_rate).abs() <= 1e-9 * k.rate);
-    let analog = kept.filter(|k| same_frames && k.analog_per_frame > 0);
+    let analog = kept.filter(|k| {
+        same_frames
+            && k.analog_per_frame > 0
+            && k.analog_per_frame <= 65535
+            && k.analog.len() == frames * k.analog_per_frame
+    });
+    if take.provenance.notes.iter().any(|n| n.starts_with("analog:") && n.contains("(kept")) && kept.is_none() {
+        // a take restored from a session without its source file
+        warnings
+            .push("analog: the source's analog channels are not with this take: dropped from the written C3D".into());
+    }
     if let Some(k) = kept.filter(|k| k.analog_per_frame > 0 && !same_frames) {
         warnings.push(format!(
             "analog: {} channels are dropped from the written C3D: the take has {frames} frames at {} Hz, \
@@ -653,6 +667,9 @@ pub fn write(take: &Take, warnings: &mut Vec<String>) -> Vec<u8> {
         ));
     }
     let stored = |group| stored_params(kept, group);
+    for p in kept.into_iter().flat_map(|k| &k.params).filter(|p| !writable(p)) {
+        warnings.push(format!("parameter {}:{} cannot be written back (its name or size): dropped", p.group, p.name));
+    }
     let labels: Vec<String> = take.tracks[..n].iter().map(|t| fit_label(&t.name)).collect();
     // each point's description as the source gave it: by place while the points are the source's
     // (a file may give two points one label), else found by label
@@ -675,7 +692,9 @@ pub fn write(take: &Take, warnings: &mut Vec<String>) -> Vec<u8> {
         .flat_map(|k| &k.groups)
         .filter(|(name, _)| {
             let name = name.to_ascii_uppercase();
-            !WRITTEN_GROUPS.contains(&name.as_str()) && (analog.is_some() || name != "FORCE_PLATFORM")
+            (1..=127).contains(&name.len())
+                && !WRITTEN_GROUPS.contains(&name.as_str())
+                && (analog.is_some() || name != "FORCE_PLATFORM")
         })
         .zip(5u8..=127)
         .map(|(g, id)| (id, g))
@@ -688,7 +707,15 @@ pub fn write(take: &Take, warnings: &mut Vec<String>) -> Vec<u8> {
     let header_frames = frames.min(65535);
     let long = frames > 65535;
     // frame numbers (and the times of the source's events) count from the source's first frame
-    let first = Some(take.provenance.first_frame).filter(|f| !long && f + frames - 1 <= 65535).unwrap_or(1);
+    let first = Some(take.provenance.first_frame)
+        .filter(|f| !long && f.checked_add(frames - 1).is_some_and(|last| last <= 65535))
+        .unwrap_or(1);
+    if first != take.provenance.first_frame {
+        warnings.push(format!(
+            "the take's frames are numbered from {}, past what a C3D header holds: written from frame 1",
+            take.provenance.first_frame
+        ));
+    }
     // parameter section, then pad to blocks; data start follows it
     // float data; the scale's size is what one step of a residual is worth: 1 mm in any unit
     let scale = -(1.0 / unit.to_mm()) as f32;
@@ -827,7 +854,15 @@ pub fn write(take: &Take, warnings: &mut Vec<String>) -> Vec<u8> {
 
 /// A source's parameters of one group, in file order.
 fn stored_params<'a>(kept: Option<&'a C3dKept>, group: &'a str) -> impl Iterator<Item = &'a C3dParam> + 'a {
-    kept.into_iter().flat_map(|k| &k.params).filter(move |p| p.group.eq_ignore_ascii_case(group))
+    kept.into_iter().flat_map(|k| &k.params).filter(move |p| p.group.eq_ignore_ascii_case(group) && writable(p))
+}
+
+/// Can a kept parameter be written as a record readers can step over? Its
+/// name must be 1–127 bytes (a length byte of 0 ends the section, a negative
+/// one means "locked") and its record fit the signed 16-bit offset to the next.
+fn writable(p: &C3dParam) -> bool {
+    let record = 2 + 2 + p.dims.len() + p.data.len() + 1 + p.description.len().min(255);
+    (1..=127).contains(&p.name.len()) && record <= 32767
 }
 
 /// A source's character parameter continued past 255 rows (`LABELS`, `LABELS2`, …), as strings.

@@ -74,7 +74,9 @@ pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
         let number = parse_finite(path, ln, c[0])?;
         if first.is_none() {
             let time = c[1].parse::<f64>().ok().filter(|t| t.is_finite());
-            let number = if number >= 0.0 && number.fract() == 0.0 { number as usize } else { 1 };
+            // a frame number past what any file numbers is not one: count from 1
+            let number =
+                if (0.0..=u32::MAX as f64).contains(&number) && number.fract() == 0.0 { number as usize } else { 1 };
             first = Some((number, time.unwrap_or((number.max(1) - 1) as f64 / rate)));
         }
         for (k, t) in tracks.iter_mut().enumerate() {
