@@ -382,6 +382,16 @@ pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
     } else if analog_words > 0 {
         notes.push(format!("analog: {analog_used} channels (not kept)"));
     }
+    // what else is kept, for `info` to say
+    let used = |k: &str| get(k).and_then(Param::int).filter(|n| *n > 0);
+    if let Some(n) = used("FORCE_PLATFORM:USED") {
+        let kept =
+            if keep_analog { "kept with the analog channels" } else { "not kept: their analog channels are not" };
+        notes.push(format!("force plates: {n} ({kept})"));
+    }
+    if let Some(n) = used("EVENT:USED") {
+        notes.push(format!("events: {n} (kept)"));
+    }
     let mut analog: Vec<f32> = Vec::with_capacity(if keep_analog { frames * analog_words } else { 0 });
     // model outputs, by the lists that name them
     let mut kinds = vec![TrackKind::Marker; points];
