@@ -363,13 +363,8 @@ fn every_shared_c3d_written_back_keeps_what_it_held_beside_its_points() {
         let out = dir.path().join("back.c3d");
         let warnings = write_take(&out, &a).unwrap();
         assert!(!warnings.iter().any(|w| w.contains("dropped")), "{}: {warnings:?}", src.display());
-        let o = std::process::Command::new(&py)
-            .arg(common::repo().join("tests/tools/c3d_crosscheck.py"))
-            .args(["compare-extras".as_ref(), src.as_os_str(), out.as_os_str()])
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}: {}", src.display(), String::from_utf8_lossy(&o.stderr));
-        let lost: Vec<String> = serde_json::from_slice(&o.stdout).unwrap();
+        let lost: Vec<String> =
+            serde_json::from_value(common::crosscheck_files(&py, "compare-extras", &[src, &out])).unwrap();
         assert!(lost.is_empty(), "{}: {lost:#?}", src.display());
     }
     assert!(with_analog >= 10, "{with_analog} files with analog channels");

@@ -413,12 +413,15 @@ impl Document {
                 Change { track, start, before, after }
             })
             .collect();
-        let first = take.provenance.first_frame;
         let what =
             if tracks.len() == 1 { take.tracks[tracks[0]].name.clone() } else { format!("{} tracks", tracks.len()) };
         self.apply(Edit {
             // the file's frame numbers, as the gap list gives them
-            label: format!("mark {what} frames {}..{} missing", start + first, start + len + first - 1),
+            label: format!(
+                "mark {what} frames {}..{} missing",
+                take.frame_number(start),
+                take.frame_number(start + len - 1)
+            ),
             changes,
             preview_removed: vec![],
             method: None,

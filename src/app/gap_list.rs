@@ -150,8 +150,8 @@ impl GapList {
                     (false, _) => "missing".into(),
                 };
                 // the file's own frame numbers, as the CLI's gap report and Nexus give them
-                let first = take.provenance.first_frame;
-                let text = format!("{:<12} {:>6} {:>5}  {status}", take.tracks[g.track].name, g.start + first, g.len);
+                let start = take.frame_number(g.start);
+                let text = format!("{:<12} {:>6} {:>5}  {status}", take.tracks[g.track].name, start, g.len);
                 let mut rich = egui::RichText::new(text).monospace();
                 if let Some(e) = choice.and_then(|c| c.expected_error_cm) {
                     rich = rich.color(expected_error_colour(e));

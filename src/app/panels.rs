@@ -145,14 +145,9 @@ impl SuspectsPanel {
                     if ui.button("Mark missing").clicked() {
                         cmd = Some(Command::ConfirmSuspect(i));
                     }
-                    let first = doc.take.as_ref().map_or(1, |t| t.provenance.first_frame);
-                    ui.label(format!(
-                        "{} {}..{} {}",
-                        name(s.track),
-                        s.start + first,
-                        s.start + s.len + first - 1,
-                        s.reason
-                    ));
+                    let number = |i: usize| doc.take.as_ref().map_or(i + 1, |t| t.frame_number(i));
+                    let (from, to) = (number(s.start), number(s.start + s.len.max(1) - 1));
+                    ui.label(format!("{} {from}..{to} {}", name(s.track), s.reason));
                 });
             }
         });
@@ -372,7 +367,7 @@ pub fn status_bar(ui: &mut egui::Ui, doc: &Document, path: Option<&std::path::Pa
                 "{}  |  frame {} ({}/{})  |  {} Hz  |  {} markers{}  |  missing {:.2} %  |  {} gaps{}",
                 path.and_then(|p| p.file_name()).map(|s| s.to_string_lossy().to_string()).unwrap_or_default(),
                 // the file's frame number, then the place in the take
-                frame + t.provenance.first_frame,
+                t.frame_number(frame),
                 frame + 1,
                 t.frames(),
                 t.frame_rate,

@@ -620,8 +620,8 @@ pub fn gap_report(take: &Take, method: &str, result: &fill::FillResult) -> Strin
         s.push_str(&format!(
             "{},{},{},{},{},{},{}\n",
             take.tracks[g.track].name,
-            g.start + take.provenance.first_frame,
-            g.end() - 1 + take.provenance.first_frame,
+            take.frame_number(g.start),
+            take.frame_number(g.end() - 1),
             g.len,
             choice.map_or(method, |c| c.method.as_str()),
             choice.and_then(|c| c.expected_error_cm).map_or(String::new(), |e| format!("{e:.3}")),
@@ -931,8 +931,8 @@ fn network_bench(repeats: usize) -> Result<(), CliError> {
         bench::TRAIN_BATCH
     );
     // glibc's allocator settings as they come first, then with freed memory kept (src/alloc.rs),
-    // in this one process; a fine-tune of adapt-to-take on the bundled marker take beside the networks
-    // the bundled marker take: adapt-to-take's case, a layout the shipped weights do not fit
+    // in this one process; beside the networks, a fine-tune of adapt-to-take on the bundled marker
+    // take (its case: a layout the shipped weights do not fit)
     let sample = io::read_take(&crate::samples::c3d(), &ReadOptions::default())?;
     let adapt_steps = 100 * repeats.max(1);
     bench::time_adapt(&sample, 20).map_err(|e| CliError(e.to_string()))?; // warm-up

@@ -343,6 +343,12 @@ impl Take {
         self.tracks.first().map_or(0, |t| t.positions.len())
     }
 
+    /// The number the file gives the frame at `index` (from the source's
+    /// first frame), as the gap report and the editor show it.
+    pub fn frame_number(&self, index: usize) -> usize {
+        self.provenance.first_frame + index
+    }
+
     pub fn duration_s(&self) -> f64 {
         if self.frame_rate > 0.0 { self.frames() as f64 / self.frame_rate } else { 0.0 }
     }

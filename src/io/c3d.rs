@@ -99,6 +99,16 @@ enum Param {
 }
 
 impl Param {
+    /// A stored parameter's value (its numbers already little-endian).
+    fn of(p: &C3dParam) -> Param {
+        match p.kind {
+            -1 => Param::Chars { dims: p.dims.iter().map(|d| *d as usize).collect(), bytes: p.data.clone() },
+            1 => Param::Bytes(p.data.clone()),
+            2 => Param::Ints(p.data.chunks_exact(2).map(|c| i16::from_le_bytes([c[0], c[1]])).collect()),
+            _ => Param::Floats(p.data.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()),
+        }
+    }
+
     fn int(&self) -> Option<i64> {
         self.float().map(|x| x as i64)
     }
@@ -159,11 +169,9 @@ fn parameters(path: &Path, r: &Bytes, start: usize, end: usize) -> IoResult<Para
             stored_groups.push((id.wrapping_neg(), as_stored, description));
         } else if id > 0 {
             // type, dimensions, data; a malformed parameter is skipped, not fatal
-            if let Some(p) = parameter(r, body) {
-                raw.push((id, name, p));
-                if let Some(kept) = stored_parameter(r, body, as_stored) {
-                    stored.push((id, kept));
-                }
+            if let Some(p) = stored_parameter(r, body, as_stored) {
+                raw.push((id, name, Param::of(&p)));
+                stored.push((id, p));
             }
         }
         if next <= 0 {
@@ -195,8 +203,12 @@ fn stored_parameter(r: &Bytes, at: usize, name: String) -> Option<C3dParam> {
     let kind = r.u8(at)? as i8;
     let nd = r.u8(at + 1)? as usize;
     let dims: Vec<u8> = r.b.get(at + 2..at + 2 + nd)?.to_vec();
+    // up to 255 dimensions of up to 255: the product can overflow
     let count = dims.iter().try_fold(1usize, |a, d| a.checked_mul(*d as usize))?;
     let from = at + 2 + nd;
+    if count.checked_mul(kind.unsigned_abs() as usize)? > r.b.len().saturating_sub(from) {
+        return None;
+    }
     let data: Vec<u8> = match kind {
         -1 | 1 => r.b.get(from..from + count)?.to_vec(),
         2 => (0..count).map(|i| r.i16(from + 2 * i).map(i16::to_le_bytes)).collect::<Option<Vec<_>>>()?.concat(),
@@ -212,26 +224,6 @@ fn stored_parameter(r: &Bytes, at: usize, name: String) -> Option<C3dParam> {
 fn description(r: &Bytes, at: usize) -> Option<String> {
     let len = r.u8(at)? as usize;
     Some(String::from_utf8_lossy(r.b.get(at + 1..at + 1 + len)?).trim().to_string())
-}
-
-fn parameter(r: &Bytes, at: usize) -> Option<Param> {
-    let ty = r.u8(at)? as i8;
-    let nd = r.u8(at + 1)? as usize;
-    let dims: Vec<usize> = (0..nd).map(|i| r.u8(at + 2 + i).map(|d| d as usize)).collect::<Option<_>>()?;
-    // up to 255 dimensions of up to 255: the product can overflow
-    let count = dims.iter().try_fold(1usize, |a, d| a.checked_mul(*d))?;
-    let data = at + 2 + nd;
-    let elem = ty.unsigned_abs() as usize;
-    if count.checked_mul(elem)? > r.b.len().saturating_sub(data) {
-        return None;
-    }
-    Some(match ty {
-        -1 => Param::Chars { dims, bytes: r.b[data..data + count].to_vec() },
-        1 => Param::Bytes(r.b[data..data + count].to_vec()),
-        2 => Param::Ints((0..count).map(|i| r.i16(data + 2 * i)).collect::<Option<_>>()?),
-        4 => Param::Floats((0..count).map(|i| r.f32(data + 4 * i)).collect::<Option<_>>()?),
-        _ => return None,
-    })
 }
 
 pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
@@ -645,10 +637,11 @@ pub fn write(take: &Take, warnings: &mut Vec<String>) -> Vec<u8> {
     if take.tracks.len() > MAX_POINTS {
         warnings.push(format!("C3D writer keeps the first {MAX_POINTS} of {} tracks", take.tracks.len()));
     }
-    for note in &take.provenance.notes {
-        if note.starts_with("analog:") && note.ends_with("(not kept)") {
-            warnings.push(format!("{note}: analog data is dropped from the written C3D"));
-        }
+    // the reader's note on the source's analog samples, if it had any
+    let analog_note = take.provenance.notes.iter().find(|n| n.starts_with("analog:"));
+    let not_kept = analog_note.is_some_and(|n| n.ends_with("(not kept)"));
+    if let Some(note) = analog_note.filter(|_| not_kept) {
+        warnings.push(format!("{note}: analog data is dropped from the written C3D"));
     }
     let frames = take.frames();
     // what the source held beside its points: its analog samples only while the take still has
@@ -661,7 +654,7 @@ pub fn write(take: &Take, warnings: &mut Vec<String>) -> Vec<u8> {
             && k.analog_per_frame <= 65535
             && k.analog.len() == frames * k.analog_per_frame
     });
-    if take.provenance.notes.iter().any(|n| n.starts_with("analog:") && n.contains("(kept")) && kept.is_none() {
+    if analog_note.is_some() && !not_kept && kept.is_none() {
         // a take restored from a session without its source file
         warnings
             .push("analog: the source's analog channels are not with this take: dropped from the written C3D".into());
@@ -693,7 +686,6 @@ pub fn write(take: &Take, warnings: &mut Vec<String>) -> Vec<u8> {
         labels.iter().enumerate().map(|(j, l)| of(j, l).unwrap_or_default()).collect()
     };
     // the source's ANALOG parameters describe what is written: its samples, or none where it had none
-    let not_kept = take.provenance.notes.iter().any(|n| n.starts_with("analog:") && n.ends_with("(not kept)"));
     let source_analog =
         analog.is_some() || (same_frames && !not_kept && stored("ANALOG").any(|p| p.name.eq_ignore_ascii_case("USED")));
     // the source's other groups, after the four written here; force plates only with their analog channels
@@ -883,8 +875,7 @@ fn stored_strings(kept: Option<&C3dKept>, group: &str, name: &str) -> Vec<String
         let Some(p) = stored_params(kept, group).find(|p| p.name.eq_ignore_ascii_case(&key) && p.kind == -1) else {
             break;
         };
-        let dims = p.dims.iter().map(|d| *d as usize).collect();
-        out.extend(Param::Chars { dims, bytes: p.data.clone() }.strings());
+        out.extend(Param::of(p).strings());
     }
     out
 }

@@ -41,13 +41,19 @@ pub fn files(dir: &std::path::Path, exts: &[&str]) -> Vec<PathBuf> {
 /// positions (and py-c3d's residuals).
 #[allow(dead_code)]
 pub fn crosscheck(python: &str, reader: &str, path: &Path) -> serde_json::Value {
+    crosscheck_files(python, reader, &[path])
+}
+
+/// `tests/tools/c3d_crosscheck.py MODE FILE…` (e.g. `compare-extras SOURCE WRITTEN`), its JSON.
+pub fn crosscheck_files(python: &str, mode: &str, paths: &[&Path]) -> serde_json::Value {
     let out = std::process::Command::new(python)
         .arg(repo().join("tests/tools/c3d_crosscheck.py"))
-        .arg(reader)
-        .arg(path)
+        .arg(mode)
+        .args(paths)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{reader} cannot read {}: {}", path.display(), String::from_utf8_lossy(&out.stderr));
+    let shown = paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(" ");
+    assert!(out.status.success(), "{mode} cannot read {shown}: {}", String::from_utf8_lossy(&out.stderr));
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
