@@ -236,9 +236,28 @@ struct JointFrames {
     solved: Vec<Vec<Option<DVec3>>>,
 }
 
-/// The triples that place a marker, stillest first: their points, and the
-/// marker's calibrated place in their frame.
-type Triples = Vec<([Point; 3], DVec3)>;
+/// A triple that places a marker: its points, and the marker's calibrated
+/// place in their frame.
+struct Triple {
+    points: [Point; 3],
+    local: DVec3,
+    /// With `shape`: each side's (o–a, o–b, a–b) calibrated length and how far
+    /// from it (mm) a side that ends at a filled joint may be in a frame.
+    sides: Option<[(f64, f64); 3]>,
+}
+
+/// The triples that place a marker, stillest first.
+type Triples = Vec<Triple>;
+
+/// How far a side of a triple ending at a filled joint may leave its
+/// calibrated length (with [`Shape::Sides`]; with [`Shape::Lever`], how far
+/// that may move the marker), and the standard deviations of that length it
+/// may leave it by where those are more (docs/learned_markers_shape_notes.md).
+const SHAPE_MM: f64 = STILL_MM;
+const SHAPE_SDS: f64 = 3.0;
+
+/// The three sides of a triple (o–a, o–b, a–b): the indices of their ends.
+const SIDES: [(usize, usize); 3] = [(0, 1), (0, 2), (1, 2)];
 
 /// Joints tried as a marker's three (its nearest, over the frames it is seen).
 const NEAREST_JOINTS: usize = 4;
@@ -325,7 +344,7 @@ impl JointFrames {
             points.extend(nearest(NEAREST_MARKERS, &mut others.into_iter()));
         }
         // every triple (o, a, b) with a and b unordered, its spread and the marker's place in its frame
-        let mut triples: Vec<(f64, [Point; 3], DVec3)> = Vec::new();
+        let mut triples: Vec<(f64, Triple)> = Vec::new();
         for &o in &points {
             for &a in &points {
                 for &b in &points {
@@ -341,22 +360,37 @@ impl JointFrames {
                         continue;
                     }
                     let step = frames.len().div_ceil(CALIBRATION_FRAMES);
-                    let local: Vec<DVec3> = frames
+                    // per calibration frame, the marker's place in the triple's frame and the triple's sides
+                    let (local, sides): (Vec<DVec3>, Vec<[f64; 3]>) = frames
                         .iter()
                         .step_by(step)
                         .filter_map(|&f| {
-                            let (po, pa, pb) =
-                                (self.calib(take, o, f)?, self.calib(take, a, f)?, self.calib(take, b, f)?);
-                            Some(frame_of(po, pa, pb)?.transpose() * (tr.positions[f] - po))
+                            let q = [self.calib(take, o, f)?, self.calib(take, a, f)?, self.calib(take, b, f)?];
+                            let local = frame_of(q[0], q[1], q[2])?.transpose() * (tr.positions[f] - q[0]);
+                            Some((local, SIDES.map(|(i, k)| q[i].distance(q[k]))))
                         })
-                        .collect();
+                        .unzip();
                     if local.len() < 10 {
                         continue;
                     }
                     let mean = local.iter().sum::<DVec3>() / local.len() as f64;
                     let spread =
                         (local.iter().map(|l| l.distance_squared(mean)).sum::<f64>() / local.len() as f64).sqrt();
-                    triples.push((spread, [o, a, b], mean));
+                    let sides = (how.shape != Shape::Off).then(|| {
+                        [0, 1, 2].map(|i| {
+                            let count = sides.len() as f64;
+                            let length = sides.iter().map(|s| s[i]).sum::<f64>() / count;
+                            let sd = (sides.iter().map(|s| (s[i] - length).powi(2)).sum::<f64>() / count).sqrt();
+                            // with lever: a side off by d turns the frame by about d / length, which
+                            // moves the marker, |mean| from the frame's origin, by |mean| d / length
+                            let slack = match how.shape {
+                                Shape::Lever => SHAPE_MM * length / mean.length().max(length),
+                                _ => SHAPE_MM,
+                            };
+                            (length, slack.max(SHAPE_SDS * sd))
+                        })
+                    });
+                    triples.push((spread, Triple { points: [o, a, b], local: mean, sides }));
                 }
             }
         }
@@ -366,19 +400,19 @@ impl JointFrames {
             triples.truncate(1);
         } else if how.stiller
             && let Some(joints_best) =
-                triples.iter().position(|(_, t, _)| t.iter().all(|p| matches!(p, Point::Joint(_))))
+                triples.iter().position(|(_, t)| t.points.iter().all(|p| matches!(p, Point::Joint(_))))
         {
             // none looser than the joints' own best triple
             triples.truncate(joints_best + 1);
         }
         // none looser than the bound: such a marker is not placed there (it falls back)
         if let Some(bound) = how.still {
-            triples.retain(|(spread, _, _)| *spread <= bound);
+            triples.retain(|(spread, _)| *spread <= bound);
         }
         if triples.is_empty() {
             return None;
         }
-        Some(triples.into_iter().map(|(_, points, local)| (points, local)).collect())
+        Some(triples.into_iter().map(|(_, t)| t).collect())
     }
 
     /// The marker at frame `f` from the first of `triples` whose points are there, and its index.
@@ -386,10 +420,21 @@ impl JointFrames {
         triples.iter().enumerate().find_map(|(i, t)| Some((i, self.by_triple(take, t, f)?)))
     }
 
-    /// The marker at frame `f` from one triple: None where a point of it is missing, or they are in a line.
-    fn by_triple(&self, take: &Take, ([o, a, b], local): &([Point; 3], DVec3), f: usize) -> Option<DVec3> {
-        let (po, pa, pb) = (self.place(take, *o, f)?, self.place(take, *a, f)?, self.place(take, *b, f)?);
-        Some(po + frame_of(po, pa, pb)? * *local)
+    /// The marker at frame `f` from one triple: None where a point of it is missing, or they are in a line,
+    /// or (with `shape`) a side ending at a joint the fill placed is off its calibrated length.
+    fn by_triple(&self, take: &Take, t: &Triple, f: usize) -> Option<DVec3> {
+        let [o, a, b] = t.points;
+        let q = [self.place(take, o, f)?, self.place(take, a, f)?, self.place(take, b, f)?];
+        if let Some(sides) = &t.sides {
+            let filled = |p: Point| matches!(p, Point::Joint(j) if self.solved[j][f].is_none());
+            let kept = SIDES.iter().zip(sides).all(|(&(i, k), &(length, slack))| {
+                !(filled(t.points[i]) || filled(t.points[k])) || (q[i].distance(q[k]) - length).abs() <= slack
+            });
+            if !kept {
+                return None;
+            }
+        }
+        Some(q[0] + frame_of(q[0], q[1], q[2])? * t.local)
     }
 
     /// A point where it is calibrated from: a joint as the solve found it, a marker where observed.
@@ -427,8 +472,25 @@ pub struct Placement {
     /// RMS of the marker's calibrated place in its frame, mm) or stiller;
     /// None: any triple.
     pub still: Option<f64>,
+    /// Whether a triple places a marker in a frame where a side of it that
+    /// ends at a joint the fill placed is off its calibrated length.
+    pub shape: Shape,
     /// What the fill does where the source of a gap's positions changes inside it.
     pub switch: Switch,
+}
+
+/// Which frames a triple with a joint the fill placed may place a marker in:
+/// each side that ends at such a joint within [`SHAPE_SDS`] standard
+/// deviations of its calibrated length, or, where that is less, within
+/// [`SHAPE_MM`] (`Sides`) or within what moves the marker [`SHAPE_MM`]
+/// (`Lever`: [`SHAPE_MM`] × the side's length / the marker's distance from
+/// the triple's first point).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Shape {
+    /// Any frame whose points are there.
+    Off,
+    Sides,
+    Lever,
 }
 
 /// Where the source of a gap's positions changes inside it (the solve to a
@@ -452,7 +514,7 @@ impl Default for Placement {
     /// a triple within 10 mm, the RMS target for a marker on its solved segment,
     /// with seeded PCA as the fallback (docs/learned_markers_still_notes.md).
     fn default() -> Placement {
-        Placement { neighbours: true, stiller: true, still: Some(STILL_MM), switch: Switch::AtOnce }
+        Placement { neighbours: true, stiller: true, still: Some(STILL_MM), shape: Shape::Off, switch: Switch::AtOnce }
     }
 }
 
@@ -591,12 +653,12 @@ mod tests {
         // joints in a line: no triple of them has a frame, so they place nothing
         assert!(
             joints
-                .marker(&take, 3, Placement { neighbours: false, stiller: false, still: None, switch: Switch::AtOnce })
+                .marker(&take, 3, Placement { neighbours: false, stiller: false, still: None, shape: Shape::Off, switch: Switch::AtOnce })
                 .is_none_or(|p| p.iter().all(|x| x.is_none()))
         );
         // with the other markers, exactly where it is
         let placed = joints
-            .marker(&take, 3, Placement { neighbours: true, stiller: false, still: None, switch: Switch::AtOnce })
+            .marker(&take, 3, Placement { neighbours: true, stiller: false, still: None, shape: Shape::Off, switch: Switch::AtOnce })
             .expect("the neighbours give it a frame");
         for f in 100..160 {
             let p = placed[f].expect("every neighbour is seen");
@@ -605,7 +667,7 @@ mod tests {
         // where a neighbour is missing too, another triple places it
         take.tracks[0].valid[120..140].fill(false);
         let placed = joints
-            .marker(&take, 3, Placement { neighbours: true, stiller: false, still: None, switch: Switch::AtOnce })
+            .marker(&take, 3, Placement { neighbours: true, stiller: false, still: None, shape: Shape::Off, switch: Switch::AtOnce })
             .unwrap();
         assert!((100..160).all(|f| placed[f].is_some_and(|p| p.distance(truth[f]) < 1e-6)));
     }
@@ -632,7 +694,7 @@ mod tests {
         for j in &mut joints.joints {
             j[120..140].fill(None);
         }
-        let how = |stiller| Placement { neighbours: true, stiller, still: None, switch: Switch::AtOnce };
+        let how = |stiller| Placement { neighbours: true, stiller, still: None, shape: Shape::Off, switch: Switch::AtOnce };
         let loose_too = joints.marker(&take, 3, how(false)).unwrap();
         let kept = joints.marker(&take, 3, how(true)).unwrap();
         assert!((120..140).all(|f| loose_too[f].is_some()), "a loose triple places it without stiller");
@@ -651,7 +713,7 @@ mod tests {
         }
         loose.valid[100..160].fill(false);
         take.tracks.push(loose);
-        let how = |still| Placement { neighbours: true, stiller: true, still, switch: Switch::AtOnce };
+        let how = |still| Placement { neighbours: true, stiller: true, still, shape: Shape::Off, switch: Switch::AtOnce };
         let any = joints.marker(&take, 4, how(None)).expect("a loose triple places it without a bound");
         assert!((100..160).all(|f| any[f].is_some()));
         assert!(joints.marker(&take, 4, how(Some(10.0))).is_none(), "no triple is within 10 mm");

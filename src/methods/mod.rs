@@ -403,6 +403,15 @@ pub static METHODS: &[MethodInfo] = &[
                        seeded PCA as the fallback: docs/learned_markers_still_notes.md; still=any for any triple)",
             },
             OptionDoc {
+                syntax: "shape=sides / shape=lever / shape=none",
+                what: "with joints=, a triple places a marker in a frame only where each of its sides that ends at a \
+                       joint the fill placed (not the solve) is within 3 standard deviations of its length over the \
+                       frames it was calibrated on, or, where that is less, within 10 mm (sides) or within what \
+                       turns the triple enough to move the marker 10 mm (lever: 10 mm × the side's length / the \
+                       marker's distance from the triple's first point); else the next triple (default none; \
+                       docs/learned_markers_shape_notes.md says how it is chosen)",
+            },
+            OptionDoc {
                 syntax: "join / nojoin",
                 what: "with joints=, where the source of a gap's positions changes inside it (the solve to a \
                        triple, one triple to another), shift the later source to meet the earlier one and ease the \
@@ -474,6 +483,13 @@ pub static METHODS: &[MethodInfo] = &[
                         Ok(mm) if mm.is_finite() && mm >= 0.0 => Some(mm),
                         _ => return Err(format!("option 'still={v}': a distance in mm, 0 or more, or any")),
                     },
+                },
+                shape: match o.text("shape").as_deref() {
+                    None => chosen.shape,
+                    Some("none") => fill::kinematic::Shape::Off,
+                    Some("sides") => fill::kinematic::Shape::Sides,
+                    Some("lever") => fill::kinematic::Shape::Lever,
+                    Some(v) => return Err(format!("option 'shape={v}': sides, lever or none")),
                 },
                 switch: match (o.switch("bridge", "nobridge"), o.switch("join", "nojoin")) {
                     (Some(true), _) => fill::kinematic::Switch::Bridge,
