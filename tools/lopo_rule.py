@@ -52,6 +52,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py width # every width of the network 1.5 x (docs/lopo_width_notes.md)
     python3 tools/lopo_rule.py narrow # every width 0.5 x (docs/lopo_narrow_notes.md)
     python3 tools/lopo_rule.py ensemble # two networks of the plus recipe averaged (docs/lopo_ensemble_notes.md)
+    python3 tools/lopo_rule.py learned_shape # the learned path refusing a triple whose filled joint left its shape (docs/learned_markers_shape_notes.md)
 """
 import sys
 
@@ -875,6 +876,33 @@ def adapt_guard(report='docs/adapt_guard_markersets.md'):
     two_columns(report, cols, 'guard', 1.005, 1.005)
 
 
+def learned_shape(report='docs/learned_markers_shape'):
+    """The learned path's triples refused in a frame where a side ending at a filled joint is off its calibrated
+    length, two variants (sides, lever), on the three markerset files and the sample-26 captures: each adopted if on
+    both at most 1.005 x the path as now over the long-gap levels and under random masks (do no harm); of two that
+    pass, the lower mean long-gap ratio to seeded PCA over the two sets, sides on a tie
+    (docs/learned_markers_shape_notes.md). The treadmill run, docs/learned_markers_shape_treadmill.md, is not part
+    of it."""
+    now = 'kinematic:joints=rgn-tpr-plus'
+    sets = ['markersets', 'sample26']
+    passed = {}
+    for variant in ['sides', 'lever']:
+        col = f'{now}+shape={variant}'
+        ok = True
+        for s in sets:
+            print(f'{s}:')
+            ok = two_columns(f'{report}_{s}.md', [now, col], f'shape={variant}', 1.005, 1.005) and ok
+        if ok:
+            ratios = [sum(t[lv][col] / t[lv]['pca-seeded'] for lv in LONG) / len(LONG)
+                      for t in (table(f'{report}_{s}.md') for s in sets)]
+            passed[variant] = sum(ratios) / len(ratios)
+    if not passed:
+        print('neither passes: both stay options (shape=none stays the default)')
+        return
+    best = min(passed, key=lambda v: (passed[v], v != 'sides'))
+    print(f'passed: {passed}; shape={best} becomes the default')
+
+
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
      'rounds': rounds, 'bones': bones, 'mean': mean, 'steps': steps,
@@ -894,4 +922,5 @@ if __name__ == '__main__':
      'width': width, 'narrow': lambda: width('lopo_narrow', '0.5'), 'calibration_fit': calibration_fit,
      'calibration': calibration, 'calibration_markers': calibration_markers, 'calibration_lopo': calibration_lopo, 'auto_guard': auto_guard, 'auto_guard_lopo': auto_guard_lopo, 'auto_mirror_probes': auto_mirror_probes, 'auto_leave': auto_leave,
      'adapt_strict': adapt_strict, 'adapt_prefill': adapt_prefill, 'adapt_shaped': adapt_shaped, 'adapt_margin': adapt_margin, 'adapt_shaped_margin': adapt_shaped_margin, 'adapt_guard': adapt_guard,
+     'learned_shape': learned_shape,
      }.get(sys.argv[1] if sys.argv[1:] else '', settings)(*sys.argv[2:])

@@ -724,6 +724,40 @@ mod tests {
     }
 
     #[test]
+    fn shape_refuses_a_triple_whose_filled_joint_has_left_its_place() {
+        // three joints and a marker 269 mm from the first
+        let frames = 100;
+        let at = |f: usize, p: DVec3| p + DVec3::new(f as f64, 0.0, 0.0);
+        let corners = [DVec3::ZERO, DVec3::new(40.0, 0.0, 0.0), DVec3::new(0.0, 100.0, 0.0)];
+        let solved: Vec<Vec<Option<DVec3>>> =
+            corners.iter().map(|&c| (0..frames).map(|f| Some(at(f, c))).collect()).collect();
+        let marker = DVec3::new(200.0, 150.0, 100.0);
+        let tracks = vec![Track::complete("m", (0..frames).map(|f| at(f, marker)).collect())];
+        let take = Take { frame_rate: 120.0, tracks, skeleton: None, provenance: Provenance::built("shape") };
+        // the fill placed j2 in frames 50..60 (the solve did not): 15 mm off, then 60 mm, square to
+        // the side j0–j2, which turns the triple's frame
+        let mut joints = JointFrames { joints: solved.clone(), solved };
+        joints.solved[2][50..60].fill(None);
+        for f in 50..60 {
+            let off = if f < 55 { 15.0 } else { 60.0 };
+            joints.joints[2][f] = Some(at(f, corners[2] + DVec3::new(off, 0.0, 0.0)));
+        }
+        let how = |shape| Placement { neighbours: false, stiller: false, still: None, shape, switch: Switch::AtOnce };
+        let placed = |shape| joints.marker(&take, 0, how(shape)).expect("the joints give it a frame");
+        let (off, sides, lever) = (placed(Shape::Off), placed(Shape::Sides), placed(Shape::Lever));
+        for f in (0..50).chain(60..frames) {
+            for p in [off[f], sides[f], lever[f]] {
+                assert!(p.is_some_and(|p| p.distance(at(f, marker)) < 1e-6), "frame {f}: {p:?}");
+            }
+        }
+        // without the check the marker is thrown far; the j1–j2 side is 4.6 mm short at 15 mm,
+        // within sides' 10 mm and past lever's 10 mm × 108 / 269; both refuse 60 mm
+        assert!((50..60).all(|f| off[f].is_some_and(|p| p.distance(at(f, marker)) > 20.0)));
+        assert!((50..55).all(|f| sides[f].is_some()) && (55..60).all(|f| sides[f].is_none()));
+        assert!((50..60).all(|f| lever[f].is_none()));
+    }
+
+    #[test]
     fn bridge_keeps_the_solve_and_shifts_the_triples_to_meet_it() {
         // the solve (source 0) true, a triple (1) 6 mm off along x, the marker moving 1 mm a frame:
         // solve, triple over frames 10..20, solve again
