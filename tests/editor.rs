@@ -320,6 +320,25 @@ fn delete_range_is_one_undoable_edit_and_compare_shows_errors() {
     h.run_steps(2);
 }
 
+/// The compare plots count frames as the file does (a C3D that starts at
+/// frame 602), as the frame counter and the gap list do.
+#[test]
+fn the_error_over_time_is_plotted_by_the_file_frame_numbers() {
+    let mut h = open(&gapless::samples::c3d());
+    h.run_steps(1);
+    h.get_by_label("Simulate gaps").click();
+    h.run_steps(1);
+    h.get_by_label("Run fill").click();
+    h.step();
+    wait_for_fill(&mut h);
+    h.run_steps(1);
+    let take = h.state().doc.take.clone().unwrap();
+    let (first, last) = (take.frame_number(0) as f64, take.frame_number(take.frames() - 1) as f64);
+    assert!(first > 1.0, "the sample starts past frame 1");
+    let (_, _, frames) = gapless::app::panels::truth_errors(&h.state().doc).unwrap();
+    assert!(!frames.is_empty() && frames.iter().all(|p| (first..=last).contains(&p[0])), "{first}..{last}");
+}
+
 #[test]
 fn keys_run_the_fill_and_accept_it() {
     let path = gapless::samples::c3d();

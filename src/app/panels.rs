@@ -267,7 +267,7 @@ pub fn truth_errors(doc: &Document) -> Option<TruthErrors> {
         .iter()
         .enumerate()
         .filter(|(_, (_, c))| *c > 0)
-        .map(|(f, (s, c))| [f as f64, s / *c as f64 / 10.0])
+        .map(|(f, (s, c))| [take.frame_number(f) as f64, s / *c as f64 / 10.0])
         .collect();
     Some((Some(score), tracks, frames))
 }

@@ -205,10 +205,17 @@ impl Timeline {
             egui::Color32::from_rgb(90, 200, 90),
             egui::Color32::from_rgb(90, 140, 240),
         ];
-        let frame = self.frame as f64;
+        // x is the file's frame number, as the frame counter and the gap list show it
+        let x0 = take.frame_number(0) as f64;
+        let x = |f: usize| x0 + f as f64;
+        let frame = x(self.frame);
         let key = (ti, range.0, range.1, doc.version);
         if self.plot_cache.as_ref().is_none_or(|(k, _)| *k != key) {
-            let s = [0, 1, 2].map(|axis| series(&t.positions, &t.valid, axis, range));
+            let s = [0, 1, 2].map(|axis| {
+                let mut s = series(&t.positions, &t.valid, axis, range);
+                s.iter_mut().flatten().for_each(|p| p[0] += x0);
+                s
+            });
             self.plot_cache = Some((key, s));
         }
         let cached = self.plot_cache.as_ref().map(|(_, s)| s.clone()).unwrap_or_default();
@@ -224,7 +231,7 @@ impl Timeline {
                     }
                     for f in doc.preview.iter().filter(|f| f.gap.track == ti) {
                         let pts: Vec<[f64; 2]> =
-                            f.positions.iter().enumerate().map(|(k, p)| [(f.gap.start + k) as f64, p[axis]]).collect();
+                            f.positions.iter().enumerate().map(|(k, p)| [x(f.gap.start + k), p[axis]]).collect();
                         plot.line(
                             Line::new(format!("fill {name}"), PlotPoints::from(pts))
                                 .color(PREVIEW)
@@ -237,7 +244,7 @@ impl Timeline {
                         for g in doc.original_gaps_of(ti) {
                             let pts: Vec<[f64; 2]> = (g.start.saturating_sub(1)..(g.end() + 1).min(tt.valid.len()))
                                 .filter(|f| tt.valid[*f])
-                                .map(|f| [f as f64, tt.positions[f][axis]])
+                                .map(|f| [x(f), tt.positions[f][axis]])
                                 .collect();
                             plot.line(
                                 Line::new(format!("truth {name}"), PlotPoints::from(pts))
@@ -249,7 +256,7 @@ impl Timeline {
                 }
                 for g in doc.gaps.iter().filter(|g| g.track == ti) {
                     plot.span(
-                        egui_plot::Span::new("missing", g.start as f64..=g.end() as f64)
+                        egui_plot::Span::new("missing", x(g.start)..=x(g.end()))
                             .fill(MISSING.gamma_multiply(0.25)),
                     );
                 }
