@@ -228,7 +228,7 @@ fn the_interpolated_input_network_can_fit_a_fixed_batch_better_than_interpolatio
     let (mut xs, mut ms, mut ts) = (vec![], vec![], vec![]);
     let b = 4;
     for i in 0..b {
-        let s = data::sample(&mut rng, &clip, i * 15, Some(&mirror), &[], false, None, &cfg);
+        let s = data::sample(&mut rng, &clip, i * 15, Some(&mirror), &[], false, None, data::Masks::Mixture, &cfg);
         xs.extend(s.x);
         ms.extend(s.m);
         ts.extend(s.truth);
@@ -822,7 +822,7 @@ fn a_template_layout_window_hides_and_unscores_the_joints_it_lacks() {
     let present: Vec<bool> = names.iter().map(|n| lower.contains(&n.as_str())).collect();
     let (t, j) = (cfg.window, cfg.joints);
     let mut rng = rand::rngs::StdRng::seed_from_u64(5);
-    let s = data::sample(&mut rng, &clip, 0, None, &[], false, Some(&present), &cfg);
+    let s = data::sample(&mut rng, &clip, 0, None, &[], false, Some(&present), data::Masks::Mixture, &cfg);
     for f in 0..t {
         for (jj, &p) in present.iter().enumerate() {
             let (m, k) = (s.m[f * j + jj], s.known[f * j + jj]);
@@ -834,7 +834,17 @@ fn a_template_layout_window_hides_and_unscores_the_joints_it_lacks() {
         }
     }
     assert!((0..t).any(|f| lower.iter().any(|n| s.m[f * j + names.iter().position(|x| x == n).unwrap()] > 0.0)));
-    let whole = data::sample(&mut rand::rngs::StdRng::seed_from_u64(5), &clip, 0, None, &[], false, None, &cfg);
+    let whole = data::sample(
+        &mut rand::rngs::StdRng::seed_from_u64(5),
+        &clip,
+        0,
+        None,
+        &[],
+        false,
+        None,
+        data::Masks::Mixture,
+        &cfg,
+    );
     assert!(whole.known.iter().all(|k| *k == 1.0), "without a layout every entry is scored");
     // the command: a tiny run with the option says so in its manifest
     let data = bundled_data();

@@ -256,8 +256,7 @@ impl Timeline {
                 }
                 for g in doc.gaps.iter().filter(|g| g.track == ti) {
                     plot.span(
-                        egui_plot::Span::new("missing", x(g.start)..=x(g.end()))
-                            .fill(MISSING.gamma_multiply(0.25)),
+                        egui_plot::Span::new("missing", x(g.start)..=x(g.end())).fill(MISSING.gamma_multiply(0.25)),
                     );
                 }
                 plot.vline(VLine::new("frame", frame).color(egui::Color32::WHITE));

@@ -226,6 +226,10 @@ enum Command {
         /// Ablation: every width of the network (joint and part embeddings, model width) times this
         #[arg(long, default_value_t = 1.0)]
         width: f64,
+        /// Every training window's mask a whole-joint or an occlusion-like one, none of the sparse random
+        /// kind, whose gaps of a few frames the fill gives to linear interpolation (docs/lopo_masks_notes.md)
+        #[arg(long)]
+        long_masks: bool,
     },
     /// Score fills on simulated gaps: RMSE, MPJPE, max error, bone-length deviation, time
     Eval {
@@ -415,6 +419,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
             template_layouts,
             also_hold_out,
             width,
+            long_masks,
         }) => {
             let opts = crate::model::train::TrainOptions {
                 data: data.clone(),
@@ -442,6 +447,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
                 template_layouts,
                 also_hold_out,
                 width,
+                masks: if long_masks { crate::model::data::Masks::Long } else { crate::model::data::Masks::Mixture },
             };
             let m = crate::model::train::train(&opts).map_err(|e| file_err(&data, e))?;
             say!(
@@ -1201,7 +1207,7 @@ fn method_notes(names: &[String]) -> String {
                             ", a quarter of its windows with only a marker-set template's joints (`--template-layouts`)"
                         } else {
                             ""
-                        },
+                        } + if m.long_masks { ", no sparse random masks (`--long-masks`)" } else { "" },
                         if m.best_step > 0 { m.best_step } else { m.steps },
                         m.held_out_loss,
                         m.interpolation_held_out_loss

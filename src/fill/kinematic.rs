@@ -653,12 +653,26 @@ mod tests {
         // joints in a line: no triple of them has a frame, so they place nothing
         assert!(
             joints
-                .marker(&take, 3, Placement { neighbours: false, stiller: false, still: None, shape: Shape::Off, switch: Switch::AtOnce })
+                .marker(
+                    &take,
+                    3,
+                    Placement {
+                        neighbours: false,
+                        stiller: false,
+                        still: None,
+                        shape: Shape::Off,
+                        switch: Switch::AtOnce
+                    }
+                )
                 .is_none_or(|p| p.iter().all(|x| x.is_none()))
         );
         // with the other markers, exactly where it is
         let placed = joints
-            .marker(&take, 3, Placement { neighbours: true, stiller: false, still: None, shape: Shape::Off, switch: Switch::AtOnce })
+            .marker(
+                &take,
+                3,
+                Placement { neighbours: true, stiller: false, still: None, shape: Shape::Off, switch: Switch::AtOnce },
+            )
             .expect("the neighbours give it a frame");
         for f in 100..160 {
             let p = placed[f].expect("every neighbour is seen");
@@ -667,7 +681,11 @@ mod tests {
         // where a neighbour is missing too, another triple places it
         take.tracks[0].valid[120..140].fill(false);
         let placed = joints
-            .marker(&take, 3, Placement { neighbours: true, stiller: false, still: None, shape: Shape::Off, switch: Switch::AtOnce })
+            .marker(
+                &take,
+                3,
+                Placement { neighbours: true, stiller: false, still: None, shape: Shape::Off, switch: Switch::AtOnce },
+            )
             .unwrap();
         assert!((100..160).all(|f| placed[f].is_some_and(|p| p.distance(truth[f]) < 1e-6)));
     }
@@ -694,7 +712,8 @@ mod tests {
         for j in &mut joints.joints {
             j[120..140].fill(None);
         }
-        let how = |stiller| Placement { neighbours: true, stiller, still: None, shape: Shape::Off, switch: Switch::AtOnce };
+        let how =
+            |stiller| Placement { neighbours: true, stiller, still: None, shape: Shape::Off, switch: Switch::AtOnce };
         let loose_too = joints.marker(&take, 3, how(false)).unwrap();
         let kept = joints.marker(&take, 3, how(true)).unwrap();
         assert!((120..140).all(|f| loose_too[f].is_some()), "a loose triple places it without stiller");
@@ -713,7 +732,8 @@ mod tests {
         }
         loose.valid[100..160].fill(false);
         take.tracks.push(loose);
-        let how = |still| Placement { neighbours: true, stiller: true, still, shape: Shape::Off, switch: Switch::AtOnce };
+        let how =
+            |still| Placement { neighbours: true, stiller: true, still, shape: Shape::Off, switch: Switch::AtOnce };
         let any = joints.marker(&take, 4, how(None)).expect("a loose triple places it without a bound");
         assert!((100..160).all(|f| any[f].is_some()));
         assert!(joints.marker(&take, 4, how(Some(10.0))).is_none(), "no triple is within 10 mm");

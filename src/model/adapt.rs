@@ -201,7 +201,7 @@ impl AdaptFill {
                         known.push(if tr.valid[f] { 1f32 } else { 0.0 });
                     }
                 }
-                let drawn = data::draw_mask(&mut rng, t, j, &[]);
+                let drawn = data::draw_mask(&mut rng, t, j, &[], data::Masks::Mixture);
                 let m: Vec<f32> = drawn.iter().zip(&known).map(|(a, k)| a * k).collect();
                 let (x, refs) = window_input(&pts, &m, j, &cfg, None);
                 ts.extend(data::relative_to(&pts, &refs, &known, j));

@@ -174,12 +174,28 @@ pub struct Sample {
     pub known: Vec<f32>,
 }
 
+/// Which kinds of mask training draws from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Masks {
+    /// Sparse random entries, whole-joint gaps and occlusion-like gaps, a third each.
+    #[default]
+    Mixture,
+    /// Whole-joint and occlusion-like gaps, half each: the gaps the fill gives the
+    /// network (the sparse kind's are mostly short enough for linear interpolation;
+    /// `--long-masks`, docs/lopo_masks_notes.md).
+    Long,
+}
+
 /// Draw a mask from the mixture of the `gapless corrupt` protocols plus
 /// short whole-body gaps, at the canonical rate. `pairs` are joints removed
 /// together under the continuous protocol (the forearm points).
-pub fn draw_mask(rng: &mut StdRng, t: usize, j: usize, pairs: &[(usize, usize)]) -> Vec<f32> {
+pub fn draw_mask(rng: &mut StdRng, t: usize, j: usize, pairs: &[(usize, usize)], masks: Masks) -> Vec<f32> {
     let mut m = vec![1f32; t * j];
-    match rng.random_range(0..3) {
+    let kinds = match masks {
+        Masks::Mixture => 0..3,
+        Masks::Long => 1..3,
+    };
+    match rng.random_range(kinds) {
         0 => {
             let mr = rng.random_range(0.1..0.4);
             for v in m.iter_mut() {
@@ -264,6 +280,7 @@ pub fn sample(
     pairs: &[(usize, usize)],
     augment: bool,
     present: Option<&[bool]>,
+    masks: Masks,
     cfg: &super::rgn_tpr::Config,
 ) -> Sample {
     let t = cfg.window;
@@ -297,7 +314,7 @@ pub fn sample(
                 .collect();
             (m, Some(p))
         }
-        _ => (draw_mask(rng, t, j, pairs), None),
+        _ => (draw_mask(rng, t, j, pairs, masks), None),
     };
     let mut m = m;
     let mut known = vec![1f32; t * j];

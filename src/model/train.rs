@@ -55,6 +55,8 @@ pub struct TrainOptions {
     pub also_hold_out: Vec<String>,
     /// Every width of the network times this ([`Config::widened`]; 1 = shipped).
     pub width: f64,
+    /// The kinds of mask the training windows get (`--long-masks`).
+    pub masks: data::Masks,
 }
 
 /// What was trained on, and how it went.
@@ -97,6 +99,9 @@ pub struct Manifest {
     /// Some training windows had only a marker-set template's joints (`--template-layouts`).
     #[serde(default)]
     pub template_layouts: bool,
+    /// The training windows' masks had no sparse random kind (`--long-masks`).
+    #[serde(default)]
+    pub long_masks: bool,
     pub parameters: usize,
     pub config: Config,
     pub canonical_rate: f64,
@@ -303,6 +308,7 @@ fn batch(
     pairs: &[(usize, usize)],
     augment: bool,
     layouts: &[Vec<bool>],
+    masks: data::Masks,
     dev: &Device,
 ) -> candle_core::Result<(Tensor, Tensor, Tensor, Tensor)> {
     let (t, j) = (cfg.window, cfg.joints);
@@ -319,7 +325,7 @@ fn batch(
         let start = rng.random_range(0..=clip.frames.len() - t);
         let present = (!layouts.is_empty() && rng.random::<f64>() < TEMPLATE_LAYOUT_SHARE)
             .then(|| layouts[rng.random_range(0..layouts.len())].as_slice());
-        let s = data::sample(rng, clip, start, Some(mirror), pairs, augment, present, cfg);
+        let s = data::sample(rng, clip, start, Some(mirror), pairs, augment, present, masks, cfg);
         xs.extend(s.x);
         ms.extend(s.m);
         ts.extend(s.truth);
@@ -447,7 +453,9 @@ fn train_into(opts: &TrainOptions) -> Result<Manifest, String> {
     // a fixed held-out set of windows and masks
     let mut hrng = StdRng::seed_from_u64(999);
     let held_batches: Vec<(Tensor, Tensor, Tensor, Tensor)> = (0..4)
-        .map(|_| batch(&mut hrng, &held_clips, &held_w, &cfg, 16, &mirror, &pairs, false, &[], &dev))
+        .map(|_| {
+            batch(&mut hrng, &held_clips, &held_w, &cfg, 16, &mirror, &pairs, false, &[], data::Masks::Mixture, &dev)
+        })
         .collect::<candle_core::Result<_>>()
         .map_err(e)?;
     let held_loss = |model: &RgnTpr| -> Result<f64, String> {
@@ -519,9 +527,20 @@ fn train_into(opts: &TrainOptions) -> Result<Manifest, String> {
             train_clips = make_clips(&train_takes, &mut bank_rng, true)?;
             weights = clip_weights(&train_clips);
         }
-        let (x, m, t, known) =
-            batch(&mut rng, &train_clips, &weights, &cfg, opts.batch, &mirror, &pairs, true, &layouts, &dev)
-                .map_err(e)?;
+        let (x, m, t, known) = batch(
+            &mut rng,
+            &train_clips,
+            &weights,
+            &cfg,
+            opts.batch,
+            &mirror,
+            &pairs,
+            true,
+            &layouts,
+            opts.masks,
+            &dev,
+        )
+        .map_err(e)?;
         let rec = model.reconstruct(&x, &m).map_err(e)?;
         // a template layout's absent joints count for nothing (without layouts, the paper's loss as it was)
         let known = opts.template_layouts.then_some(&known);
@@ -592,6 +611,7 @@ fn train_into(opts: &TrainOptions) -> Result<Manifest, String> {
         interpolation_held_out_loss: interpolation_loss,
         augment_people: opts.augment_people,
         template_layouts: opts.template_layouts,
+        long_masks: opts.masks == data::Masks::Long,
         parameters: params,
         config: cfg.clone(),
         canonical_rate: CANONICAL_RATE,
