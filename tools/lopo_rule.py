@@ -53,6 +53,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py narrow # every width 0.5 x (docs/lopo_narrow_notes.md)
     python3 tools/lopo_rule.py ensemble # two networks of the plus recipe averaged (docs/lopo_ensemble_notes.md)
     python3 tools/lopo_rule.py masks # training windows without the sparse random masks (docs/lopo_masks_notes.md)
+    python3 tools/lopo_rule.py masks_sparse # half the training windows with them (the same notes)
     python3 tools/lopo_rule.py learned_shape # the learned path refusing a triple whose filled joint left its shape (docs/learned_markers_shape_notes.md)
 """
 import sys
@@ -254,19 +255,20 @@ def width(report='lopo_width', factor='1.5'):
     print(f'width {factor} adopted' if ok else 'the shipped width stays')
 
 
-def masks(report='lopo_masks'):
-    """Training windows without the sparse random masks, 20,000 steps at width 1 (docs/lopo_masks_notes.md):
-    adopted if its mean ratio to seeded PCA over the six long-gap levels and both people is at least 3 % lower than
-    the mixture's, and its mean ratio to linear interpolation over the four random levels not more than 1 % higher."""
-    col = lambda kind: (lambda net: f"rgn-tpr@{net.replace('/without_', kind)}:mirror+bones+pca=0.25")
+def masks(report='lopo_masks', kind='long'):
+    """Training windows without the sparse random masks (`--masks long`), or with them for half the windows
+    (`--masks sparse`, report lopo_masks_sparse), 20,000 steps at width 1 (docs/lopo_masks_notes.md): adopted if
+    its mean ratio to seeded PCA over the six long-gap levels and both people is at least 3 % lower than the
+    mixture's, and its mean ratio to linear interpolation over the four random levels not more than 1 % higher."""
+    col = lambda folder: (lambda net: f"rgn-tpr@{net.replace('/without_', folder)}:mirror+bones+pca=0.25")
     r = {}
     for levels, name, to in [(LONG, 'six long-gap levels', 'pca-seeded'), (RANDOM, 'four random levels', 'linear')]:
         a = mean_ratio(report, col('/people_without_'), levels, to)
-        b = mean_ratio(report, col('/long_masks_without_'), levels, to)
+        b = mean_ratio(report, col(f'/{kind}_masks_without_'), levels, to)
         r[name] = b / a
-        print(f'{name}: mean ratio to {to} {a:.4f} with the mixture, {b:.4f} with --long-masks ({b / a:.4f} x)')
+        print(f'{name}: mean ratio to {to} {a:.4f} with the mixture, {b:.4f} with --masks {kind} ({b / a:.4f} x)')
     ok = r['six long-gap levels'] <= 0.97 and r['four random levels'] <= 1.01
-    print('--long-masks adopted' if ok else 'the mixture stays')
+    print(f'--masks {kind} adopted' if ok else 'the mixture stays')
 
 
 def spread():
@@ -938,5 +940,5 @@ if __name__ == '__main__':
      'width': width, 'narrow': lambda: width('lopo_narrow', '0.5'), 'calibration_fit': calibration_fit,
      'calibration': calibration, 'calibration_markers': calibration_markers, 'calibration_lopo': calibration_lopo, 'auto_guard': auto_guard, 'auto_guard_lopo': auto_guard_lopo, 'auto_mirror_probes': auto_mirror_probes, 'auto_leave': auto_leave,
      'adapt_strict': adapt_strict, 'adapt_prefill': adapt_prefill, 'adapt_shaped': adapt_shaped, 'adapt_margin': adapt_margin, 'adapt_shaped_margin': adapt_shaped_margin, 'adapt_guard': adapt_guard,
-     'learned_shape': learned_shape, 'masks': masks,
+     'learned_shape': learned_shape, 'masks': masks, 'masks_sparse': lambda: masks('lopo_masks_sparse', 'sparse'),
      }.get(sys.argv[1] if sys.argv[1:] else '', settings)(*sys.argv[2:])

@@ -226,10 +226,11 @@ enum Command {
         /// Ablation: every width of the network (joint and part embeddings, model width) times this
         #[arg(long, default_value_t = 1.0)]
         width: f64,
-        /// Every training window's mask a whole-joint or an occlusion-like one, none of the sparse random
-        /// kind, whose gaps of a few frames the fill gives to linear interpolation (docs/lopo_masks_notes.md)
-        #[arg(long)]
-        long_masks: bool,
+        /// The kinds of mask the training windows get: sparse random entries, whole-joint gaps and
+        /// occlusion-like gaps a third each (mixture); no sparse ones (long); the sparse kind for half the
+        /// windows (sparse) (docs/lopo_masks_notes.md)
+        #[arg(long, value_enum, default_value_t = crate::model::data::Masks::Mixture)]
+        masks: crate::model::data::Masks,
     },
     /// Score fills on simulated gaps: RMSE, MPJPE, max error, bone-length deviation, time
     Eval {
@@ -419,7 +420,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
             template_layouts,
             also_hold_out,
             width,
-            long_masks,
+            masks,
         }) => {
             let opts = crate::model::train::TrainOptions {
                 data: data.clone(),
@@ -447,7 +448,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
                 template_layouts,
                 also_hold_out,
                 width,
-                masks: if long_masks { crate::model::data::Masks::Long } else { crate::model::data::Masks::Mixture },
+                masks,
             };
             let m = crate::model::train::train(&opts).map_err(|e| file_err(&data, e))?;
             say!(
@@ -1207,7 +1208,12 @@ fn method_notes(names: &[String]) -> String {
                             ", a quarter of its windows with only a marker-set template's joints (`--template-layouts`)"
                         } else {
                             ""
-                        } + if m.long_masks { ", no sparse random masks (`--long-masks`)" } else { "" },
+                        } + match m.masks {
+                            crate::model::data::Masks::Mixture => "",
+                            crate::model::data::Masks::Long => ", no sparse random masks (`--masks long`)",
+                            crate::model::data::Masks::Sparse =>
+                                ", half its windows with sparse random masks (`--masks sparse`)",
+                        },
                         if m.best_step > 0 { m.best_step } else { m.steps },
                         m.held_out_loss,
                         m.interpolation_held_out_loss

@@ -5,6 +5,7 @@ use super::rgn_tpr::Normalisation;
 use rand::Rng;
 use rand::rngs::StdRng;
 use rand_distr::{Distribution, LogNormal};
+use serde::{Deserialize, Serialize};
 
 /// The rate the network sees: 30 Hz, so a 64-frame window spans 2.1 s.
 pub const CANONICAL_RATE: f64 = 30.0;
@@ -174,16 +175,19 @@ pub struct Sample {
     pub known: Vec<f32>,
 }
 
-/// Which kinds of mask training draws from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// Which kinds of mask training draws from (`gapless train --masks`;
+/// docs/lopo_masks_notes.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
 pub enum Masks {
     /// Sparse random entries, whole-joint gaps and occlusion-like gaps, a third each.
     #[default]
     Mixture,
     /// Whole-joint and occlusion-like gaps, half each: the gaps the fill gives the
-    /// network (the sparse kind's are mostly short enough for linear interpolation;
-    /// `--long-masks`, docs/lopo_masks_notes.md).
+    /// network (the sparse kind's are mostly short enough for linear interpolation).
     Long,
+    /// The sparse kind for half the windows, the other two a quarter each.
+    Sparse,
 }
 
 /// Draw a mask from the mixture of the `gapless corrupt` protocols plus
@@ -191,11 +195,12 @@ pub enum Masks {
 /// together under the continuous protocol (the forearm points).
 pub fn draw_mask(rng: &mut StdRng, t: usize, j: usize, pairs: &[(usize, usize)], masks: Masks) -> Vec<f32> {
     let mut m = vec![1f32; t * j];
-    let kinds = match masks {
-        Masks::Mixture => 0..3,
-        Masks::Long => 1..3,
+    let kind = match masks {
+        Masks::Mixture => rng.random_range(0..3),
+        Masks::Long => rng.random_range(1..3),
+        Masks::Sparse => [0, 0, 1, 2][rng.random_range(0..4)],
     };
-    match rng.random_range(kinds) {
+    match kind {
         0 => {
             let mr = rng.random_range(0.1..0.4);
             for v in m.iter_mut() {

@@ -55,7 +55,7 @@ pub struct TrainOptions {
     pub also_hold_out: Vec<String>,
     /// Every width of the network times this ([`Config::widened`]; 1 = shipped).
     pub width: f64,
-    /// The kinds of mask the training windows get (`--long-masks`).
+    /// The kinds of mask the training windows get (`--masks`).
     pub masks: data::Masks,
 }
 
@@ -99,12 +99,16 @@ pub struct Manifest {
     /// Some training windows had only a marker-set template's joints (`--template-layouts`).
     #[serde(default)]
     pub template_layouts: bool,
-    /// The training windows' masks had no sparse random kind (`--long-masks`).
-    #[serde(default)]
-    pub long_masks: bool,
+    /// The kinds of mask the training windows had (`--masks`; absent: the mixture).
+    #[serde(default, skip_serializing_if = "is_mixture")]
+    pub masks: data::Masks,
     pub parameters: usize,
     pub config: Config,
     pub canonical_rate: f64,
+}
+
+fn is_mixture(m: &data::Masks) -> bool {
+    *m == data::Masks::Mixture
 }
 
 impl Manifest {
@@ -611,7 +615,7 @@ fn train_into(opts: &TrainOptions) -> Result<Manifest, String> {
         interpolation_held_out_loss: interpolation_loss,
         augment_people: opts.augment_people,
         template_layouts: opts.template_layouts,
-        long_masks: opts.masks == data::Masks::Long,
+        masks: opts.masks,
         parameters: params,
         config: cfg.clone(),
         canonical_rate: CANONICAL_RATE,
