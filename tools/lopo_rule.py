@@ -52,6 +52,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py width # every width of the network 1.5 x (docs/lopo_width_notes.md)
     python3 tools/lopo_rule.py narrow # every width 0.5 x (docs/lopo_narrow_notes.md)
     python3 tools/lopo_rule.py ensemble # two networks of the plus recipe averaged (docs/lopo_ensemble_notes.md)
+    python3 tools/lopo_rule.py learned_patch # the learned path's fallback only in the frames nothing places (docs/learned_markers_shape_notes.md)
     python3 tools/lopo_rule.py masks # training windows without the sparse random masks (docs/lopo_masks_notes.md)
     python3 tools/lopo_rule.py masks_sparse # half the training windows with them (the same notes)
     python3 tools/lopo_rule.py learned_shape # the learned path refusing a triple whose filled joint left its shape (docs/learned_markers_shape_notes.md)
@@ -253,6 +254,33 @@ def width(report='lopo_width', factor='1.5'):
         print(f'{name}: mean ratio to {to} {a:.4f} at the shipped width, {b:.4f} at {factor} x ({b / a:.4f} x)')
     ok = r['six long-gap levels'] <= 0.97 and r['four random levels'] <= 1.01
     print(f'width {factor} adopted' if ok else 'the shipped width stays')
+
+
+def learned_patch(report='docs/learned_markers_patch'):
+    """The learned path's gaps placed in some frames only: the fallback in the others alone (patch), and with the
+    shape check (patch+shape=lever), on the three markerset files and the sample-26 captures: each adopted if on both
+    at most 1.005 x the path as now over the long-gap levels and under random masks (do no harm); of two that pass,
+    the lower mean long-gap ratio to seeded PCA over the two sets, patch alone on a tie
+    (docs/learned_markers_shape_notes.md). The treadmill run, docs/learned_markers_patch_treadmill.md, is not part
+    of it."""
+    now = 'kinematic:joints=rgn-tpr-plus'
+    sets = ['markersets', 'sample26']
+    passed = {}
+    for variant in ['patch', 'patch+shape=lever']:
+        col = f'{now}+{variant}'
+        ok = True
+        for s in sets:
+            print(f'{s}:')
+            ok = two_columns(f'{report}_{s}.md', [now, col], variant, 1.005, 1.005) and ok
+        if ok:
+            ratios = [sum(t[lv][col] / t[lv]['pca-seeded'] for lv in LONG) / len(LONG)
+                      for t in (table(f'{report}_{s}.md') for s in sets)]
+            passed[variant] = sum(ratios) / len(ratios)
+    if not passed:
+        print('neither passes: both stay options (nopatch, shape=none stay the defaults)')
+        return
+    best = min(passed, key=lambda v: (passed[v], v != 'patch'))
+    print(f'passed: {passed}; {best} becomes the default')
 
 
 def masks(report='lopo_masks', kind='long'):
@@ -940,5 +968,5 @@ if __name__ == '__main__':
      'width': width, 'narrow': lambda: width('lopo_narrow', '0.5'), 'calibration_fit': calibration_fit,
      'calibration': calibration, 'calibration_markers': calibration_markers, 'calibration_lopo': calibration_lopo, 'auto_guard': auto_guard, 'auto_guard_lopo': auto_guard_lopo, 'auto_mirror_probes': auto_mirror_probes, 'auto_leave': auto_leave,
      'adapt_strict': adapt_strict, 'adapt_prefill': adapt_prefill, 'adapt_shaped': adapt_shaped, 'adapt_margin': adapt_margin, 'adapt_shaped_margin': adapt_shaped_margin, 'adapt_guard': adapt_guard,
-     'learned_shape': learned_shape, 'masks': masks, 'masks_sparse': lambda: masks('lopo_masks_sparse', 'sparse'),
+     'learned_shape': learned_shape, 'learned_patch': learned_patch, 'masks': masks, 'masks_sparse': lambda: masks('lopo_masks_sparse', 'sparse'),
      }.get(sys.argv[1] if sys.argv[1:] else '', settings)(*sys.argv[2:])

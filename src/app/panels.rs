@@ -226,7 +226,7 @@ fn with_previews(doc: &Document) -> Option<crate::domain::Take> {
 }
 
 /// The score against the truth (None until something is filled), RMSE per
-/// track (track, cm, samples) and the mean error per frame ([frame, cm]).
+/// track (track, cm, samples) and the mean error per frame ([the file's frame number, cm]).
 pub type TruthErrors = (Option<crate::eval::Score>, Vec<(usize, f64, usize)>, Vec<[f64; 2]>);
 
 /// Against the truth, over the simulated gaps (filled by a preview or an

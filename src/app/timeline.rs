@@ -62,6 +62,8 @@ impl Timeline {
         self.play_pos = 0.0;
         self.playing = false;
         self.view = (0.0, frames.max(1) as f64);
+        // a new take: its series are not the last one's, even at the same version and length
+        self.plot_cache = None;
     }
 
     /// Advance playback by `dt` seconds at the take's rate.

@@ -59,6 +59,10 @@ pub struct Kinematic {
     /// a gap with another frame in it falls back whole, or with joints those
     /// frames go to the triples.
     pub pinned: bool,
+    /// A gap placed in some frames only: the others take the fallback's fill,
+    /// shifted to meet the placed ones ([`patch_holes`]), instead of the whole
+    /// gap falling back.
+    pub patch: bool,
 }
 
 /// The short-gap threshold: the learned fills' own (16 frames at 120 Hz,
@@ -104,6 +108,8 @@ impl FillMethod for Kinematic {
         let pinned_places = solved.as_ref().filter(|_| self.pinned).map(|s| s.measured_markers());
         let places = pinned_places.as_ref().or(solved.as_ref().map(|s| &s.markers));
         let mut fell_back = Vec::new();
+        // with patch: the gaps placed in some frames only, with what the path placed
+        let (mut fell_back_in_part, mut patched) = (Vec::new(), Vec::new());
         let mut placed = std::collections::HashMap::new();
         let short = super::frames_at(self.short_gap, take.frame_rate);
         for g in gaps {
@@ -135,50 +141,64 @@ impl FillMethod for Kinematic {
                 i => joint_at.and_then(|(j, t)| j.by_triple(seen, &t[i - 1], f)),
             };
             let at = |f: usize| sourced(f).map(|(_, p)| p);
-            let frames: Option<Vec<(usize, DVec3)>> = (g.start..g.end()).map(sourced).collect();
-            let positions = match frames {
-                Some(frames) => {
-                    let (sources, mut p): (Vec<usize>, Vec<DVec3>) = frames.into_iter().unzip();
-                    let value = |k: usize, source: usize| by_source(g.start + k, source);
+            let frames: Vec<Option<(usize, DVec3)>> = (g.start..g.end()).map(sourced).collect();
+            let placed_frames = frames.iter().filter(|f| f.is_some()).count();
+            // a gap placed nowhere, or (without patch) not everywhere, goes whole to the fallback
+            if placed_frames == 0 || (placed_frames < frames.len() && !self.patch) {
+                fell_back.push(*g);
+                continue;
+            }
+            let have: Vec<bool> = frames.iter().map(Option::is_some).collect();
+            let (sources, mut p): (Vec<usize>, Vec<DVec3>) =
+                frames.into_iter().map(|f| f.unwrap_or((0, DVec3::ZERO))).unzip();
+            // the switch between sources, within each run of frames the path places
+            let mut a = 0;
+            while a < p.len() {
+                let b = (a..p.len()).find(|&k| have[k] != have[a]).unwrap_or(p.len());
+                if have[a] {
+                    let value = |k: usize, source: usize| by_source(g.start + a + k, source);
                     match self.placement.switch {
                         Switch::AtOnce => {}
-                        Switch::Join => join_sources(&mut p, &sources, value),
-                        Switch::Bridge => bridge_sources(&mut p, &sources, value),
+                        Switch::Join => join_sources(&mut p[a..b], &sources[a..b], value),
+                        Switch::Bridge => bridge_sources(&mut p[a..b], &sources[a..b], value),
                     }
-                    // meet the observed samples at the ends, where the skeleton is solved there too; an
-                    // end the solve set aside (a ghost) is not met: the other end's offset holds
-                    let t = &take.tracks[g.track];
-                    let kept = |f: usize| seen.tracks[g.track].valid[f];
-                    if g.is_interior(n)
-                        && let (Some(a), Some(b)) = (at(g.start - 1), at(g.end()))
-                    {
-                        let (e0, e1) = (a - t.positions[g.start - 1], b - t.positions[g.end()]);
-                        let (e0, e1) = match (kept(g.start - 1), kept(g.end())) {
-                            (true, true) => (e0, e1),
-                            (true, false) => (e0, e0),
-                            (false, true) => (e1, e1),
-                            (false, false) => (DVec3::ZERO, DVec3::ZERO),
-                        };
-                        for (k, q) in p.iter_mut().enumerate() {
-                            *q -= e0.lerp(e1, (k + 1) as f64 / (g.len + 1) as f64);
-                        }
-                    }
-                    p
                 }
-                None => {
-                    fell_back.push(*g);
-                    continue;
+                a = b;
+            }
+            // meet the observed samples at the ends, where the skeleton is solved there too; an
+            // end the solve set aside (a ghost) is not met: the other end's offset holds
+            let t = &take.tracks[g.track];
+            let kept = |f: usize| seen.tracks[g.track].valid[f];
+            if g.is_interior(n)
+                && let (Some(a), Some(b)) = (at(g.start - 1), at(g.end()))
+            {
+                let (e0, e1) = (a - t.positions[g.start - 1], b - t.positions[g.end()]);
+                let (e0, e1) = match (kept(g.start - 1), kept(g.end())) {
+                    (true, true) => (e0, e1),
+                    (true, false) => (e0, e0),
+                    (false, true) => (e1, e1),
+                    (false, false) => (DVec3::ZERO, DVec3::ZERO),
+                };
+                for (k, q) in p.iter_mut().enumerate() {
+                    *q -= e0.lerp(e1, (k + 1) as f64 / (g.len + 1) as f64);
                 }
-            };
-            out.fills.push(GapFill { gap: *g, positions });
+            }
+            if placed_frames < have.len() {
+                // with patch: the frames nothing placed take the fallback's fill, once it has run
+                fell_back_in_part.push(*g);
+                patched.push((*g, p, have));
+                continue;
+            }
+            out.fills.push(GapFill { gap: *g, positions: p });
         }
         // the gaps the skeleton could not place: the fallback fill, else (or where it leaves one) linear
         let mut by_fallback = std::collections::HashMap::new();
-        if !fell_back.is_empty() {
+        if !fell_back.is_empty() || !fell_back_in_part.is_empty() {
             let (name, f) = &self.fallback;
+            let every: Vec<Gap> = fell_back.iter().chain(&fell_back_in_part).copied().collect();
             let filled = match f.unsuited(take) {
                 Some(why) => Err(FillError::Failed(format!("it does not fit this take: {why}"))),
-                None => f.fill(take, &fell_back, &Progress { report: &|_| {}, cancel: progress.cancel }),
+                None => f.fill(take, &every, &Progress { report: &|_| {}, cancel: progress.cancel }),
             };
             match filled {
                 Ok(r) => {
@@ -201,6 +221,19 @@ impl FillMethod for Kinematic {
             };
             *count = (count.0 + 1, count.1 + g.len);
             out.fills.push(GapFill { gap: *g, positions: p });
+        }
+        for (g, mut p, have) in patched {
+            let holes = have.iter().filter(|h| !**h).count();
+            let (fill, count) = match by_fallback.remove(&g) {
+                Some(fill) => (fill, &mut to_fallback),
+                None => match linear_or_hold(take, &g) {
+                    Some(fill) => (fill, &mut to_linear),
+                    None => continue,
+                },
+            };
+            patch_holes(&mut p, &have, &fill);
+            *count = (count.0 + 1, count.1 + holes);
+            out.fills.push(GapFill { gap: g, positions: p });
         }
         out.fills.sort_by_key(|f| (f.gap.track, f.gap.start));
         out.fallback_samples = to_fallback.1 + to_linear.1;
@@ -484,7 +517,7 @@ pub struct Placement {
 /// deviations of its calibrated length, or, where that is less, within
 /// [`SHAPE_MM`] (`Sides`) or within what moves the marker [`SHAPE_MM`]
 /// (`Lever`: [`SHAPE_MM`] × the side's length / the marker's distance from
-/// the triple's first point).
+/// the triple's first point, [`SHAPE_MM`] at most).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Shape {
     /// Any frame whose points are there.
@@ -599,6 +632,29 @@ fn bridge_sources(p: &mut [DVec3], sources: &[usize], value: impl Fn(usize, usiz
         let len = (b - a) as f64;
         for (i, q) in p[a..b].iter_mut().enumerate() {
             *q += e0.lerp(e1, (i + 1) as f64 / (len + 1.0));
+        }
+        a = b;
+    }
+}
+
+/// `patch`: each stretch of `p` where `have` is false takes `fill` (the
+/// fallback's, over the whole gap), shifted to meet `p` where `p` is had
+/// either side of the stretch, the shift varying linearly across it; none at
+/// a side that is the gap's own end, which the fallback meets itself.
+fn patch_holes(p: &mut [DVec3], have: &[bool], fill: &[DVec3]) {
+    let n = p.len();
+    let mut a = 0;
+    while a < n {
+        if have[a] {
+            a += 1;
+            continue;
+        }
+        let b = (a..n).find(|&k| have[k]).unwrap_or(n);
+        let e0 = if a > 0 { p[a - 1] - fill[a - 1] } else { DVec3::ZERO };
+        let e1 = if b < n { p[b] - fill[b] } else { DVec3::ZERO };
+        let len = (b - a) as f64;
+        for k in a..b {
+            p[k] = fill[k] + e0.lerp(e1, (k - a + 1) as f64 / (len + 1.0));
         }
         a = b;
     }
@@ -764,6 +820,9 @@ mod tests {
         }
         let how = |shape| Placement { neighbours: false, stiller: false, still: None, shape, switch: Switch::AtOnce };
         let placed = |shape| joints.marker(&take, 0, how(shape)).expect("the joints give it a frame");
+        // the bounds below are worked out for the stillest triple, (j0, j2, j1)
+        let first = &joints.triples(&take, 0, how(Shape::Lever)).expect("calibrated")[0];
+        assert_eq!(first.points, [Point::Joint(0), Point::Joint(2), Point::Joint(1)]);
         let (off, sides, lever) = (placed(Shape::Off), placed(Shape::Sides), placed(Shape::Lever));
         for f in (0..50).chain(60..frames) {
             for p in [off[f], sides[f], lever[f]] {
@@ -775,6 +834,28 @@ mod tests {
         assert!((50..60).all(|f| off[f].is_some_and(|p| p.distance(at(f, marker)) > 20.0)));
         assert!((50..55).all(|f| sides[f].is_some()) && (55..60).all(|f| sides[f].is_none()));
         assert!((50..60).all(|f| lever[f].is_none()));
+    }
+
+    #[test]
+    fn patch_takes_the_fallback_only_where_nothing_placed_and_meets_the_placed_frames() {
+        // the path places frames 0..3 and 6..10 of a gap at x = k; the fallback is 5 mm off along y
+        let truth = |k: usize| DVec3::new(k as f64, 0.0, 0.0);
+        let have: Vec<bool> = (0..12).map(|k| !(3..6).contains(&k) && k < 10).collect();
+        let mut p: Vec<DVec3> = (0..12).map(|k| if have[k] { truth(k) } else { DVec3::ZERO }).collect();
+        let fill: Vec<DVec3> = (0..12).map(|k| truth(k) + DVec3::new(0.0, 5.0, 0.0)).collect();
+        patch_holes(&mut p, &have, &fill);
+        for k in (0..12).filter(|&k| have[k]) {
+            assert_eq!(p[k], truth(k), "placed frames are kept ({k})");
+        }
+        // between placed frames the fallback is shifted onto them: its 5 mm taken off at both sides
+        for (k, q) in p.iter().enumerate().take(6).skip(3) {
+            assert!(q.distance(truth(k)) < 1e-9, "frame {k}: {q}");
+        }
+        // at the gap's end the fallback meets the observed sample itself: the shift eases out to it
+        for (k, q) in p.iter().enumerate().skip(10) {
+            let left = 5.0 * (1.0 - (k - 10 + 1) as f64 / 3.0);
+            assert!((q.y - (5.0 - left)).abs() < 1e-9 && (q.x - k as f64).abs() < 1e-9, "frame {k}: {q}");
+        }
     }
 
     #[test]

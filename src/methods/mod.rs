@@ -408,7 +408,7 @@ pub static METHODS: &[MethodInfo] = &[
                        joint the fill placed (not the solve) is within 3 standard deviations of its length over the \
                        frames it was calibrated on, or, where that is less, within 10 mm (sides) or within what \
                        turns the triple enough to move the marker 10 mm (lever: 10 mm × the side's length / the \
-                       marker's distance from the triple's first point); else the next triple (default none; \
+                       marker's distance from the triple's first point, 10 mm at most); else the next triple (default none; \
                        docs/learned_markers_shape_notes.md says how it is chosen)",
             },
             OptionDoc {
@@ -431,6 +431,13 @@ pub static METHODS: &[MethodInfo] = &[
                        whole, or with joints= those frames go to the triples; or wherever its joint is solved \
                        (default nopinned: the rule, do no harm for both kinematic and the learned path, missed for \
                        kinematic: docs/solve_pinned_notes.md)",
+            },
+            OptionDoc {
+                syntax: "patch / nopatch",
+                what: "a gap the skeleton (or with joints= a triple) places in some frames and not in others: only \
+                       those others take the fallback's fill, each stretch shifted to meet the placed frames either \
+                       side of it; or the whole gap falls back (default nopatch; \
+                       docs/learned_markers_shape_notes.md says how it is chosen)",
             },
             OptionDoc {
                 syntax: "refit / norefit",
@@ -520,6 +527,7 @@ pub static METHODS: &[MethodInfo] = &[
                 fallback,
                 placement,
                 pinned: o.switch("pinned", "nopinned").unwrap_or(false),
+                patch: o.switch("patch", "nopatch").unwrap_or(false),
             }))
         },
     },
@@ -835,6 +843,7 @@ fn learned(
             ),
             placement: Default::default(),
             pinned: false,
+            patch: false,
         }),
     };
     Ok(Box::new(Learned { net, partial, markers }))

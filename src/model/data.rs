@@ -190,9 +190,9 @@ pub enum Masks {
     Sparse,
 }
 
-/// Draw a mask from the mixture of the `gapless corrupt` protocols plus
-/// short whole-body gaps, at the canonical rate. `pairs` are joints removed
-/// together under the continuous protocol (the forearm points).
+/// Draw a mask of the kinds `masks` names (the `gapless corrupt` protocols'
+/// kinds) plus short whole-body gaps, at the canonical rate. `pairs` are
+/// joints removed together under the continuous protocol (the forearm points).
 pub fn draw_mask(rng: &mut StdRng, t: usize, j: usize, pairs: &[(usize, usize)], masks: Masks) -> Vec<f32> {
     let mut m = vec![1f32; t * j];
     let kind = match masks {
