@@ -137,18 +137,21 @@ fn the_training_masks_are_chosen_and_recorded() {
 
 /// The default mixture of training masks draws what it drew before
 /// `--masks` existed, so the recipes in the README train as they did: the
-/// entries each of 12 masks removes, from seed 1 (counted on 2026-12-25; the
-/// mixture's draw was not changed by `--masks`).
+/// entries each of 12 masks removes, from seed 1 (counted on 2026-12-25 with
+/// the code of f886294, before `--masks`, and the same after it).
 #[test]
 fn the_default_mask_mixture_draws_as_it_did() {
     use rand::SeedableRng;
     let mut rng = rand::rngs::StdRng::seed_from_u64(1);
     let removed: Vec<usize> = (0..12)
-        .map(|_| data::draw_mask(&mut rng, 64, 31, &[], data::Masks::Mixture).iter().filter(|v| **v == 0.0).count())
+        .map(|_| {
+            use gapless::model::data::{Masks, draw_mask};
+            draw_mask(&mut rng, 64, 31, &[], Masks::Mixture).iter().filter(|v| **v == 0.0).count()
+        })
         .collect();
     assert_eq!(removed, MIXTURE_REMOVED, "the mixture's draw changed");
 }
-const MIXTURE_REMOVED: [usize; 12] = [0; 12];
+const MIXTURE_REMOVED: [usize; 12] = [515, 524, 500, 603, 75, 75, 502, 594, 50, 493, 539, 473];
 
 /// The network in `dir` fills every gap of the bundled CMU take under
 /// continuous:500, each sample finite and within a metre of the truth.

@@ -53,6 +53,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py narrow # every width 0.5 x (docs/lopo_narrow_notes.md)
     python3 tools/lopo_rule.py ensemble # two networks of the plus recipe averaged (docs/lopo_ensemble_notes.md)
     python3 tools/lopo_rule.py learned_patch # the learned path's fallback only in the frames nothing places (docs/learned_markers_shape_notes.md)
+    python3 tools/lopo_rule.py steps60 # 60,000 training steps against 30,000 (docs/lopo_steps60_notes.md)
     python3 tools/lopo_rule.py masks # training windows without the sparse random masks (docs/lopo_masks_notes.md)
     python3 tools/lopo_rule.py masks_sparse # half the training windows with them (the same notes)
     python3 tools/lopo_rule.py learned_shape # the learned path refusing a triple whose filled joint left its shape (docs/learned_markers_shape_notes.md)
@@ -254,6 +255,21 @@ def width(report='lopo_width', factor='1.5'):
         print(f'{name}: mean ratio to {to} {a:.4f} at the shipped width, {b:.4f} at {factor} x ({b / a:.4f} x)')
     ok = r['six long-gap levels'] <= 0.97 and r['four random levels'] <= 1.01
     print(f'width {factor} adopted' if ok else 'the shipped width stays')
+
+
+def steps60(report='lopo_steps60'):
+    """60,000 steps against 30,000 at width 1 (docs/lopo_steps60_notes.md): adopted if the mean ratio to seeded PCA
+    over the six long-gap levels and both people is at least 3 % lower, and the mean ratio to linear over the four
+    random levels not more than 1 % higher."""
+    col = lambda steps: (lambda net: f"rgn-tpr@{net.replace('/without_', f'/people_{steps}_without_')}:mirror+bones+pca=0.25")
+    r = {}
+    for levels, name, to in [(LONG, 'six long-gap levels', 'pca-seeded'), (RANDOM, 'four random levels', 'linear')]:
+        a = mean_ratio(report, col('30k'), levels, to)
+        b = mean_ratio(report, col('60k'), levels, to)
+        r[name] = b / a
+        print(f'{name}: mean ratio to {to} {a:.4f} with 30,000 steps, {b:.4f} with 60,000 ({b / a:.4f} x)')
+    ok = r['six long-gap levels'] <= 0.97 and r['four random levels'] <= 1.01
+    print('60,000 steps adopted' if ok else '30,000 steps stay')
 
 
 def learned_patch(report='docs/learned_markers_patch'):
@@ -968,5 +984,5 @@ if __name__ == '__main__':
      'width': width, 'narrow': lambda: width('lopo_narrow', '0.5'), 'calibration_fit': calibration_fit,
      'calibration': calibration, 'calibration_markers': calibration_markers, 'calibration_lopo': calibration_lopo, 'auto_guard': auto_guard, 'auto_guard_lopo': auto_guard_lopo, 'auto_mirror_probes': auto_mirror_probes, 'auto_leave': auto_leave,
      'adapt_strict': adapt_strict, 'adapt_prefill': adapt_prefill, 'adapt_shaped': adapt_shaped, 'adapt_margin': adapt_margin, 'adapt_shaped_margin': adapt_shaped_margin, 'adapt_guard': adapt_guard,
-     'learned_shape': learned_shape, 'learned_patch': learned_patch, 'masks': masks, 'masks_sparse': lambda: masks('lopo_masks_sparse', 'sparse'),
+     'learned_shape': learned_shape, 'learned_patch': learned_patch, 'steps60': steps60, 'masks': masks, 'masks_sparse': lambda: masks('lopo_masks_sparse', 'sparse'),
      }.get(sys.argv[1] if sys.argv[1:] else '', settings)(*sys.argv[2:])

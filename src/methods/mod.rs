@@ -436,8 +436,9 @@ pub static METHODS: &[MethodInfo] = &[
                 syntax: "patch / nopatch",
                 what: "a gap the skeleton (or with joints= a triple) places in some frames and not in others: only \
                        those others take the fallback's fill, each stretch shifted to meet the placed frames either \
-                       side of it; or the whole gap falls back (default nopatch; \
-                       docs/learned_markers_shape_notes.md says how it is chosen)",
+                       side of it; or the whole gap falls back (default patch with joints=, adopted by its rule, \
+                       do no harm on the markerset files and the sample-26 captures: docs/learned_markers_shape_notes.md; \
+                       nopatch without joints=, where it was not tried)",
             },
             OptionDoc {
                 syntax: "refit / norefit",
@@ -476,6 +477,8 @@ pub static METHODS: &[MethodInfo] = &[
                 Ok((name, std::sync::Arc::from(m)))
             };
             let joints = o.text("joints").map(|name| inner("joints", name)).transpose()?;
+            // the learned path's default (docs/learned_markers_shape_notes.md); not tried without joints=
+            let patch = o.switch("patch", "nopatch").unwrap_or(joints.is_some());
             // the learned fills' threshold, with or without joints= (docs/kinematic_short_notes.md)
             let short_gap = o.count("short")?.unwrap_or(fill::kinematic::SHORT_GAP);
             let fallback = inner("fallback", o.text("fallback").unwrap_or_else(|| KINEMATIC_FALLBACK.to_string()))?;
@@ -527,7 +530,7 @@ pub static METHODS: &[MethodInfo] = &[
                 fallback,
                 placement,
                 pinned: o.switch("pinned", "nopinned").unwrap_or(false),
-                patch: o.switch("patch", "nopatch").unwrap_or(false),
+                patch,
             }))
         },
     },
@@ -843,7 +846,7 @@ fn learned(
             ),
             placement: Default::default(),
             pinned: false,
-            patch: false,
+            patch: true,
         }),
     };
     Ok(Box::new(Learned { net, partial, markers }))
