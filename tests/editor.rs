@@ -306,12 +306,7 @@ fn delete_range_is_one_undoable_edit_and_compare_shows_errors() {
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
     h.run_steps(1);
     assert!(h.state().doc.gaps.is_empty(), "one undo restores all tracks");
-    h.get_by_label("Simulate gaps").click();
-    h.run_steps(1);
-    h.get_by_label("Run fill").click();
-    h.step();
-    wait_for_fill(&mut h);
-    h.run_steps(1);
+    simulate_and_fill(&mut h);
     let (_, tracks, frames) = gapless::app::panels::truth_errors(&h.state().doc).unwrap();
     assert!(!tracks.is_empty() && !frames.is_empty());
     assert!(tracks.iter().all(|(_, e, _)| e.is_finite()));
@@ -320,18 +315,23 @@ fn delete_range_is_one_undoable_edit_and_compare_shows_errors() {
     h.run_steps(2);
 }
 
+/// Compare: simulate gaps on the open take, run the fill, and wait for it.
+fn simulate_and_fill(h: &mut Harness<'_, GaplessApp>) {
+    h.get_by_label("Simulate gaps").click();
+    h.run_steps(1);
+    h.get_by_label("Run fill").click();
+    h.step();
+    wait_for_fill(h);
+    h.run_steps(1);
+}
+
 /// The compare plots count frames as the file does (a C3D that starts at
 /// frame 602), as the frame counter and the gap list do.
 #[test]
 fn the_error_over_time_is_plotted_by_the_file_frame_numbers() {
     let mut h = open(&gapless::samples::c3d());
     h.run_steps(1);
-    h.get_by_label("Simulate gaps").click();
-    h.run_steps(1);
-    h.get_by_label("Run fill").click();
-    h.step();
-    wait_for_fill(&mut h);
-    h.run_steps(1);
+    simulate_and_fill(&mut h);
     let take = h.state().doc.take.clone().unwrap();
     let (first, last) = (take.frame_number(0) as f64, take.frame_number(take.frames() - 1) as f64);
     assert!(first > 1.0, "the sample starts past frame 1");

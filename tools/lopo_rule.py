@@ -241,48 +241,15 @@ def ensemble():
     print('the average of two networks adopted' if ok else 'with= stays an option')
 
 
-def width(report='lopo_width', factor='1.5'):
-    """Every width 1.5 x, 20,000 steps (docs/lopo_width_notes.md): adopted if its mean ratio to seeded
-    PCA over the six long-gap levels and both people is at least 3 % lower than the shipped width's,
-    and its mean ratio to linear interpolation over the four random levels not more than 1 % higher.
-    The same rule for every width 0.5 x (docs/lopo_narrow_notes.md)."""
-    col = lambda kind: (lambda net: f"rgn-tpr@{net.replace('/without_', kind)}:mirror+bones+pca=0.25")
-    r = {}
-    for levels, name, to in [(LONG, 'six long-gap levels', 'pca-seeded'), (RANDOM, 'four random levels', 'linear')]:
-        a = mean_ratio(report, col('/people_without_'), levels, to)
-        b = mean_ratio(report, col(f'/width{factor}_without_'), levels, to)
-        r[name] = b / a
-        print(f'{name}: mean ratio to {to} {a:.4f} at the shipped width, {b:.4f} at {factor} x ({b / a:.4f} x)')
-    ok = r['six long-gap levels'] <= 0.97 and r['four random levels'] <= 1.01
-    print(f'width {factor} adopted' if ok else 'the shipped width stays')
-
-
-def steps60(report='lopo_steps60'):
-    """60,000 steps against 30,000 at width 1 (docs/lopo_steps60_notes.md): adopted if the mean ratio to seeded PCA
-    over the six long-gap levels and both people is at least 3 % lower, and the mean ratio to linear over the four
-    random levels not more than 1 % higher."""
-    col = lambda steps: (lambda net: f"rgn-tpr@{net.replace('/without_', f'/people_{steps}_without_')}:mirror+bones+pca=0.25")
-    r = {}
-    for levels, name, to in [(LONG, 'six long-gap levels', 'pca-seeded'), (RANDOM, 'four random levels', 'linear')]:
-        a = mean_ratio(report, col('30k'), levels, to)
-        b = mean_ratio(report, col('60k'), levels, to)
-        r[name] = b / a
-        print(f'{name}: mean ratio to {to} {a:.4f} with 30,000 steps, {b:.4f} with 60,000 ({b / a:.4f} x)')
-    ok = r['six long-gap levels'] <= 0.97 and r['four random levels'] <= 1.01
-    print('60,000 steps adopted' if ok else '30,000 steps stay')
-
-
-def learned_patch(report='docs/learned_markers_patch'):
-    """The learned path's gaps placed in some frames only: the fallback in the others alone (patch), and with the
-    shape check (patch+shape=lever), on the three markerset files and the sample-26 captures: each adopted if on both
-    at most 1.005 x the path as now over the long-gap levels and under random masks (do no harm); of two that pass,
-    the lower mean long-gap ratio to seeded PCA over the two sets, patch alone on a tie
-    (docs/learned_markers_shape_notes.md). The treadmill run, docs/learned_markers_patch_treadmill.md, is not part
-    of it."""
+def learned_variants(report, variants, default):
+    """Variants of the learned path on marker takes (column suffixes of kinematic:joints=rgn-tpr-plus), on the three
+    markerset files and the sample-26 captures: each adopted if on both at most 1.005 x the path as now over the
+    long-gap levels and under random masks (do no harm); of those that pass, the lower mean long-gap ratio to seeded
+    PCA over the two sets, the first variant on a tie. `default` names what stays when none passes."""
     now = 'kinematic:joints=rgn-tpr-plus'
     sets = ['markersets', 'sample26']
     passed = {}
-    for variant in ['patch', 'patch+shape=lever']:
+    for variant in variants:
         col = f'{now}+{variant}'
         ok = True
         for s in sets:
@@ -293,26 +260,54 @@ def learned_patch(report='docs/learned_markers_patch'):
                       for t in (table(f'{report}_{s}.md') for s in sets)]
             passed[variant] = sum(ratios) / len(ratios)
     if not passed:
-        print('neither passes: both stay options (nopatch, shape=none stay the defaults)')
+        print(f'none passes: all stay options ({default} stays the default)')
         return
-    best = min(passed, key=lambda v: (passed[v], v != 'patch'))
+    best = min(passed, key=lambda v: (passed[v], variants.index(v)))
     print(f'passed: {passed}; {best} becomes the default')
+
+
+def learned_patch(report='docs/learned_markers_patch'):
+    """The learned path's gaps placed in some frames only: the fallback in the others alone (patch), and with the
+    shape check (patch+shape=lever) (docs/learned_markers_shape_notes.md; the treadmill run,
+    docs/learned_markers_patch_treadmill.md, is not part of it)."""
+    learned_variants(report, ['patch', 'patch+shape=lever'], 'nopatch')
+
+
+def two_networks(report, before, after, names, verdicts):
+    """The rule of the training trials on people left out of training: the network folders `after` (replacing
+    '/without_' in each person's network name) adopted against `before` if their mean ratio to seeded PCA over the
+    six long-gap levels and both people is at least 3 % lower, and their mean ratio to linear interpolation over the
+    four random levels not more than 1 % higher. `names` say the two in the printout, `verdicts` (adopted, stays)."""
+    col = lambda folder: (lambda net: f"rgn-tpr@{net.replace('/without_', folder)}:mirror+bones+pca=0.25")
+    r = {}
+    for levels, name, to in [(LONG, 'six long-gap levels', 'pca-seeded'), (RANDOM, 'four random levels', 'linear')]:
+        a = mean_ratio(report, col(before), levels, to)
+        b = mean_ratio(report, col(after), levels, to)
+        r[name] = b / a
+        print(f'{name}: mean ratio to {to} {a:.4f} {names[0]}, {b:.4f} {names[1]} ({b / a:.4f} x)')
+    ok = r['six long-gap levels'] <= 0.97 and r['four random levels'] <= 1.01
+    print(verdicts[0] if ok else verdicts[1])
+
+
+def width(report='lopo_width', factor='1.5'):
+    """Every width 1.5 x, 20,000 steps (docs/lopo_width_notes.md), against the shipped width. The same rule for
+    every width 0.5 x (docs/lopo_narrow_notes.md)."""
+    two_networks(report, '/people_without_', f'/width{factor}_without_', ['at the shipped width', f'at {factor} x'],
+                 [f'width {factor} adopted', 'the shipped width stays'])
+
+
+def steps60(report='lopo_steps60'):
+    """60,000 steps against 30,000 at width 1 (docs/lopo_steps60_notes.md)."""
+    two_networks(report, '/people_30k_without_', '/people_60k_without_', ['with 30,000 steps', 'with 60,000'],
+                 ['60,000 steps adopted', '30,000 steps stay'])
 
 
 def masks(report='lopo_masks', kind='long'):
     """Training windows without the sparse random masks (`--masks long`), or with them for half the windows
-    (`--masks sparse`, report lopo_masks_sparse), 20,000 steps at width 1 (docs/lopo_masks_notes.md): adopted if
-    its mean ratio to seeded PCA over the six long-gap levels and both people is at least 3 % lower than the
-    mixture's, and its mean ratio to linear interpolation over the four random levels not more than 1 % higher."""
-    col = lambda folder: (lambda net: f"rgn-tpr@{net.replace('/without_', folder)}:mirror+bones+pca=0.25")
-    r = {}
-    for levels, name, to in [(LONG, 'six long-gap levels', 'pca-seeded'), (RANDOM, 'four random levels', 'linear')]:
-        a = mean_ratio(report, col('/people_without_'), levels, to)
-        b = mean_ratio(report, col(f'/{kind}_masks_without_'), levels, to)
-        r[name] = b / a
-        print(f'{name}: mean ratio to {to} {a:.4f} with the mixture, {b:.4f} with --masks {kind} ({b / a:.4f} x)')
-    ok = r['six long-gap levels'] <= 0.97 and r['four random levels'] <= 1.01
-    print(f'--masks {kind} adopted' if ok else 'the mixture stays')
+    (`--masks sparse`, report lopo_masks_sparse), 20,000 steps at width 1, against the mixture
+    (docs/lopo_masks_notes.md)."""
+    two_networks(report, '/people_without_', f'/{kind}_masks_without_', ['with the mixture', f'with --masks {kind}'],
+                 [f'--masks {kind} adopted', 'the mixture stays'])
 
 
 def spread():
@@ -940,29 +935,9 @@ def adapt_guard(report='docs/adapt_guard_markersets.md'):
 
 def learned_shape(report='docs/learned_markers_shape'):
     """The learned path's triples refused in a frame where a side ending at a filled joint is off its calibrated
-    length, two variants (sides, lever), on the three markerset files and the sample-26 captures: each adopted if on
-    both at most 1.005 x the path as now over the long-gap levels and under random masks (do no harm); of two that
-    pass, the lower mean long-gap ratio to seeded PCA over the two sets, sides on a tie
-    (docs/learned_markers_shape_notes.md). The treadmill run, docs/learned_markers_shape_treadmill.md, is not part
-    of it."""
-    now = 'kinematic:joints=rgn-tpr-plus'
-    sets = ['markersets', 'sample26']
-    passed = {}
-    for variant in ['sides', 'lever']:
-        col = f'{now}+shape={variant}'
-        ok = True
-        for s in sets:
-            print(f'{s}:')
-            ok = two_columns(f'{report}_{s}.md', [now, col], f'shape={variant}', 1.005, 1.005) and ok
-        if ok:
-            ratios = [sum(t[lv][col] / t[lv]['pca-seeded'] for lv in LONG) / len(LONG)
-                      for t in (table(f'{report}_{s}.md') for s in sets)]
-            passed[variant] = sum(ratios) / len(ratios)
-    if not passed:
-        print('neither passes: both stay options (shape=none stays the default)')
-        return
-    best = min(passed, key=lambda v: (passed[v], v != 'sides'))
-    print(f'passed: {passed}; shape={best} becomes the default')
+    length, two variants (docs/learned_markers_shape_notes.md; the treadmill run,
+    docs/learned_markers_shape_treadmill.md, is not part of it)."""
+    learned_variants(report, ['shape=sides', 'shape=lever'], 'shape=none')
 
 
 if __name__ == '__main__':
