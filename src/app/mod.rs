@@ -450,13 +450,8 @@ impl GaplessApp {
         }
         match io::force_plates::mot_file(path, take).and_then(|m| io::write_atomic(path, &m.bytes).map(|_| m)) {
             Ok(m) => {
-                let n = m.plates;
                 let notes = if m.notes.is_empty() { String::new() } else { format!(" ({})", m.notes.join("; ")) };
-                self.status = format!(
-                    "exported the forces of {n} force plate{} to {}{notes}",
-                    if n == 1 { "" } else { "s" },
-                    path.display()
-                );
+                self.status = format!("exported {}{notes}", m.written_to(path));
                 true
             }
             Err(e) => {

@@ -695,12 +695,12 @@ fn forces_for(
 }
 
 fn write_forces(mot: Option<(PathBuf, io::force_plates::MotFile)>) -> Result<(), CliError> {
-    if let Some((p, io::force_plates::MotFile { bytes, plates, notes })) = mot {
-        io::write_atomic(&p, &bytes)?;
-        for n in notes {
+    if let Some((p, m)) = mot {
+        io::write_atomic(&p, &m.bytes)?;
+        for n in &m.notes {
             eprintln!("note: {n}");
         }
-        say!("wrote the forces of {plates} force plate{} to {}", if plates == 1 { "" } else { "s" }, p.display());
+        say!("wrote {}", m.written_to(&p));
     }
     Ok(())
 }

@@ -109,7 +109,7 @@ impl FillMethod for Kinematic {
         let places = pinned_places.as_ref().or(solved.as_ref().map(|s| &s.markers));
         let mut fell_back = Vec::new();
         // with patch: the gaps placed in some frames only, with what the path placed
-        let (mut fell_back_in_part, mut patched) = (Vec::new(), Vec::new());
+        let mut patched = Vec::new();
         let mut placed = std::collections::HashMap::new();
         let short = super::frames_at(self.short_gap, take.frame_rate);
         for g in gaps {
@@ -179,13 +179,10 @@ impl FillMethod for Kinematic {
                     (false, true) => (e1, e1),
                     (false, false) => (DVec3::ZERO, DVec3::ZERO),
                 };
-                for (k, q) in p.iter_mut().enumerate() {
-                    *q -= e0.lerp(e1, (k + 1) as f64 / (g.len + 1) as f64);
-                }
+                shift_linearly(&mut p, -e0, -e1);
             }
             if placed_frames < have.len() {
                 // with patch: the frames nothing placed take the fallback's fill, once it has run
-                fell_back_in_part.push(*g);
                 patched.push((*g, p, have));
                 continue;
             }
@@ -193,9 +190,9 @@ impl FillMethod for Kinematic {
         }
         // the gaps the skeleton could not place: the fallback fill, else (or where it leaves one) linear
         let mut by_fallback = std::collections::HashMap::new();
-        if !fell_back.is_empty() || !fell_back_in_part.is_empty() {
+        if !fell_back.is_empty() || !patched.is_empty() {
             let (name, f) = &self.fallback;
-            let every: Vec<Gap> = fell_back.iter().chain(&fell_back_in_part).copied().collect();
+            let every: Vec<Gap> = fell_back.iter().copied().chain(patched.iter().map(|(g, _, _)| *g)).collect();
             let filled = match f.unsuited(take) {
                 Some(why) => Err(FillError::Failed(format!("it does not fit this take: {why}"))),
                 None => f.fill(take, &every, &Progress { report: &|_| {}, cancel: progress.cancel }),
@@ -629,10 +626,7 @@ fn bridge_sources(p: &mut [DVec3], sources: &[usize], value: impl Fn(usize, usiz
         };
         let e0 = if a > 0 { offset(p, a - 1, a, a.checked_sub(2)) } else { DVec3::ZERO };
         let e1 = if b < n { offset(p, b, b - 1, (b + 1 < n).then_some(b + 1)) } else { DVec3::ZERO };
-        let len = (b - a) as f64;
-        for (i, q) in p[a..b].iter_mut().enumerate() {
-            *q += e0.lerp(e1, (i + 1) as f64 / (len + 1.0));
-        }
+        shift_linearly(&mut p[a..b], e0, e1);
         a = b;
     }
 }
@@ -652,11 +646,19 @@ fn patch_holes(p: &mut [DVec3], have: &[bool], fill: &[DVec3]) {
         let b = (a..n).find(|&k| have[k]).unwrap_or(n);
         let e0 = if a > 0 { p[a - 1] - fill[a - 1] } else { DVec3::ZERO };
         let e1 = if b < n { p[b] - fill[b] } else { DVec3::ZERO };
-        let len = (b - a) as f64;
-        for k in a..b {
-            p[k] = fill[k] + e0.lerp(e1, (k - a + 1) as f64 / (len + 1.0));
-        }
+        p[a..b].copy_from_slice(&fill[a..b]);
+        shift_linearly(&mut p[a..b], e0, e1);
         a = b;
+    }
+}
+
+/// Add to a stretch a shift that runs linearly from `e0` before its first
+/// sample to `e1` after its last (k + 1 of len + 1 at its k-th): how a fill
+/// is moved to meet what lies either side of it.
+fn shift_linearly(p: &mut [DVec3], e0: DVec3, e1: DVec3) {
+    let len = p.len() as f64;
+    for (k, q) in p.iter_mut().enumerate() {
+        *q += e0.lerp(e1, (k + 1) as f64 / (len + 1.0));
     }
 }
 

@@ -326,6 +326,14 @@ pub struct MotFile {
     pub notes: Vec<String>,
 }
 
+impl MotFile {
+    /// What was written, for the CLI and the editor's status: "the forces of N force plates to PATH".
+    pub fn written_to(&self, path: &Path) -> String {
+        let n = self.plates;
+        format!("the forces of {n} force plate{} to {}", if n == 1 { "" } else { "s" }, path.display())
+    }
+}
+
 /// The take's force plates as the `.mot` file `path`, or an error naming
 /// `path` that says why there are none.
 pub fn mot_file(path: &Path, take: &Take) -> super::IoResult<MotFile> {
