@@ -47,3 +47,45 @@ fn prefilled_probes_do_not_send_long_marker_gaps_to_interpolation() {
         assert_eq!((c.method.as_str(), c.expected_error_cm), ("rgn-tpr-plus", None), "{c:?}");
     }
 }
+
+/// `auto:tune` fine-tunes the learned candidate on the take (the bundled
+/// CMU walk, the shipped weights' layout) and fills with it; on a marker
+/// take, whose layout the weights do not fit, it says so and fills as
+/// `auto` does.
+#[test]
+fn tune_fine_tunes_the_learned_candidate_where_its_layout_fits_and_says_why_not_elsewhere() {
+    let build = |name: &str| MethodSpec::parse(name).unwrap().build(&Default::default()).unwrap();
+    let truth = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
+    let mut take = truth.clone();
+    gapless::domain::corrupt::corrupt(&mut take, "continuous:500".parse().unwrap(), 3);
+    let gaps = gapless::fill::select_gaps(&take, &Default::default());
+    let plain = gapless::fill::fill_quiet(build("auto:rounds=1").as_ref(), &take, &gaps).unwrap();
+    let tuned = gapless::fill::fill_quiet(build("auto:rounds=1+tunesteps=3").as_ref(), &take, &gaps).unwrap();
+    assert!(tuned.notes.iter().any(|n| n.contains("rgn-tpr-plus fine-tuned for 3 steps")), "{:?}", tuned.notes);
+    // the fine-tuned network, not the shipped one, filled the probes
+    let probed = |r: &gapless::fill::FillResult| {
+        r.choices
+            .iter()
+            .flat_map(|c| c.candidates.iter().filter(|x| x.0 == "rgn-tpr-plus").map(|x| x.1))
+            .collect::<Vec<_>>()
+    };
+    assert!(!probed(&tuned).is_empty(), "{:?}", tuned.choices);
+    assert_eq!(probed(&plain).len(), probed(&tuned).len());
+    assert!(probed(&plain).iter().zip(probed(&tuned)).all(|(a, b)| *a != b), "{:?} {:?}", plain.choices, tuned.choices);
+
+    let marker = read_take(&gapless::samples::c3d(), &ReadOptions::default()).unwrap();
+    let mut take = marker.clone();
+    gapless::domain::corrupt::corrupt(&mut take, "occlusion:10".parse().unwrap(), 3);
+    let gaps = gapless::fill::select_gaps(&take, &Default::default());
+    let plain = gapless::fill::fill_quiet(build("auto:rounds=1").as_ref(), &take, &gaps).unwrap();
+    let tuned = gapless::fill::fill_quiet(build("auto:rounds=1+tune").as_ref(), &take, &gaps).unwrap();
+    assert!(
+        tuned.notes.iter().any(|n| n.contains("not fine-tuned") && n.contains("not of the take's layout")),
+        "{:?}",
+        tuned.notes
+    );
+    assert_eq!(plain.fills.len(), tuned.fills.len());
+    for (a, b) in plain.fills.iter().zip(&tuned.fills) {
+        assert_eq!((a.gap, &a.positions), (b.gap, &b.positions));
+    }
+}

@@ -58,6 +58,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py masks_sparse # half the training windows with them (the same notes)
     python3 tools/lopo_rule.py learned_shape # the learned path refusing a triple whose filled joint left its shape (docs/learned_markers_shape_notes.md)
     python3 tools/lopo_rule.py adapt_person # the network fine-tuned on the new person's own take (docs/adapt_person_notes.md)
+    python3 tools/lopo_rule.py auto_tune # auto with its learned candidate fine-tuned on the take (docs/auto_tune_notes.md)
 """
 import sys
 
@@ -955,6 +956,20 @@ def adapt_person(report='adapt_person'):
     print('the fine-tune pays' if tuned <= 0.97 * untuned else 'the fine-tune does not pay')
 
 
+
+def auto_tune(report='auto_tune'):
+    """auto with the width-1.5 network left without each training person as its learned candidate, fine-tuned on
+    each take with the probes hidden (`auto:learned=…+tune`), against the same auto untuned: it pays if its mean
+    ratio to seeded PCA over the six long-gap levels and both people is at least 3 % lower
+    (docs/auto_tune_notes.md)."""
+    wide = lambda net: net.replace('/without_', '/width1.5_without_')
+    untuned = mean_ratio(report, lambda net: f'auto:learned={wide(net)}', LONG)
+    tuned = mean_ratio(report, lambda net: f'auto:learned={wide(net)}+tune', LONG)
+    print(f'six long-gap levels: mean ratio to pca-seeded {untuned:.4f} untuned, {tuned:.4f} tuned '
+          f'({tuned / untuned:.4f} x)')
+    print('tune pays' if tuned <= 0.97 * untuned else 'tune does not pay')
+
+
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
      'rounds': rounds, 'bones': bones, 'mean': mean, 'steps': steps,
@@ -974,5 +989,5 @@ if __name__ == '__main__':
      'width': width, 'narrow': lambda: width('lopo_narrow', '0.5'), 'calibration_fit': calibration_fit,
      'calibration': calibration, 'calibration_markers': calibration_markers, 'calibration_lopo': calibration_lopo, 'auto_guard': auto_guard, 'auto_guard_lopo': auto_guard_lopo, 'auto_mirror_probes': auto_mirror_probes, 'auto_leave': auto_leave,
      'adapt_strict': adapt_strict, 'adapt_prefill': adapt_prefill, 'adapt_shaped': adapt_shaped, 'adapt_margin': adapt_margin, 'adapt_shaped_margin': adapt_shaped_margin, 'adapt_guard': adapt_guard,
-     'learned_shape': learned_shape, 'adapt_person': adapt_person, 'learned_patch': learned_patch, 'steps60': steps60, 'masks': masks, 'masks_sparse': lambda: masks('lopo_masks_sparse', 'sparse'),
+     'learned_shape': learned_shape, 'adapt_person': adapt_person, 'auto_tune': auto_tune, 'learned_patch': learned_patch, 'steps60': steps60, 'masks': masks, 'masks_sparse': lambda: masks('lopo_masks_sparse', 'sparse'),
      }.get(sys.argv[1] if sys.argv[1:] else '', settings)(*sys.argv[2:])

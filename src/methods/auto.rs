@@ -108,9 +108,23 @@ pub struct Auto {
     /// Maps each probe error to the expected error reported (the choice is
     /// made on the probe errors themselves); `None` reports them as they are.
     pub calibration: Option<Calibrations>,
+    /// Where given, the learned candidate it names is fine-tuned on the take
+    /// before probing (`tune`): on a copy with every round's probes hidden
+    /// as well as the take's gaps, so the probes still measure samples its
+    /// fine-tune never saw; the fine-tuned network then fills the probes and
+    /// the gaps chosen for it (docs/auto_tune_notes.md).
+    pub tune: Option<Tune>,
     pub seed: u64,
     /// Candidates that could not be used, and why (reported in the notes).
     pub skipped: Vec<String>,
+}
+
+/// [`Auto::tune`]: which candidate is fine-tuned, and how.
+pub struct Tune {
+    /// The candidate's name (the learned fill of the take's layout).
+    pub candidate: String,
+    /// The fine-tune (`noprobe`, from the candidate's model folder).
+    pub fill: crate::model::adapt::AdaptFill,
 }
 
 /// The expected error a probe error `e` (cm) stands for: `scale` × `e`^`power`.
@@ -329,6 +343,20 @@ impl Mean {
     fn parts_of(name: &str) -> Option<(&str, &str)> {
         name.strip_prefix("mean(")?.strip_suffix(')')?.split_once(',')
     }
+}
+
+/// `take` with every sample that any of the `probes` (copies of it) hides
+/// missing as well: what [`Auto::tune`] fine-tunes on.
+fn without_probes<'a>(take: &Take, probes: impl Iterator<Item = &'a Take>) -> Take {
+    let mut out = take.clone();
+    for probe in probes {
+        for ((hidden, observed), to) in probe.tracks.iter().zip(&take.tracks).zip(&mut out.tracks) {
+            for f in (0..hidden.valid.len()).filter(|&f| observed.valid[f] && !hidden.valid[f]) {
+                to.valid[f] = false;
+            }
+        }
+    }
+    out
 }
 
 /// `a`'s and `b`'s fills averaged where both fill a gap (see [`Mean`]).
@@ -599,6 +627,35 @@ impl Auto {
             placed.push((probe, probes, own));
         }
         progress.check(0.0)?;
+        // with `tune`, the learned candidate fine-tuned on the take less every probe: it fills the
+        // probes and the real gaps in its place (the other candidates keep their indices)
+        let tuned = match &self.tune {
+            Some(tune) if candidates.iter().any(|(name, _)| *name == tune.candidate) => {
+                let learn_on = without_probes(take, placed.iter().map(|(probe, _, _)| probe));
+                match tune.fill.adapt(&learn_on, &Progress { report: &|_| {}, cancel }) {
+                    Ok(a) => {
+                        prefill_notes.push(format!(
+                            "auto: {} fine-tuned for {} steps (seed {}, from {}) on the take with its probes hidden, \
+                             then probed and filled",
+                            tune.candidate, a.steps, tune.fill.seed, a.start
+                        ));
+                        Some((tune.candidate.clone(), Box::new(a.fill) as Box<dyn FillMethod>))
+                    }
+                    Err(FillError::Cancelled) => return Err(FillError::Cancelled),
+                    Err(e) => {
+                        prefill_notes
+                            .push(format!("auto: {} not fine-tuned ({e}): probed and filled as it is", tune.candidate));
+                        None
+                    }
+                }
+            }
+            _ => None,
+        };
+        let swapped: Vec<&(String, Box<dyn FillMethod>)> = match &tuned {
+            Some(t) => candidates.iter().map(|c| if c.0 == t.0 { t } else { *c }).collect(),
+            None => candidates.to_vec(),
+        };
+        let candidates = &swapped[..];
         // as many rounds at a time as there are threads to run them (each holds its candidates'
         // working memory)
         let mut filled_rounds: Vec<Vec<Result<FillResult, FillError>>> = Vec::with_capacity(placed.len());
@@ -885,9 +942,28 @@ mod tests {
             measured_where_placed: false,
             guard: false,
             calibration: None,
+            tune: None,
             seed: 1,
             skipped: vec![],
         }
+    }
+
+    /// What the learned candidate is fine-tuned on with `tune`: the take
+    /// less its gaps and every round's probes, and nothing else.
+    #[test]
+    fn the_fine_tune_sees_neither_the_gaps_nor_any_probe() {
+        let take = wave_missing(100, 1, 40..50);
+        let mut a = take.clone();
+        a.tracks[0].valid[10..20].fill(false);
+        let mut b = take.clone();
+        b.tracks[1].valid[70..80].fill(false);
+        b.tracks[0].valid[15..25].fill(false);
+        let t = without_probes(&take, [&a, &b].into_iter());
+        let missing = |k: usize| (0..100).filter(|&f| !t.tracks[k].valid[f]).collect::<Vec<_>>();
+        assert_eq!(missing(0), (10..25).collect::<Vec<_>>());
+        assert_eq!(missing(1), (40..50).chain(70..80).collect::<Vec<_>>());
+        assert!(missing(2).is_empty() && missing(3).is_empty());
+        assert_eq!(t.tracks[0].positions, take.tracks[0].positions);
     }
 
     /// (gap length, method chosen) per gap.

@@ -252,6 +252,15 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
                sample-26 captures for any other, a marker take (docs/expected_calibration_markers_notes.md); or as \
                it is; the choice is made on the probe errors either way (default calibrated)",
     },
+    OptionDoc {
+        syntax: "tune / notune",
+        what: "fine-tune the learned candidate on the take before probing, as adapt-to-take:noprobe does (from \
+               its own model folder), on a copy with every probe hidden too, so the probes score samples the \
+               fine-tune never saw; it then probes and fills in the untuned one's place. Tens of seconds a take, \
+               past auto's 3 s (default notune; docs/auto_tune_notes.md)",
+    },
+    OptionDoc { syntax: "tunesteps=N", what: "the fine-tune's steps (default 500; implies tune)" },
+    OptionDoc { syntax: "tunelr=X", what: "the fine-tune's learning rate (default 0.0001; implies tune)" },
     OptionDoc { syntax: "nolearned", what: "leave the learned fill out of the candidates" },
     OptionDoc { syntax: "learned=DIR", what: "the learned candidate from model folder DIR instead of rgn-tpr-plus" },
 ];
@@ -614,6 +623,13 @@ pub static METHODS: &[MethodInfo] = &[
             // docs/expected_calibration_notes.md
             let calibration =
                 o.switch("calibrated", "uncalibrated").unwrap_or(true).then_some(auto::Calibrations::FITTED);
+            // docs/auto_tune_notes.md
+            let tune_steps = o.count("tunesteps")?;
+            let tune_lr = o.number("tunelr")?;
+            let tune = o.switch("tune", "notune").unwrap_or(tune_steps.is_some() || tune_lr.is_some());
+            if tune_lr.is_some_and(|lr| !(lr > 0.0 && lr.is_finite())) {
+                return Err(format!("tunelr={}: a learning rate above 0", tune_lr.unwrap_or_default()));
+            }
             let mut candidates = Vec::new();
             let mut skipped = Vec::new();
             let names = AUTO_CANDIDATES.map(|name| match (&dir, name) {
@@ -680,6 +696,18 @@ pub static METHODS: &[MethodInfo] = &[
                 }
                 _ => vec![],
             };
+            // the layout's learned candidate fine-tuned on the take, from its own folder (never a fresh
+            // network: a take of another layout is probed and filled as it is)
+            let tune = (tune && candidates.first().is_some_and(|(name, _)| *name == names[0])).then(|| auto::Tune {
+                candidate: names[0].clone(),
+                fill: model::adapt::AdaptFill {
+                    budget: model::adapt::Budget::Steps(tune_steps.unwrap_or(500).max(1)),
+                    from: Some(dir.as_ref().map_or_else(model::shipped_plus_dir, std::path::PathBuf::from)),
+                    probe: false,
+                    lr: tune_lr.unwrap_or(1e-4),
+                    ..Default::default()
+                },
+            });
             Ok(Box::new(auto::Auto {
                 candidates,
                 probe_fills,
@@ -698,6 +726,7 @@ pub static METHODS: &[MethodInfo] = &[
                 measured_where_placed,
                 guard,
                 calibration,
+                tune,
                 seed: 1,
                 skipped,
             }))
