@@ -60,7 +60,15 @@ fn tune_fine_tunes_the_learned_candidate_where_its_layout_fits_and_says_why_not_
     gapless::domain::corrupt::corrupt(&mut take, "continuous:500".parse().unwrap(), 3);
     let gaps = gapless::fill::select_gaps(&take, &Default::default());
     let plain = gapless::fill::fill_quiet(build("auto:rounds=1").as_ref(), &take, &gaps).unwrap();
-    let tuned = gapless::fill::fill_quiet(build("auto:rounds=1+tunesteps=3").as_ref(), &take, &gaps).unwrap();
+    // (the progress it reports: the fine-tune's first, then the probes' and the fill's, never back)
+    let reported = std::sync::Mutex::new(Vec::new());
+    let report = |p: f32| reported.lock().unwrap().push(p);
+    let cancel = std::sync::atomic::AtomicBool::new(false);
+    let progress = gapless::fill::Progress { report: &report, cancel: &cancel };
+    let tuned = build("auto:rounds=1+tunesteps=3").fill(&take, &gaps, &progress).unwrap();
+    let reported = reported.into_inner().unwrap();
+    assert!(reported.windows(2).all(|w| w[0] <= w[1]) && reported.last() == Some(&1.0), "{reported:?}");
+    assert!(reported.iter().any(|&p| p > 0.0 && p < 0.8), "the fine-tune reports its part: {reported:?}");
     assert!(tuned.notes.iter().any(|n| n.contains("rgn-tpr-plus fine-tuned for 3 steps")), "{:?}", tuned.notes);
     // the fine-tuned network, not the shipped one, filled the probes
     let probed = |r: &gapless::fill::FillResult| {

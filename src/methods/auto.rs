@@ -119,6 +119,9 @@ pub struct Auto {
     pub skipped: Vec<String>,
 }
 
+/// The share of `auto`'s progress its fine-tune reports, with `tune`.
+const TUNE_SHARE: f32 = 0.8;
+
 /// [`Auto::tune`]: which candidate is fine-tuned, and how.
 pub struct Tune {
     /// The candidate's name (the learned fill of the take's layout).
@@ -632,7 +635,9 @@ impl Auto {
         let tuned = match &self.tune {
             Some(tune) if candidates.iter().any(|(name, _)| *name == tune.candidate) => {
                 let learn_on = without_probes(take, placed.iter().map(|(probe, _, _)| probe));
-                match tune.fill.adapt(&learn_on, &Progress { report: &|_| {}, cancel }) {
+                // (the fine-tune is most of the time: it reports the first part of the progress)
+                let report = |p: f32| (progress.report)(p * TUNE_SHARE);
+                match tune.fill.adapt(&learn_on, &Progress { report: &report, cancel }) {
                     Ok(a) => {
                         prefill_notes.push(format!(
                             "auto: {} fine-tuned for {} steps (seed {}, from {}) on the take with its probes hidden, \
@@ -656,6 +661,10 @@ impl Auto {
             None => candidates.to_vec(),
         };
         let candidates = &swapped[..];
+        // and the probes and fill the rest of it
+        let base = if tuned.is_some() { TUNE_SHARE } else { 0.0 };
+        let rest = |p: f32| (progress.report)(base + p * (1.0 - base));
+        let progress = &Progress { report: &rest, cancel };
         // as many rounds at a time as there are threads to run them (each holds its candidates'
         // working memory)
         let mut filled_rounds: Vec<Vec<Result<FillResult, FillError>>> = Vec::with_capacity(placed.len());
