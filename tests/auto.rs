@@ -59,17 +59,19 @@ fn tune_fine_tunes_the_learned_candidate_where_its_layout_fits_and_says_why_not_
     let mut take = truth.clone();
     gapless::domain::corrupt::corrupt(&mut take, "continuous:500".parse().unwrap(), 3);
     let gaps = gapless::fill::select_gaps(&take, &Default::default());
-    let plain = gapless::fill::fill_quiet(build("auto:rounds=1").as_ref(), &take, &gaps).unwrap();
+    // (the untuned candidate probing as the tuned one does, with its mirror average: only the
+    // fine-tune differs)
+    let plain = gapless::fill::fill_quiet(build("auto:rounds=1+mirrorprobes").as_ref(), &take, &gaps).unwrap();
     // (the progress it reports: the fine-tune's first, then the probes' and the fill's, never back)
     let reported = std::sync::Mutex::new(Vec::new());
     let report = |p: f32| reported.lock().unwrap().push(p);
     let cancel = std::sync::atomic::AtomicBool::new(false);
     let progress = gapless::fill::Progress { report: &report, cancel: &cancel };
-    let tuned = build("auto:rounds=1+tunesteps=3").fill(&take, &gaps, &progress).unwrap();
+    let tuned = build("auto:rounds=1+tunesteps=10").fill(&take, &gaps, &progress).unwrap();
     let reported = reported.into_inner().unwrap();
     assert!(reported.windows(2).all(|w| w[0] <= w[1]) && reported.last() == Some(&1.0), "{reported:?}");
     assert!(reported.iter().any(|&p| p > 0.0 && p < 0.8), "the fine-tune reports its part: {reported:?}");
-    assert!(tuned.notes.iter().any(|n| n.contains("rgn-tpr-plus fine-tuned for 3 steps")), "{:?}", tuned.notes);
+    assert!(tuned.notes.iter().any(|n| n.contains("rgn-tpr-plus fine-tuned for 10 steps")), "{:?}", tuned.notes);
     // the fine-tuned network, not the shipped one, filled the probes
     let probed = |r: &gapless::fill::FillResult| {
         r.choices
@@ -95,5 +97,20 @@ fn tune_fine_tunes_the_learned_candidate_where_its_layout_fits_and_says_why_not_
     assert_eq!(plain.fills.len(), tuned.fills.len());
     for (a, b) in plain.fills.iter().zip(&tuned.fills) {
         assert_eq!((a.gap, &a.positions), (b.gap, &b.positions));
+    }
+}
+
+/// `tune` asked for where it cannot act is an error, not a silent untuned fill.
+#[test]
+fn tune_where_it_cannot_act_is_refused() {
+    for (name, says) in [
+        ("auto:tune+nolearned", "no learned candidate"),
+        ("auto:tune+mean", "mean"),
+        ("auto:notune+tunesteps=5", "give one"),
+        ("auto:tunesteps=0", "tunesteps=0"),
+        ("auto:tunelr=0", "tunelr=0"),
+    ] {
+        let e = MethodSpec::parse(name).unwrap().build(&Default::default()).err().map(|e| e.to_string());
+        assert!(e.as_deref().is_some_and(|e| e.contains(says)), "{name}: {e:?}");
     }
 }

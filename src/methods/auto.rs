@@ -633,7 +633,8 @@ impl Auto {
         // with `tune`, the learned candidate fine-tuned on the take less every probe: it fills the
         // probes and the real gaps in its place (the other candidates keep their indices)
         let tuned = match &self.tune {
-            Some(tune) if candidates.iter().any(|(name, _)| *name == tune.candidate) => {
+            // (nothing to probe or fill: no fine-tune for nothing)
+            Some(tune) if !gaps.is_empty() && candidates.iter().any(|(name, _)| *name == tune.candidate) => {
                 let learn_on = without_probes(take, placed.iter().map(|(probe, _, _)| probe));
                 // (the fine-tune is most of the time: it reports the first part of the progress)
                 let report = |p: f32| (progress.report)(p * TUNE_SHARE);

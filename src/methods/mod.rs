@@ -255,7 +255,7 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
     OptionDoc {
         syntax: "tune / notune",
         what: "fine-tune the learned candidate on the take before probing, as adapt-to-take:noprobe does (from \
-               its own model folder), on a copy with every probe hidden too, so the probes score samples the \
+               its own model folder, 500 steps at 0.0001 unless told), on a copy with every probe hidden too, so the probes score samples the \
                fine-tune never saw; it then probes and fills in the untuned one's place. Tens of seconds a take, \
                past auto's 3 s (default notune; docs/auto_tune_notes.md)",
     },
@@ -626,9 +626,27 @@ pub static METHODS: &[MethodInfo] = &[
             // docs/auto_tune_notes.md
             let tune_steps = o.count("tunesteps")?;
             let tune_lr = o.number("tunelr")?;
-            let tune = o.switch("tune", "notune").unwrap_or(tune_steps.is_some() || tune_lr.is_some());
+            let tune_set = tune_steps.is_some() || tune_lr.is_some();
+            let tune = match o.switch("tune", "notune") {
+                Some(false) if tune_set => return Err("notune with tunesteps= or tunelr=: give one".into()),
+                asked => asked.unwrap_or(tune_set),
+            };
+            if tune_steps == Some(0) {
+                return Err("tunesteps=0: the fine-tune needs a step or more (notune for none)".into());
+            }
             if tune_lr.is_some_and(|lr| !(lr > 0.0 && lr.is_finite())) {
                 return Err(format!("tunelr={}: a learning rate above 0", tune_lr.unwrap_or_default()));
+            }
+            if tune && (!learned || mean) {
+                return Err(format!(
+                    "tune with {}: {}",
+                    if mean { "mean" } else { "nolearned" },
+                    if mean {
+                        "the mean's own network would fill its gaps untuned; give one"
+                    } else {
+                        "there is no learned candidate to fine-tune"
+                    }
+                ));
             }
             let mut candidates = Vec::new();
             let mut skipped = Vec::new();
@@ -698,13 +716,18 @@ pub static METHODS: &[MethodInfo] = &[
             };
             // the layout's learned candidate fine-tuned on the take, from its own folder (never a fresh
             // network: a take of another layout is probed and filled as it is)
-            let tune = (tune && candidates.first().is_some_and(|(name, _)| *name == names[0])).then(|| auto::Tune {
+            let has_learned = candidates.first().is_some_and(|(name, _)| *name == names[0]);
+            if tune && !has_learned {
+                skipped.push(format!("auto: tune: {} is not a candidate, so nothing is fine-tuned", names[0]));
+            }
+            let tune = (tune && has_learned).then(|| auto::Tune {
                 candidate: names[0].clone(),
                 fill: model::adapt::AdaptFill {
-                    budget: model::adapt::Budget::Steps(tune_steps.unwrap_or(500).max(1)),
+                    budget: model::adapt::Budget::Steps(tune_steps.unwrap_or(500)),
                     from: Some(dir.as_ref().map_or_else(model::shipped_plus_dir, std::path::PathBuf::from)),
                     probe: false,
                     lr: tune_lr.unwrap_or(1e-4),
+                    smooth: c.smooth.unwrap_or(model::adapt::AdaptFill::default().smooth),
                     ..Default::default()
                 },
             });
