@@ -943,31 +943,31 @@ def learned_shape(report='docs/learned_markers_shape'):
 
 
 
+def fine_tune_rule(report, untuned_column, tuned_column, tuned, pays):
+    """The width-1.5 networks left without each training person: `tuned_column(net)` pays against
+    `untuned_column(net)` if its mean ratio to seeded PCA over the six long-gap levels and both people is at
+    least 3 % lower."""
+    wide = lambda net: net.replace('/without_', '/width1.5_without_')
+    before = mean_ratio(report, lambda net: untuned_column(wide(net)), LONG)
+    after = mean_ratio(report, lambda net: tuned_column(wide(net)), LONG)
+    print(f'six long-gap levels: mean ratio to pca-seeded {before:.4f} untuned, {after:.4f} {tuned} '
+          f'({after / before:.4f} x)')
+    print(f'{pays} pays' if after <= 0.97 * before else f'{pays} does not pay')
+
+
 def adapt_person(report='adapt_person'):
     """The width-1.5 network left without each training person, fine-tuned on each take of that person
-    (`adapt-to-take:from=…+noprobe+steps=500+lr=0.0001`), against the same network untuned: it pays if its mean
-    ratio to seeded PCA over the six long-gap levels and both people is at least 3 % lower
+    (`adapt-to-take:from=…+noprobe+steps=500+lr=0.0001`), against the same network untuned
     (docs/adapt_person_notes.md)."""
-    wide = lambda net: net.replace('/without_', '/width1.5_without_')
-    untuned = mean_ratio(report, lambda net: f'rgn-tpr@{wide(net)}:mirror+bones+pca=0.25', LONG)
-    tuned = mean_ratio(report, lambda net: f'adapt-to-take:from={wide(net)}+noprobe+steps=500+lr=0.0001', LONG)
-    print(f'six long-gap levels: mean ratio to pca-seeded {untuned:.4f} untuned, {tuned:.4f} fine-tuned '
-          f'({tuned / untuned:.4f} x)')
-    print('the fine-tune pays' if tuned <= 0.97 * untuned else 'the fine-tune does not pay')
-
+    fine_tune_rule(report, lambda net: f'rgn-tpr@{net}:mirror+bones+pca=0.25',
+                   lambda net: f'adapt-to-take:from={net}+noprobe+steps=500+lr=0.0001', 'fine-tuned', 'the fine-tune')
 
 
 def auto_tune(report='auto_tune'):
     """auto with the width-1.5 network left without each training person as its learned candidate, fine-tuned on
-    each take with the probes hidden (`auto:learned=…+tune`), against the same auto untuned: it pays if its mean
-    ratio to seeded PCA over the six long-gap levels and both people is at least 3 % lower
+    each take with the probes hidden (`auto:learned=…+tune`), against the same auto untuned
     (docs/auto_tune_notes.md)."""
-    wide = lambda net: net.replace('/without_', '/width1.5_without_')
-    untuned = mean_ratio(report, lambda net: f'auto:learned={wide(net)}', LONG)
-    tuned = mean_ratio(report, lambda net: f'auto:learned={wide(net)}+tune', LONG)
-    print(f'six long-gap levels: mean ratio to pca-seeded {untuned:.4f} untuned, {tuned:.4f} tuned '
-          f'({tuned / untuned:.4f} x)')
-    print('tune pays' if tuned <= 0.97 * untuned else 'tune does not pay')
+    fine_tune_rule(report, lambda net: f'auto:learned={net}', lambda net: f'auto:learned={net}+tune', 'tuned', 'tune')
 
 
 if __name__ == '__main__':
