@@ -114,3 +114,27 @@ fn tune_where_it_cannot_act_is_refused() {
         assert!(e.as_deref().is_some_and(|e| e.contains(says)), "{name}: {e:?}");
     }
 }
+
+/// A take shorter than one window (here 200 frames at 120 Hz: 50 at the
+/// network's 30 Hz) cannot be fine-tuned: `auto:tune` says why and fills as
+/// untuned `auto` (with the same mirror-averaged probes) does.
+#[test]
+fn tune_on_a_take_too_short_for_a_window_says_so_and_fills_untuned() {
+    let build = |name: &str| MethodSpec::parse(name).unwrap().build(&Default::default()).unwrap();
+    let mut take = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
+    gapless::eval::truncate(&mut take, 200);
+    gapless::domain::corrupt::corrupt(&mut take, "occlusion:10".parse().unwrap(), 4);
+    let gaps = gapless::fill::select_gaps(&take, &Default::default());
+    assert!(!gaps.is_empty());
+    let plain = gapless::fill::fill_quiet(build("auto:rounds=1+mirrorprobes").as_ref(), &take, &gaps).unwrap();
+    let tuned = gapless::fill::fill_quiet(build("auto:rounds=1+tunesteps=5").as_ref(), &take, &gaps).unwrap();
+    assert!(
+        tuned.notes.iter().any(|n| n.contains("not fine-tuned") && n.contains("fewer than one")),
+        "{:?}",
+        tuned.notes
+    );
+    assert_eq!(plain.fills.len(), tuned.fills.len());
+    for (a, b) in plain.fills.iter().zip(&tuned.fills) {
+        assert_eq!((a.gap, &a.positions), (b.gap, &b.positions));
+    }
+}
