@@ -86,14 +86,17 @@ fn tune_fine_tunes_the_learned_candidate_where_its_layout_fits_and_says_why_not_
     let marker = read_take(&gapless::samples::c3d(), &ReadOptions::default()).unwrap();
     let mut take = marker.clone();
     gapless::domain::corrupt::corrupt(&mut take, "occlusion:10".parse().unwrap(), 3);
-    let gaps = gapless::fill::select_gaps(&take, &Default::default());
-    let plain = gapless::fill::fill_quiet(build("auto:rounds=1").as_ref(), &take, &gaps).unwrap();
-    let tuned = gapless::fill::fill_quiet(build("auto:rounds=1+tune").as_ref(), &take, &gaps).unwrap();
-    assert!(
-        tuned.notes.iter().any(|n| n.contains("not fine-tuned") && n.contains("not of the take's layout")),
-        "{:?}",
-        tuned.notes
-    );
+    fills_untuned_saying(&take, "auto:rounds=1", "auto:rounds=1+tune", "not of the take's layout");
+}
+
+/// `tuned` on `take` notes it was not fine-tuned, with `why`, and fills as `plain` does, to the bit.
+fn fills_untuned_saying(take: &gapless::domain::Take, plain: &str, tuned: &str, why: &str) {
+    let build = |name: &str| MethodSpec::parse(name).unwrap().build(&Default::default()).unwrap();
+    let gaps = gapless::fill::select_gaps(take, &Default::default());
+    assert!(!gaps.is_empty());
+    let plain = gapless::fill::fill_quiet(build(plain).as_ref(), take, &gaps).unwrap();
+    let tuned = gapless::fill::fill_quiet(build(tuned).as_ref(), take, &gaps).unwrap();
+    assert!(tuned.notes.iter().any(|n| n.contains("not fine-tuned") && n.contains(why)), "{:?}", tuned.notes);
     assert_eq!(plain.fills.len(), tuned.fills.len());
     for (a, b) in plain.fills.iter().zip(&tuned.fills) {
         assert_eq!((a.gap, &a.positions), (b.gap, &b.positions));
@@ -120,21 +123,8 @@ fn tune_where_it_cannot_act_is_refused() {
 /// untuned `auto` (with the same mirror-averaged probes) does.
 #[test]
 fn tune_on_a_take_too_short_for_a_window_says_so_and_fills_untuned() {
-    let build = |name: &str| MethodSpec::parse(name).unwrap().build(&Default::default()).unwrap();
     let mut take = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
     gapless::eval::truncate(&mut take, 200);
     gapless::domain::corrupt::corrupt(&mut take, "occlusion:10".parse().unwrap(), 4);
-    let gaps = gapless::fill::select_gaps(&take, &Default::default());
-    assert!(!gaps.is_empty());
-    let plain = gapless::fill::fill_quiet(build("auto:rounds=1+mirrorprobes").as_ref(), &take, &gaps).unwrap();
-    let tuned = gapless::fill::fill_quiet(build("auto:rounds=1+tunesteps=5").as_ref(), &take, &gaps).unwrap();
-    assert!(
-        tuned.notes.iter().any(|n| n.contains("not fine-tuned") && n.contains("fewer than one")),
-        "{:?}",
-        tuned.notes
-    );
-    assert_eq!(plain.fills.len(), tuned.fills.len());
-    for (a, b) in plain.fills.iter().zip(&tuned.fills) {
-        assert_eq!((a.gap, &a.positions), (b.gap, &b.positions));
-    }
+    fills_untuned_saying(&take, "auto:rounds=1+mirrorprobes", "auto:rounds=1+tunesteps=5", "fewer than one");
 }
