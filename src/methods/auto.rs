@@ -348,16 +348,22 @@ impl Mean {
     }
 }
 
+/// Marks missing in `into` every sample observed in `take` that `probe` (a
+/// copy of it) hides.
+fn hide_probed(into: &mut Take, take: &Take, probe: &Take) {
+    for ((hidden, observed), to) in probe.tracks.iter().zip(&take.tracks).zip(&mut into.tracks) {
+        for f in (0..hidden.valid.len()).filter(|&f| observed.valid[f] && !hidden.valid[f]) {
+            to.valid[f] = false;
+        }
+    }
+}
+
 /// `take` with every sample that any of the `probes` (copies of it) hides
 /// missing as well: what [`Auto::tune`] fine-tunes on.
 fn without_probes<'a>(take: &Take, probes: impl Iterator<Item = &'a Take>) -> Take {
     let mut out = take.clone();
     for probe in probes {
-        for ((hidden, observed), to) in probe.tracks.iter().zip(&take.tracks).zip(&mut out.tracks) {
-            for f in (0..hidden.valid.len()).filter(|&f| observed.valid[f] && !hidden.valid[f]) {
-                to.valid[f] = false;
-            }
-        }
+        hide_probed(&mut out, take, probe);
     }
     out
 }
@@ -613,11 +619,7 @@ impl Auto {
             // probe: the masks no longer tell those frames from its gaps elsewhere)
             if let Some(base) = &prefilled {
                 let mut t = base.clone();
-                for ((hidden, observed), out) in probe.tracks.iter().zip(&take.tracks).zip(&mut t.tracks) {
-                    for f in (0..hidden.valid.len()).filter(|&f| observed.valid[f] && !hidden.valid[f]) {
-                        out.valid[f] = false;
-                    }
-                }
+                hide_probed(&mut t, take, &probe);
                 probe = t;
             }
             // the probe take's gaps that hold a probe: what the candidates fill

@@ -637,16 +637,11 @@ pub static METHODS: &[MethodInfo] = &[
             if tune_lr.is_some_and(|lr| !(lr > 0.0 && lr.is_finite())) {
                 return Err(format!("tunelr={}: a learning rate above 0", tune_lr.unwrap_or_default()));
             }
-            if tune && (!learned || mean) {
-                return Err(format!(
-                    "tune with {}: {}",
-                    if mean { "mean" } else { "nolearned" },
-                    if mean {
-                        "the mean's own network would fill its gaps untuned; give one"
-                    } else {
-                        "there is no learned candidate to fine-tune"
-                    }
-                ));
+            if tune && !learned {
+                return Err("tune with nolearned: there is no learned candidate to fine-tune".into());
+            }
+            if tune && mean {
+                return Err("tune with mean: the mean's own network would fill its gaps untuned; give one".into());
             }
             let mut candidates = Vec::new();
             let mut skipped = Vec::new();
@@ -720,16 +715,19 @@ pub static METHODS: &[MethodInfo] = &[
             if tune && !has_learned {
                 skipped.push(format!("auto: tune: {} is not a candidate, so nothing is fine-tuned", names[0]));
             }
-            let tune = (tune && has_learned).then(|| auto::Tune {
-                candidate: names[0].clone(),
-                fill: model::adapt::AdaptFill {
+            let tune = (tune && has_learned).then(|| {
+                let mut fill = model::adapt::AdaptFill {
                     budget: model::adapt::Budget::Steps(tune_steps.unwrap_or(500)),
                     from: Some(dir.as_ref().map_or_else(model::shipped_plus_dir, std::path::PathBuf::from)),
                     probe: false,
                     lr: tune_lr.unwrap_or(1e-4),
-                    smooth: c.smooth.unwrap_or(model::adapt::AdaptFill::default().smooth),
                     ..Default::default()
-                },
+                };
+                // (the caller's smoothing, as adapt-to-take's own builder keeps it)
+                if let Some(s) = c.smooth {
+                    fill.smooth = s;
+                }
+                auto::Tune { candidate: names[0].clone(), fill }
             });
             Ok(Box::new(auto::Auto {
                 candidates,
