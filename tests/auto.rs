@@ -128,3 +128,44 @@ fn tune_on_a_take_too_short_for_a_window_says_so_and_fills_untuned() {
     gapless::domain::corrupt::corrupt(&mut take, "occlusion:10".parse().unwrap(), 4);
     fills_untuned_saying(&take, "auto:rounds=1+mirrorprobes", "auto:rounds=1+tunesteps=5", "fewer than one");
 }
+
+/// `auto:learnedseeds` probes its seeded-PCA candidate on a skeleton take of
+/// the shipped weights' layout (the bundled CMU walk) and may choose it; on a
+/// marker take, whose bones are not known, it says why it is not a
+/// candidate there and fills as `auto` does, to the bit.
+#[test]
+fn learned_seeds_is_a_candidate_where_the_bones_are_known_and_says_why_not_elsewhere() {
+    let build = |name: &str| MethodSpec::parse(name).unwrap().build(&Default::default()).unwrap();
+    let mut take = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
+    gapless::domain::corrupt::corrupt(&mut take, "occlusion:10".parse().unwrap(), 3);
+    let gaps = gapless::fill::select_gaps(&take, &Default::default());
+    let seeded = gapless::fill::fill_quiet(build("auto:rounds=1+learnedseeds").as_ref(), &take, &gaps).unwrap();
+    let name = "pca-seeded(rgn-tpr-plus)+bones";
+    let long = seeded.choices.iter().filter(|c| c.gap.len > 16 && c.expected_error_cm.is_some());
+    assert!(long.clone().count() > 0, "{:?}", seeded.choices);
+    for c in long {
+        assert!(c.candidates.iter().any(|x| x.0 == name && x.1.is_finite()), "{c:?}");
+    }
+
+    let mut take = read_take(&gapless::samples::c3d(), &ReadOptions::default()).unwrap();
+    gapless::domain::corrupt::corrupt(&mut take, "occlusion:10".parse().unwrap(), 3);
+    let gaps = gapless::fill::select_gaps(&take, &Default::default());
+    let plain = gapless::fill::fill_quiet(build("auto:rounds=1").as_ref(), &take, &gaps).unwrap();
+    let seeded = gapless::fill::fill_quiet(build("auto:rounds=1+seedshare=0").as_ref(), &take, &gaps).unwrap();
+    let why = format!("{name} is not a candidate here: the take's bones are not known");
+    assert!(seeded.notes.iter().any(|n| n.contains(&why)), "{:?}", seeded.notes);
+    assert_eq!(plain.fills, seeded.fills);
+}
+
+/// `learnedseeds` asked for where it cannot act, or with a share out of range, is an error.
+#[test]
+fn learned_seeds_where_it_cannot_act_is_refused() {
+    for (name, says) in [
+        ("auto:learnedseeds+nolearned", "no learned candidate"),
+        ("auto:nolearnedseeds+seedshare=0", "give one"),
+        ("auto:seedshare=1.5", "from 0 to 1"),
+    ] {
+        let e = MethodSpec::parse(name).unwrap().build(&Default::default()).err().map(|e| e.to_string());
+        assert!(e.as_deref().is_some_and(|e| e.contains(says)), "{name}: {e:?}");
+    }
+}

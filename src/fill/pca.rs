@@ -637,9 +637,48 @@ impl FillMethod for Pca {
     }
 
     fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError> {
+        self.fill_from(take, &linearly_prefilled(take)?, gaps, progress)
+    }
+}
+
+impl Pca {
+    /// The fill with the samples the take lacks first taken from `seeds` (a
+    /// fill of some of its gaps: `auto`'s `learnedseeds` candidate, seeded by
+    /// the learned fill), and linearly (held at a track's ends) where `seeds`
+    /// does not fill them. Which markers are neighbours still follows what
+    /// the take itself observes.
+    pub fn fill_seeded_by(
+        &self,
+        take: &Take,
+        seeds: &FillResult,
+        gaps: &[Gap],
+        progress: &Progress,
+    ) -> Result<FillResult, FillError> {
+        let mut prefilled = linearly_prefilled(take)?;
+        for s in &seeds.fills {
+            let track = &take.tracks[s.gap.track];
+            let to = &mut prefilled.tracks[s.gap.track].positions;
+            for (k, p) in s.positions.iter().enumerate() {
+                // (only what the take lacks: a seed never moves an observed sample)
+                if !track.valid[s.gap.start + k] {
+                    to[s.gap.start + k] = *p;
+                }
+            }
+        }
+        self.fill_from(take, &prefilled, gaps, progress)
+    }
+
+    /// The fill of `gaps` with `prefilled` (the take with every sample it
+    /// lacks filled in) as what the seeded variant reads for them.
+    fn fill_from(
+        &self,
+        take: &Take,
+        prefilled: &Take,
+        gaps: &[Gap],
+        progress: &Progress,
+    ) -> Result<FillResult, FillError> {
         let short = super::frames_at(self.short_gap, take.frame_rate);
-        let prefilled = linearly_prefilled(take)?;
-        let data = centre(take, &prefilled);
+        let data = centre(take, prefilled);
         let mut tracks: Vec<usize> = gaps.iter().filter(|g| g.len > short).map(|g| g.track).collect();
         tracks.sort_unstable();
         tracks.dedup();

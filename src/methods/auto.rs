@@ -108,6 +108,9 @@ pub struct Auto {
     /// Maps each probe error to the expected error reported (the choice is
     /// made on the probe errors themselves); `None` reports them as they are.
     pub calibration: Option<Calibrations>,
+    /// With a [`LearnedSeeds`] candidate, what it does with its seeds: on the
+    /// probes it is derived from its seed candidate's fills of them.
+    pub learned_seeds: Option<SeedsPca>,
     /// Where given, the learned candidate it names is fine-tuned on the take
     /// before probing (`tune`): on a copy with every round's probes hidden
     /// as well as the take's gaps, so the probes still measure samples its
@@ -328,6 +331,74 @@ enum Derived {
     Projected(usize),
     /// The mean of candidates `.0` and `.1`.
     Mean(usize, usize),
+    /// [`LearnedSeeds`] from the fill of candidate `.0`, moved to the take's bone lengths.
+    Seeded(usize),
+}
+
+/// Seeded PCA whose seeds, the samples the take lacks, come from another
+/// fill (the learned candidate) instead of straight lines, then moved to the
+/// take's bone lengths (`auto:learnedseeds`, docs/auto_learned_seeds_notes.md).
+pub struct LearnedSeeds {
+    /// The fill the seeds come from, and its name among the candidates.
+    pub seed: (String, Box<dyn FillMethod>),
+    pub with: SeedsPca,
+}
+
+/// What [`LearnedSeeds`] does with its seeds; `auto` does the same on the
+/// probes with the seed candidate's fills of them ([`Auto::learned_seeds`]).
+#[derive(Clone)]
+pub struct SeedsPca {
+    pub pca: crate::fill::pca::Pca,
+    pub share: crate::fill::bones::Share,
+}
+
+impl SeedsPca {
+    /// The fill of `gaps` from `seeds`, a fill of the take's gaps, projected.
+    fn fill(
+        &self,
+        take: &Take,
+        seeds: &FillResult,
+        gaps: &[Gap],
+        progress: &Progress,
+    ) -> Result<FillResult, FillError> {
+        let mut r = self.pca.fill_seeded_by(take, seeds, gaps, progress)?;
+        crate::fill::bones::project_bones_shared(take, &mut r.fills, crate::fill::bones::SWEEPS, self.share);
+        Ok(r)
+    }
+}
+
+impl LearnedSeeds {
+    /// The name `auto` gives it: `pca-seeded(A)+bones`.
+    pub fn name_of(a: &str) -> String {
+        format!("pca-seeded({a})+bones")
+    }
+
+    /// The seed's name in a name made by [`LearnedSeeds::name_of`].
+    fn seed_of(name: &str) -> Option<&str> {
+        name.strip_prefix("pca-seeded(")?.strip_suffix(")+bones")
+    }
+}
+
+impl FillMethod for LearnedSeeds {
+    fn name(&self) -> &'static str {
+        "pca-seeded-by"
+    }
+
+    fn fill(&self, take: &Take, gaps: &[Gap], progress: &Progress) -> Result<FillResult, FillError> {
+        // every gap of the take seeded, not only those to fill: they are the target's neighbours
+        let quiet = Progress { report: &|_| {}, cancel: progress.cancel };
+        let seeds = self.seed.1.fill(take, &find_gaps(take), &quiet)?;
+        let mut r = self.with.fill(take, &seeds, gaps, progress)?;
+        r.notes.extend(seeds.notes.into_iter().map(|n| format!("{} (its seeds): {n}", self.seed.0)));
+        Ok(r)
+    }
+
+    fn unsuited(&self, take: &Take) -> Option<String> {
+        if crate::fill::bones::bone_parents(take).is_none() {
+            return Some("the take's bones are not known".into());
+        }
+        self.seed.1.unsuited(take).map(|why| format!("{}: {why}", self.seed.0))
+    }
 }
 
 /// Two fills averaged sample by sample: where both fill a gap, each sample
@@ -569,6 +640,9 @@ impl Auto {
                 if let Some((a, b)) = Mean::parts_of(name) {
                     return Some(Derived::Mean(find(a)?, find(b)?));
                 }
+                if let Some(a) = LearnedSeeds::seed_of(name).filter(|_| self.learned_seeds.is_some()) {
+                    return Some(Derived::Seeded(find(a)?));
+                }
                 Some(Derived::Projected(find(name.strip_suffix("+bones")?)?))
             })
             .collect();
@@ -686,9 +760,16 @@ impl Auto {
             progress.check(filled_rounds.len() as f32 / steps)?;
         }
         // (tallied in round order; the progress stands where the filling left it)
-        for ((probe, probes, _), mut results) in placed.into_iter().zip(filled_rounds) {
+        for ((probe, probes, own), mut results) in placed.into_iter().zip(filled_rounds) {
             for (c, d) in derived.iter().enumerate() {
                 results[c] = match d {
+                    Some(Derived::Seeded(b)) => match (&results[*b], &self.learned_seeds) {
+                        (Ok(seeds), Some(with)) => {
+                            with.fill(&probe, seeds, &own[*b], &Progress { report: &|_| {}, cancel })
+                        }
+                        (Err(e), _) => Err(e.clone()),
+                        (_, None) => continue,
+                    },
                     Some(Derived::Projected(b)) => results[*b].clone().map(|mut r| {
                         crate::fill::bones::project_bones(&probe, &mut r.fills, crate::fill::bones::SWEEPS);
                         r
@@ -955,6 +1036,7 @@ mod tests {
             guard: false,
             calibration: None,
             tune: None,
+            learned_seeds: None,
             seed: 1,
             skipped: vec![],
         }
@@ -1294,6 +1376,110 @@ mod tests {
         let score = |name: &str| ch.candidates.iter().find(|c| c.0 == name).unwrap().1;
         let m = score("mean(linear,spline)");
         assert!(m <= (score("linear") + score("spline")) / 2.0 + 1e-9, "{:?}", ch.candidates);
+    }
+
+    /// The bundled CMU walk with `ltibia` and `lfoot` missing over overlapping frames.
+    fn walk_with_a_leg_missing() -> Take {
+        let mut take = crate::io::read_take(&crate::samples::cmu_amc(), &Default::default()).unwrap();
+        for (name, range) in [("ltibia", 100..170), ("lfoot", 140..200)] {
+            let i = take.track_index(name).unwrap();
+            take.tracks[i].valid[range].fill(false);
+        }
+        take
+    }
+
+    /// A fill that knows the truth (`take` before its samples were hidden).
+    struct Truth(Take);
+    impl FillMethod for Truth {
+        fn name(&self) -> &'static str {
+            "truth"
+        }
+        fn fill(&self, _: &Take, gaps: &[Gap], _: &Progress) -> Result<FillResult, FillError> {
+            let fills = gaps
+                .iter()
+                .map(|g| crate::fill::GapFill {
+                    gap: *g,
+                    positions: self.0.tracks[g.track].positions[g.start..g.end()].to_vec(),
+                })
+                .collect();
+            Ok(FillResult { fills, ..Default::default() })
+        }
+    }
+
+    fn seeds_pca(share: f64) -> SeedsPca {
+        let pca = crate::fill::pca::Pca { seed_observed: share, ..crate::fill::pca::Pca::seeded() };
+        SeedsPca { pca, share: crate::fill::bones::Share::ByDistance }
+    }
+
+    #[test]
+    fn learned_seeds_seeded_by_straight_lines_are_projected_seeded_pca_on_the_take_and_on_the_probes() {
+        let take = walk_with_a_leg_missing();
+        let gaps = find_gaps(&take);
+        let projected = || crate::fill::bones::BoneProjected {
+            inner: Box::new(crate::fill::pca::Pca::seeded()),
+            sweeps: crate::fill::bones::SWEEPS,
+            share: crate::fill::bones::Share::ByDistance,
+        };
+        let by_lines =
+            LearnedSeeds { seed: ("linear".into(), Box::new(crate::fill::interp::Linear)), with: seeds_pca(0.5) };
+        let (r, p) = (fill_quiet(&by_lines, &take, &gaps).unwrap(), fill_quiet(&projected(), &take, &gaps).unwrap());
+        assert_eq!(r.fills.len(), 2);
+        assert_eq!(r.fills, p.fills);
+        // on the probes it is made from the linear candidate's fills of them: the same scores
+        let mut a = auto();
+        a.candidates = vec![
+            ("linear".into(), Box::new(crate::fill::interp::Linear)),
+            ("pca-seeded+bones".into(), Box::new(projected())),
+            (LearnedSeeds::name_of("linear"), Box::new(by_lines)),
+        ];
+        a.learned_seeds = Some(seeds_pca(0.5));
+        let r = fill_quiet(&a, &take, &gaps).unwrap();
+        for ch in &r.choices {
+            let score = |name: &str| ch.candidates.iter().find(|c| c.0 == name).unwrap().1;
+            assert_eq!(score("pca-seeded(linear)+bones"), score("pca-seeded+bones"), "{:?}", ch.candidates);
+        }
+    }
+
+    #[test]
+    fn better_seeds_make_a_better_fill_and_never_move_what_was_seen() {
+        let truth = crate::io::read_take(&crate::samples::cmu_amc(), &Default::default()).unwrap();
+        let take = walk_with_a_leg_missing();
+        let gaps = find_gaps(&take);
+        let rmse = |r: &FillResult| {
+            let (mut sq, mut n) = (0.0, 0.0);
+            for f in &r.fills {
+                for (k, p) in f.positions.iter().enumerate() {
+                    sq += p.distance_squared(truth.tracks[f.gap.track].positions[f.gap.start + k]);
+                    n += 1.0;
+                }
+            }
+            (sq / n).sqrt()
+        };
+        for share in [0.5, 0.0] {
+            let lines =
+                LearnedSeeds { seed: ("linear".into(), Box::new(crate::fill::interp::Linear)), with: seeds_pca(share) };
+            let known = LearnedSeeds { seed: ("truth".into(), Box::new(Truth(truth.clone()))), with: seeds_pca(share) };
+            let (l, k) = (fill_quiet(&lines, &take, &gaps).unwrap(), fill_quiet(&known, &take, &gaps).unwrap());
+            assert!(rmse(&k) < 0.8 * rmse(&l), "seedshare {share}: {} against {} mm", rmse(&k), rmse(&l));
+            // only the gaps are filled
+            assert_eq!(k.fills.iter().map(|f| f.gap).collect::<Vec<_>>(), gaps);
+        }
+        // seeds offered for samples the take has observed change nothing: those samples stay
+        let seen = (0..take.tracks.len()).filter(|&t| take.tracks[t].valid.iter().all(|v| *v));
+        let offered = FillResult {
+            fills: seen
+                .map(|track| crate::fill::GapFill {
+                    gap: Gap { track, start: 0, len: take.frames() },
+                    positions: take.tracks[track].positions.iter().map(|p| *p + DVec3::splat(500.0)).collect(),
+                })
+                .collect(),
+            ..Default::default()
+        };
+        let pca = seeds_pca(0.5).pca;
+        let cancel = AtomicBool::new(false);
+        let quiet = Progress { report: &|_| {}, cancel: &cancel };
+        let none = pca.fill_seeded_by(&take, &FillResult::default(), &gaps, &quiet).unwrap();
+        assert_eq!(pca.fill_seeded_by(&take, &offered, &gaps, &quiet).unwrap().fills, none.fills);
     }
 
     #[test]

@@ -261,6 +261,17 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
     },
     OptionDoc { syntax: "tunesteps=N", what: "the fine-tune's steps (default 500; implies tune)" },
     OptionDoc { syntax: "tunelr=X", what: "the fine-tune's learning rate (default 0.0001; implies tune)" },
+    OptionDoc {
+        syntax: "learnedseeds / nolearnedseeds",
+        what: "one more candidate, pca-seeded(L)+bones: seeded PCA whose seeds (the samples the take lacks) come \
+               from the learned candidate L instead of straight lines, then bone-projected; on the probes it is made \
+               from L's fills of them (default nolearnedseeds; docs/auto_learned_seeds_notes.md)",
+    },
+    OptionDoc {
+        syntax: "seedshare=S",
+        what: "with learnedseeds, a marker is the PCA's neighbour if observed in at least the share S of the \
+               target's missing frames (default 0.5, seeded PCA's rule; 0: every marker; implies learnedseeds)",
+    },
     OptionDoc { syntax: "nolearned", what: "leave the learned fill out of the candidates" },
     OptionDoc { syntax: "learned=DIR", what: "the learned candidate from model folder DIR instead of rgn-tpr-plus" },
 ];
@@ -643,6 +654,23 @@ pub static METHODS: &[MethodInfo] = &[
             if tune && mean {
                 return Err("tune with mean: the mean's own network would fill its gaps untuned; give one".into());
             }
+            // docs/auto_learned_seeds_notes.md
+            let seed_share = o.number("seedshare")?;
+            let learned_seeds = match o.switch("learnedseeds", "nolearnedseeds") {
+                Some(false) if seed_share.is_some() => {
+                    return Err("nolearnedseeds with seedshare=: give one".into());
+                }
+                asked => asked.unwrap_or(seed_share.is_some()),
+            };
+            if seed_share.is_some_and(|s| !(0.0..=1.0).contains(&s)) {
+                return Err(format!(
+                    "seedshare={}: a share of the target's missing frames, from 0 to 1",
+                    seed_share.unwrap_or_default()
+                ));
+            }
+            if learned_seeds && !learned {
+                return Err("learnedseeds with nolearned: there is no learned candidate to seed PCA".into());
+            }
             let mut candidates = Vec::new();
             let mut skipped = Vec::new();
             let names = AUTO_CANDIDATES.map(|name| match (&dir, name) {
@@ -701,6 +729,22 @@ pub static METHODS: &[MethodInfo] = &[
                 let parts = [(a.clone(), build(a)?), (b.to_string(), build(b)?)];
                 candidates.push((auto::Mean::name_of(a, b), Box::new(auto::Mean { parts })));
             }
+            // seeded PCA seeded by the layout's learned candidate, where that was built (its own copy,
+            // for the final fill; on the probes it is made from the learned candidate's fills)
+            let seeds_pca = learned_seeds.then(|| auto::SeedsPca {
+                pca: fill::pca::Pca { seed_observed: seed_share.unwrap_or(0.5), ..fill::pca::Pca::seeded() },
+                share,
+            });
+            if let Some(with) = &seeds_pca {
+                let a = &names[0];
+                if candidates.iter().any(|(c, _)| c == a) {
+                    let seed = (a.clone(), build(a)?);
+                    let m = auto::LearnedSeeds { seed, with: with.clone() };
+                    candidates.push((auto::LearnedSeeds::name_of(a), Box::new(m)));
+                } else {
+                    skipped.push(format!("auto: learnedseeds: {a} is not a candidate, so nothing seeds PCA"));
+                }
+            }
             // the layout's learned candidate (the first, where it was built) on the probes without
             // its mirror average, where asked: half its network's work there
             let probe_fills = match candidates.first() {
@@ -748,6 +792,7 @@ pub static METHODS: &[MethodInfo] = &[
                 guard,
                 calibration,
                 tune,
+                learned_seeds: seeds_pca,
                 seed: 1,
                 skipped,
             }))
