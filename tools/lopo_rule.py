@@ -59,6 +59,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py learned_shape # the learned path refusing a triple whose filled joint left its shape (docs/learned_markers_shape_notes.md)
     python3 tools/lopo_rule.py adapt_person # the network fine-tuned on the new person's own take (docs/adapt_person_notes.md)
     python3 tools/lopo_rule.py auto_tune # auto with its learned candidate fine-tuned on the take (docs/auto_tune_notes.md)
+    python3 tools/lopo_rule.py learned_seeds # auto with seeded PCA seeded by the learned fill (docs/auto_learned_seeds_notes.md)
 """
 import sys
 
@@ -970,6 +971,24 @@ def auto_tune(report='auto_tune'):
     fine_tune_rule(report, lambda net: f'auto:learned={net}', lambda net: f'auto:learned={net}+tune', 'tuned', 'tune')
 
 
+def learned_seeds(report='auto_learned_seeds'):
+    """auto with a candidate, seeded PCA seeded by the learned fill (docs/auto_learned_seeds_notes.md), in two
+    forms: the one with the lower mean ratio to seeded PCA over the six long-gap levels and both people is
+    tried; it is adopted if that is at most 0.98 x auto's without it and its mean ratio to linear over the four
+    random levels at most 1.01 x auto's."""
+    wide = lambda net: net.replace('/without_', '/width1.5_without_')
+    col = lambda x: (lambda net: f'auto:learned={wide(net)}{x}')
+    forms = ['+learnedseeds', '+seedshare=0']
+    long = {x: mean_ratio(report, col(x), LONG) for x in [''] + forms}
+    rand = {x: mean_ratio(report, col(x), RANDOM, to='linear') for x in [''] + forms}
+    for x in [''] + forms:
+        print(f'auto{x}: six long-gap levels {long[x]:.4f} x seeded PCA, four random levels {rand[x]:.4f} x linear')
+    best = min(forms, key=lambda x: long[x])
+    ok = long[best] <= 0.98 * long[''] and rand[best] <= 1.01 * rand['']
+    print(f'tried: auto{best}, {long[best] / long[""]:.4f} x on the long-gap levels, '
+          f'{rand[best] / rand[""]:.4f} x on the random ones: ' + ('adopted' if ok else 'stays an option'))
+
+
 if __name__ == '__main__':
     {'auto': auto, 'margin2': lambda: auto('lopo_auto_margin2'), 'people': people, 'probes': probes,
      'rounds': rounds, 'bones': bones, 'mean': mean, 'steps': steps,
@@ -989,5 +1008,5 @@ if __name__ == '__main__':
      'width': width, 'narrow': lambda: width('lopo_narrow', '0.5'), 'calibration_fit': calibration_fit,
      'calibration': calibration, 'calibration_markers': calibration_markers, 'calibration_lopo': calibration_lopo, 'auto_guard': auto_guard, 'auto_guard_lopo': auto_guard_lopo, 'auto_mirror_probes': auto_mirror_probes, 'auto_leave': auto_leave,
      'adapt_strict': adapt_strict, 'adapt_prefill': adapt_prefill, 'adapt_shaped': adapt_shaped, 'adapt_margin': adapt_margin, 'adapt_shaped_margin': adapt_shaped_margin, 'adapt_guard': adapt_guard,
-     'learned_shape': learned_shape, 'adapt_person': adapt_person, 'auto_tune': auto_tune, 'learned_patch': learned_patch, 'steps60': steps60, 'masks': masks, 'masks_sparse': lambda: masks('lopo_masks_sparse', 'sparse'),
+     'learned_shape': learned_shape, 'adapt_person': adapt_person, 'auto_tune': auto_tune, 'learned_seeds': learned_seeds, 'learned_patch': learned_patch, 'steps60': steps60, 'masks': masks, 'masks_sparse': lambda: masks('lopo_masks_sparse', 'sparse'),
      }.get(sys.argv[1] if sys.argv[1:] else '', settings)(*sys.argv[2:])
