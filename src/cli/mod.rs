@@ -1144,8 +1144,9 @@ fn model_description(spec: &methods::MethodSpec, dir: &Path) -> String {
     }
     if fill.pca_weight > 0.0 {
         changes.push(format!(
-            "(5) the network's estimate of each long gap averaged with the take's own seeded-PCA fill (weight {})",
-            fill.pca_weight
+            "(5) the network's estimate of each long gap averaged with the take's own seeded-PCA fill (weight {}){}",
+            fill.pca_weight,
+            if fill.net_seeds { ", its seeds the network's own estimate, every marker a neighbour" } else { "" }
         ));
     }
     if fill.mirror_average {

@@ -122,6 +122,12 @@ const LEARNED_OPTIONS: &[OptionDoc] = &[
         what: "average the estimates with those of the network in model folder DIR, of the same configuration \
                (docs/lopo_ensemble_notes.md)",
     },
+    OptionDoc {
+        syntax: "netseeds / nonetseeds",
+        what: "seed the seeded-PCA fill averaged in (pca=W) with the network's own estimate of every long gap \
+               instead of straight lines, every marker a neighbour; or not (default nonetseeds; \
+               docs/plus_net_seeds_notes.md)",
+    },
 ];
 
 const AUTO_OPTIONS: &[OptionDoc] = &[
@@ -1051,6 +1057,9 @@ pub fn learned_settings(o: &mut Options, mut s: model::FillSettings) -> Result<m
     }
     if let Some(dir) = o.text("with") {
         s.with = Some(PathBuf::from(dir));
+    }
+    if let Some(n) = o.switch("netseeds", "nonetseeds") {
+        s.net_seeds = n;
     }
     Ok(s)
 }

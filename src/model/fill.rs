@@ -385,6 +385,29 @@ impl FillMethod for RgnTprFill {
             crate::fill::apply(&mut p, &res);
             let est = network(Some(&p))?;
             (Some(res), est)
+        } else if w_pca > 0.0 && self.meta.fill.net_seeds {
+            // the network first, over every long gap of the take (each a neighbour's seed), blended
+            // into its ends as below; then PCA from those seeds, every marker a neighbour
+            let all: Vec<Gap> = crate::domain::find_gaps(take)
+                .into_iter()
+                .filter(|g| g.len > short_gap && map.contains(&Some(g.track)))
+                .collect();
+            let est = self.estimates(take, None, &map, &need_of(&all.iter().collect::<Vec<_>>()), progress)?;
+            let j = map.len();
+            let seeds = FillResult {
+                fills: all
+                    .iter()
+                    .filter_map(|g| {
+                        let jj = map.iter().position(|&t| t == Some(g.track))?;
+                        let positions = blend_boundaries(take, g, &|f| est[f * j + jj], self.smooth);
+                        Some(GapFill { gap: *g, positions })
+                    })
+                    .collect(),
+                ..Default::default()
+            };
+            let pca = crate::fill::pca::Pca { seed_observed: 0.0, ..crate::fill::pca::Pca::seeded() };
+            let quiet = Progress { report: &|_| {}, cancel: progress.cancel };
+            (Some(pca.fill_seeded_by(take, &seeds, &owned, &quiet)?), est)
         } else if w_pca > 0.0 {
             // not the network's input here, so made on a thread of its own beside it (perf: made
             // before it, it was an eighth of auto's time); the network reports the progress

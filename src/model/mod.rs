@@ -114,6 +114,11 @@ pub struct FillSettings {
     /// (`with=DIR`), to where the command runs.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub with: Option<PathBuf>,
+    /// Seed that seeded-PCA fill with the network's own estimate of every
+    /// long gap instead of straight lines, every marker a neighbour
+    /// (docs/plus_net_seeds_notes.md).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub net_seeds: bool,
 }
 
 /// Adopted on people held out of training (docs/bones_weighted_notes.md);
@@ -140,6 +145,7 @@ impl Default for FillSettings {
             pca_weight: 0.0,
             turns: default_turns(),
             with: None,
+            net_seeds: false,
         }
     }
 }
@@ -162,6 +168,7 @@ impl FillSettings {
             pca_weight: if variant == rgn_tpr::Variant::Plus { 0.25 } else { 0.0 },
             turns: default_turns(),
             with: None,
+            net_seeds: false,
         }
     }
 }
