@@ -747,6 +747,46 @@ fn the_pca_weight_averages_the_network_with_the_takes_seeded_pca_fill() {
     assert!(e.msg.contains("from 0 to 1"), "{e}");
 }
 
+/// With `netseeds` the PCA share is seeded PCA whose seeds are the network's
+/// own fill of every long gap of the take (short gaps still straight lines),
+/// every marker a neighbour; at weight 0.5 without bone projection the fill
+/// is the midpoint of the network's and that PCA's, and not of the PCA
+/// seeded by straight lines.
+#[test]
+fn netseeds_seeds_the_pca_share_with_the_networks_own_fill() {
+    use gapless::fill::{FillResult, Progress, fill_quiet, pca::Pca};
+    use gapless::methods::by_name as method_by_name;
+    // several joints missing at once: occlusion
+    let mut take = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
+    gapless::domain::corrupt::corrupt(&mut take, "occlusion:20".parse().unwrap(), 3);
+    let every_long: Vec<_> = gapless::domain::find_gaps(&take).into_iter().filter(|g| g.len > 16).collect();
+    let long: Vec<_> = every_long.iter().copied().filter(|g| g.is_interior(take.frames())).collect();
+    assert!(long.len() > 3, "{every_long:?}");
+    let fills = |name: &str, gaps: &[gapless::domain::Gap]| {
+        fill_quiet(method_by_name(name).unwrap().as_ref(), &take, gaps).unwrap()
+    };
+    let seeds = fills("rgn-tpr-plus:pca=0+nobones", &every_long);
+    let cancel = std::sync::atomic::AtomicBool::new(false);
+    let quiet = Progress { report: &|_| {}, cancel: &cancel };
+    let every = Pca { seed_observed: 0.0, ..Pca::seeded() };
+    let pca = every.fill_seeded_by(&take, &seeds, &long, &quiet).unwrap();
+    let lines = every.fill_seeded_by(&take, &FillResult::default(), &long, &quiet).unwrap();
+    let net = fills("rgn-tpr-plus:pca=0+nobones", &long);
+    let half = fills("rgn-tpr-plus:pca=0.5+nobones+netseeds", &long);
+    let mut moved = 0f64;
+    for (((n, p), l), h) in net.fills.iter().zip(&pca.fills).zip(&lines.fills).zip(&half.fills) {
+        assert_eq!((n.gap, p.gap, l.gap), (h.gap, h.gap, h.gap));
+        for k in 0..h.positions.len() {
+            let mid = (n.positions[k] + p.positions[k]) * 0.5;
+            assert!(h.positions[k].distance(mid) < 1e-6, "weight 0.5: the midpoint with the network-seeded PCA");
+            moved = moved.max(p.positions[k].distance(l.positions[k]));
+        }
+    }
+    assert!(moved > 1.0, "the seeds change the PCA fill (by {moved:.3} mm at most), so the test can tell them apart");
+    // without it, the PCA share is seeded PCA as it stands
+    assert_eq!(fills("rgn-tpr-plus:nonetseeds", &long).fills, fills("rgn-tpr-plus", &long).fills);
+}
+
 /// The windows' batches are shared out over the threads, and their
 /// estimates summed in window order: one window per batch (as many batches
 /// as windows, on every thread) fills exactly as one batch of them all.
