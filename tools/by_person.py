@@ -1,0 +1,47 @@
+"""Interior-gap RMSE per held-out person, from the per-take rows of an eval report's CSV (each take's RMSE
+weighted by its interior entries, as the report pools them). Run from the repository root:
+    python3 tools/by_person.py docs/accuracy.csv
+It prints a markdown table per person: the long-gap levels, seeded PCA, seeded PCA with bone projection, and
+the width-1.5 held-out network and `auto` with it, each with its ratio to the best of the two classical fills.
+"""
+import collections
+import csv
+import math
+import sys
+
+LONG = ['continuous:500', 'continuous:1000', 'continuous:1500', 'continuous:2000', 'occlusion:10', 'occlusion:20']
+PEOPLE = {'CMU 02': 'cmu/02/', 'HDM05 dg': 'hdm05/dg/'}
+NET = 'assets/lso/rgn_tpr_plus_wide_30k'
+COLUMNS = ['pca-seeded', 'pca-seeded+bones', f'rgn-tpr@{NET}', f'auto:learned={NET}']
+
+
+def pooled(path):
+    acc = collections.defaultdict(lambda: [0.0, 0])
+    takes = collections.defaultdict(set)
+    for r in csv.DictReader(open(path)):
+        person = next((p for p, prefix in PEOPLE.items() if r['take'].startswith(prefix)), None)
+        if person is None or r['rmse_cm'] == 'NaN':
+            continue
+        n = int(r['entries']) - int(r['edge_entries'])
+        a = acc[(person, r['protocol'], r['method'])]
+        a[0] += float(r['rmse_cm']) ** 2 * n
+        a[1] += n
+        takes[person].add(r['take'])
+    return {k: math.sqrt(s / n) for k, (s, n) in acc.items() if n}, takes
+
+
+def main(path):
+    rmse, takes = pooled(path)
+    for person in PEOPLE:
+        print(f'\n{person} ({len(takes[person])} takes): RMSE in cm, and in brackets over the lower of seeded PCA '
+              f'and seeded PCA with bone projection\n')
+        print('| level | ' + ' | '.join(COLUMNS) + ' |')
+        print('|---' * (len(COLUMNS) + 1) + '|')
+        for lv in LONG:
+            best = min(rmse[(person, lv, c)] for c in COLUMNS[:2])
+            cells = [f'{rmse[(person, lv, c)]:.3f} ({rmse[(person, lv, c)] / best:.2f} ×)' for c in COLUMNS]
+            print(f'| {lv} | ' + ' | '.join(cells) + ' |')
+
+
+if __name__ == '__main__':
+    main(sys.argv[1] if sys.argv[1:] else 'docs/accuracy.csv')
