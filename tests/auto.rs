@@ -164,6 +164,7 @@ fn learned_seeds_where_it_cannot_act_is_refused() {
         ("auto:learnedseeds+nolearned", "no learned candidate"),
         ("auto:nolearnedseeds+seedshare=0", "give one"),
         ("auto:seedshare=1.5", "from 0 to 1"),
+        ("auto:seedshare=0+tune", "give one"),
     ] {
         let e = MethodSpec::parse(name).unwrap().build(&Default::default()).err().map(|e| e.to_string());
         assert!(e.as_deref().is_some_and(|e| e.contains(says)), "{name}: {e:?}");

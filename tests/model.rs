@@ -783,8 +783,13 @@ fn netseeds_seeds_the_pca_share_with_the_networks_own_fill() {
         }
     }
     assert!(moved > 1.0, "the seeds change the PCA fill (by {moved:.3} mm at most), so the test can tell them apart");
-    // without it, the PCA share is seeded PCA as it stands
+    // without it, the PCA share is seeded PCA as it stands; with no PCA share, or a whole one, it does nothing
     assert_eq!(fills("rgn-tpr-plus:nonetseeds", &long).fills, fills("rgn-tpr-plus", &long).fills);
+    assert_ne!(fills("rgn-tpr-plus:netseeds", &long).fills, fills("rgn-tpr-plus", &long).fills);
+    for w in ["0", "1"] {
+        let without = fills(&format!("rgn-tpr-plus:pca={w}"), &long).fills;
+        assert_eq!(fills(&format!("rgn-tpr-plus:pca={w}+netseeds"), &long).fills, without, "pca={w}");
+    }
 }
 
 /// The windows' batches are shared out over the threads, and their

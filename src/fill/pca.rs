@@ -658,7 +658,7 @@ impl Pca {
         for s in &seeds.fills {
             let track = &take.tracks[s.gap.track];
             let to = &mut prefilled.tracks[s.gap.track].positions;
-            for (k, p) in s.positions.iter().enumerate() {
+            for (k, p) in s.positions.iter().enumerate().take(track.valid.len().saturating_sub(s.gap.start)) {
                 // (only what the take lacks: a seed never moves an observed sample)
                 if !track.valid[s.gap.start + k] {
                     to[s.gap.start + k] = *p;

@@ -744,31 +744,47 @@ impl Auto {
         let progress = &Progress { report: &rest, cancel };
         // as many rounds at a time as there are threads to run them (each holds its candidates'
         // working memory)
-        let mut filled_rounds: Vec<Vec<Result<FillResult, FillError>>> = Vec::with_capacity(placed.len());
+        // a [`LearnedSeeds`] candidate's seeds on each probe take: its seed candidate's probe fill
+        // of every gap there, as its seeds on the take are that candidate's fill of every gap
+        let seeder = derived.iter().find_map(|d| match d {
+            Some(Derived::Seeded(b)) => Some(*b),
+            _ => None,
+        });
+        type Round = (Vec<Result<FillResult, FillError>>, Option<Result<FillResult, FillError>>);
+        let mut filled_rounds: Vec<Round> = Vec::with_capacity(placed.len());
         for group in placed.chunks(crate::model::products::threads().max(1)) {
             std::thread::scope(|s| {
                 let handles: Vec<_> = group
                     .iter()
-                    .map(|(probe, _, own)| s.spawn(move || run_all(candidates, Some(self), probe, own, cancel)))
+                    .map(|(probe, _, own)| {
+                        s.spawn(move || {
+                            let seeds = seeder.map(|b| {
+                                let quiet = Progress { report: &|_| {}, cancel };
+                                self.probe_fill(candidates[b]).fill(probe, &find_gaps(probe), &quiet)
+                            });
+                            (run_all(candidates, Some(self), probe, own, cancel), seeds)
+                        })
+                    })
                     .collect();
                 for h in handles {
                     filled_rounds.push(h.join().unwrap_or_else(|_| {
-                        (0..k).map(|_| Err(FillError::Failed("a candidate fill panicked".into()))).collect()
+                        let failed = || Err(FillError::Failed("a candidate fill panicked".into()));
+                        ((0..k).map(|_| failed()).collect(), seeder.map(|_| failed()))
                     }));
                 }
             });
             progress.check(filled_rounds.len() as f32 / steps)?;
         }
         // (tallied in round order; the progress stands where the filling left it)
-        for ((probe, probes, own), mut results) in placed.into_iter().zip(filled_rounds) {
+        for ((probe, probes, own), (mut results, seeds)) in placed.into_iter().zip(filled_rounds) {
             for (c, d) in derived.iter().enumerate() {
                 results[c] = match d {
-                    Some(Derived::Seeded(b)) => match (&results[*b], &self.learned_seeds) {
-                        (Ok(seeds), Some(with)) => {
+                    Some(Derived::Seeded(b)) => match (&seeds, &self.learned_seeds) {
+                        (Some(Ok(seeds)), Some(with)) => {
                             with.fill(&probe, seeds, &own[*b], &Progress { report: &|_| {}, cancel })
                         }
-                        (Err(e), _) => Err(e.clone()),
-                        (_, None) => continue,
+                        (Some(Err(e)), _) => Err(e.clone()),
+                        _ => continue,
                     },
                     Some(Derived::Projected(b)) => results[*b].clone().map(|mut r| {
                         crate::fill::bones::project_bones(&probe, &mut r.fills, crate::fill::bones::SWEEPS);
@@ -1425,19 +1441,23 @@ mod tests {
         let (r, p) = (fill_quiet(&by_lines, &take, &gaps).unwrap(), fill_quiet(&projected(), &take, &gaps).unwrap());
         assert_eq!(r.fills.len(), 2);
         assert_eq!(r.fills, p.fills);
-        // on the probes it is made from the linear candidate's fills of them: the same scores
+        // on the probes it is made from the linear candidate's fills of them, not run itself (its
+        // own seed fails here): the same scores as projected seeded PCA
         let mut a = auto();
+        let failing = LearnedSeeds { seed: ("linear".into(), Box::new(Failing)), with: seeds_pca(0.5) };
         a.candidates = vec![
             ("linear".into(), Box::new(crate::fill::interp::Linear)),
             ("pca-seeded+bones".into(), Box::new(projected())),
-            (LearnedSeeds::name_of("linear"), Box::new(by_lines)),
+            (LearnedSeeds::name_of("linear"), Box::new(failing)),
         ];
         a.learned_seeds = Some(seeds_pca(0.5));
         let r = fill_quiet(&a, &take, &gaps).unwrap();
+        assert!(!r.choices.is_empty());
         for ch in &r.choices {
             let score = |name: &str| ch.candidates.iter().find(|c| c.0 == name).unwrap().1;
             assert_eq!(score("pca-seeded(linear)+bones"), score("pca-seeded+bones"), "{:?}", ch.candidates);
         }
+        drop(by_lines);
     }
 
     #[test]
@@ -1470,7 +1490,10 @@ mod tests {
             fills: seen
                 .map(|track| crate::fill::GapFill {
                     gap: Gap { track, start: 0, len: take.frames() },
-                    positions: take.tracks[track].positions.iter().map(|p| *p + DVec3::splat(500.0)).collect(),
+                    // (not a constant shift, which PCA's centring would take off again)
+                    positions: (take.tracks[track].positions.iter().enumerate())
+                        .map(|(f, p)| *p + DVec3::splat(500.0 * (f as f64 * 0.1).sin()))
+                        .collect(),
                 })
                 .collect(),
             ..Default::default()

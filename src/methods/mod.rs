@@ -124,9 +124,9 @@ const LEARNED_OPTIONS: &[OptionDoc] = &[
     },
     OptionDoc {
         syntax: "netseeds / nonetseeds",
-        what: "seed the seeded-PCA fill averaged in (pca=W) with the network's own estimate of every long gap \
-               instead of straight lines, every marker a neighbour; or not (default nonetseeds; \
-               docs/plus_net_seeds_notes.md)",
+        what: "seed the seeded-PCA fill averaged in (pca=W, with W above 0 and below 1, and no prior input) with \
+               the network's own estimate of every long gap instead of straight lines, every marker a neighbour; or \
+               not (default nonetseeds; docs/plus_net_seeds_notes.md)",
     },
 ];
 
@@ -270,8 +270,9 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
     OptionDoc {
         syntax: "learnedseeds / nolearnedseeds",
         what: "one more candidate, pca-seeded(L)+bones: seeded PCA whose seeds (the samples the take lacks) come \
-               from the learned candidate L instead of straight lines, then bone-projected; on the probes it is made \
-               from L's fills of them (default nolearnedseeds; docs/auto_learned_seeds_notes.md)",
+               from the learned candidate L's fill of every gap instead of straight lines, then bone-projected; on \
+               the probes its seeds are L's probe fill (without its mirror average, as L probes) of every gap of the \
+               probe take, one more run a round (default nolearnedseeds; docs/auto_learned_seeds_notes.md)",
     },
     OptionDoc {
         syntax: "seedshare=S",
@@ -673,6 +674,11 @@ pub static METHODS: &[MethodInfo] = &[
                     "seedshare={}: a share of the target's missing frames, from 0 to 1",
                     seed_share.unwrap_or_default()
                 ));
+            }
+            if learned_seeds && tune {
+                return Err("tune with learnedseeds: the seeds would come from the fine-tuned network on the \
+                            probes and from the untuned one on the take; give one"
+                    .into());
             }
             if learned_seeds && !learned {
                 return Err("learnedseeds with nolearned: there is no learned candidate to seed PCA".into());
