@@ -60,6 +60,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py adapt_person # the network fine-tuned on the new person's own take (docs/adapt_person_notes.md)
     python3 tools/lopo_rule.py auto_tune # auto with its learned candidate fine-tuned on the take (docs/auto_tune_notes.md)
     python3 tools/lopo_rule.py learned_seeds # auto with seeded PCA seeded by the learned fill (docs/auto_learned_seeds_notes.md)
+    python3 tools/lopo_rule.py learned_seeds2 # that candidate with its probes seeded as the take is (the same notes)
     python3 tools/lopo_rule.py net_seeds # the plus network's PCA share seeded by its own estimate (docs/plus_net_seeds_notes.md)
 """
 import sys
@@ -990,6 +991,21 @@ def learned_seeds(report='auto_learned_seeds'):
           f'{rand[best] / rand[""]:.4f} x on the random ones: ' + ('adopted' if ok else 'stays an option'))
 
 
+def learned_seeds2(report='auto_learned_seeds2'):
+    """The fixed candidate of docs/auto_learned_seeds_notes.md, form B only: adopted if its mean ratio to seeded
+    PCA over the six long-gap levels and both people is at most 0.98 x auto's without it, in the same run, and
+    its mean ratio to linear over the four random levels at most 1.01 x auto's."""
+    wide = lambda net: net.replace('/without_', '/width1.5_without_')
+    col = lambda x: (lambda net: f'auto:learned={wide(net)}{x}')
+    long = {x: mean_ratio(report, col(x), LONG) for x in ['', '+seedshare=0']}
+    rand = {x: mean_ratio(report, col(x), RANDOM, to='linear') for x in ['', '+seedshare=0']}
+    for x in long:
+        print(f'auto{x}: six long-gap levels {long[x]:.4f} x seeded PCA, four random levels {rand[x]:.4f} x linear')
+    a, b = long['+seedshare=0'] / long[''], rand['+seedshare=0'] / rand['']
+    print(f'auto+seedshare=0: {a:.4f} x on the long-gap levels, {b:.4f} x on the random ones: '
+          + ('adopted' if a <= 0.98 and b <= 1.01 else 'stays an option'))
+
+
 def net_seeds(report='plus_net_seeds'):
     """The plus network's PCA share seeded by its own estimate (docs/plus_net_seeds_notes.md): adopted if its
     mean ratio to seeded PCA over the six long-gap levels and both people is at most 0.98 x the folder's
@@ -1025,5 +1041,5 @@ if __name__ == '__main__':
      'width': width, 'narrow': lambda: width('lopo_narrow', '0.5'), 'calibration_fit': calibration_fit,
      'calibration': calibration, 'calibration_markers': calibration_markers, 'calibration_lopo': calibration_lopo, 'auto_guard': auto_guard, 'auto_guard_lopo': auto_guard_lopo, 'auto_mirror_probes': auto_mirror_probes, 'auto_leave': auto_leave,
      'adapt_strict': adapt_strict, 'adapt_prefill': adapt_prefill, 'adapt_shaped': adapt_shaped, 'adapt_margin': adapt_margin, 'adapt_shaped_margin': adapt_shaped_margin, 'adapt_guard': adapt_guard,
-     'learned_shape': learned_shape, 'adapt_person': adapt_person, 'auto_tune': auto_tune, 'learned_seeds': learned_seeds, 'net_seeds': net_seeds, 'learned_patch': learned_patch, 'steps60': steps60, 'masks': masks, 'masks_sparse': lambda: masks('lopo_masks_sparse', 'sparse'),
+     'learned_shape': learned_shape, 'adapt_person': adapt_person, 'auto_tune': auto_tune, 'learned_seeds': learned_seeds, 'net_seeds': net_seeds, 'learned_seeds2': learned_seeds2, 'learned_patch': learned_patch, 'steps60': steps60, 'masks': masks, 'masks_sparse': lambda: masks('lopo_masks_sparse', 'sparse'),
      }.get(sys.argv[1] if sys.argv[1:] else '', settings)(*sys.argv[2:])
