@@ -59,9 +59,10 @@ fn tune_fine_tunes_the_learned_candidate_where_its_layout_fits_and_says_why_not_
     let mut take = truth.clone();
     gapless::domain::corrupt::corrupt(&mut take, "continuous:500".parse().unwrap(), 3);
     let gaps = gapless::fill::select_gaps(&take, &Default::default());
-    // (the untuned candidate probing as the tuned one does, with its mirror average: only the
-    // fine-tune differs)
-    let plain = gapless::fill::fill_quiet(build("auto:rounds=1+mirrorprobes").as_ref(), &take, &gaps).unwrap();
+    // (the untuned candidate probing as the tuned one does, with its mirror average, and without
+    // the learned seeds, which tune leaves out: only the fine-tune differs)
+    let plain =
+        gapless::fill::fill_quiet(build("auto:rounds=1+mirrorprobes+nolearnedseeds").as_ref(), &take, &gaps).unwrap();
     // (the progress it reports: the fine-tune's first, then the probes' and the fill's, never back)
     let reported = std::sync::Mutex::new(Vec::new());
     let report = |p: f32| reported.lock().unwrap().push(p);
@@ -86,7 +87,7 @@ fn tune_fine_tunes_the_learned_candidate_where_its_layout_fits_and_says_why_not_
     let marker = read_take(&gapless::samples::c3d(), &ReadOptions::default()).unwrap();
     let mut take = marker.clone();
     gapless::domain::corrupt::corrupt(&mut take, "occlusion:10".parse().unwrap(), 3);
-    fills_untuned_saying(&take, "auto:rounds=1", "auto:rounds=1+tune", "not of the take's layout");
+    fills_untuned_saying(&take, "auto:rounds=1+nolearnedseeds", "auto:rounds=1+tune", "not of the take's layout");
 }
 
 /// `tuned` on `take` notes it was not fine-tuned, with `why`, and fills as `plain` does, to the bit.
@@ -126,10 +127,15 @@ fn tune_on_a_take_too_short_for_a_window_says_so_and_fills_untuned() {
     let mut take = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
     gapless::eval::truncate(&mut take, 200);
     gapless::domain::corrupt::corrupt(&mut take, "occlusion:10".parse().unwrap(), 4);
-    fills_untuned_saying(&take, "auto:rounds=1+mirrorprobes", "auto:rounds=1+tunesteps=5", "fewer than one");
+    fills_untuned_saying(
+        &take,
+        "auto:rounds=1+mirrorprobes+nolearnedseeds",
+        "auto:rounds=1+tunesteps=5",
+        "fewer than one",
+    );
 }
 
-/// `auto:learnedseeds` probes its seeded-PCA candidate on a skeleton take of
+/// `auto` (`learnedseeds`, its default) probes its seeded-PCA candidate on a skeleton take of
 /// the shipped weights' layout (the bundled CMU walk) and may choose it; on a
 /// marker take, whose bones are not known, it says why it is not a
 /// candidate there and fills as `auto` does, to the bit.
@@ -139,7 +145,10 @@ fn learned_seeds_is_a_candidate_where_the_bones_are_known_and_says_why_not_elsew
     let mut take = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
     gapless::domain::corrupt::corrupt(&mut take, "occlusion:10".parse().unwrap(), 3);
     let gaps = gapless::fill::select_gaps(&take, &Default::default());
-    let seeded = gapless::fill::fill_quiet(build("auto:rounds=1+learnedseeds").as_ref(), &take, &gaps).unwrap();
+    // (the default since docs/auto_learned_seeds_notes.md)
+    let seeded = gapless::fill::fill_quiet(build("auto:rounds=1").as_ref(), &take, &gaps).unwrap();
+    let without = gapless::fill::fill_quiet(build("auto:rounds=1+nolearnedseeds").as_ref(), &take, &gaps).unwrap();
+    assert!(without.choices.iter().all(|c| c.candidates.iter().all(|x| !x.0.starts_with("pca-seeded("))));
     let name = "pca-seeded(rgn-tpr-plus)+bones";
     let long = seeded.choices.iter().filter(|c| c.gap.len > 16 && c.expected_error_cm.is_some());
     assert!(long.clone().count() > 0, "{:?}", seeded.choices);
@@ -150,8 +159,8 @@ fn learned_seeds_is_a_candidate_where_the_bones_are_known_and_says_why_not_elsew
     let mut take = read_take(&gapless::samples::c3d(), &ReadOptions::default()).unwrap();
     gapless::domain::corrupt::corrupt(&mut take, "occlusion:10".parse().unwrap(), 3);
     let gaps = gapless::fill::select_gaps(&take, &Default::default());
-    let plain = gapless::fill::fill_quiet(build("auto:rounds=1").as_ref(), &take, &gaps).unwrap();
-    let seeded = gapless::fill::fill_quiet(build("auto:rounds=1+seedshare=0").as_ref(), &take, &gaps).unwrap();
+    let plain = gapless::fill::fill_quiet(build("auto:rounds=1+nolearnedseeds").as_ref(), &take, &gaps).unwrap();
+    let seeded = gapless::fill::fill_quiet(build("auto:rounds=1").as_ref(), &take, &gaps).unwrap();
     let why = format!("{name} is not a candidate here: the take's bones are not known");
     assert!(seeded.notes.iter().any(|n| n.contains(&why)), "{:?}", seeded.notes);
     assert_eq!(plain.fills, seeded.fills);

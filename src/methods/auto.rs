@@ -26,7 +26,11 @@
 //! fitted on the training people's skeleton takes (docs/expected_calibration_notes.md)
 //! or on marker captures (docs/expected_calibration_markers_notes.md).
 //! A candidate may be the [`Mean`] of two others (`auto:mean`): on the
-//! probes it averages their fills rather than running them again.
+//! probes it averages their fills rather than running them again. Where the
+//! bones are known, seeded PCA whose seeds are the learned candidate's fill
+//! ([`LearnedSeeds`], docs/auto_learned_seeds_notes.md) is one too; on the
+//! probes its seeds are the learned candidate's probe fill of every gap of
+//! the probe take.
 
 use crate::domain::{Gap, Take, find_gaps};
 use crate::fill::{FillError, FillMethod, FillResult, GapChoice, Progress, apply, fill_quiet};

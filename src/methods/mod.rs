@@ -272,12 +272,14 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
         what: "one more candidate, pca-seeded(L)+bones: seeded PCA whose seeds (the samples the take lacks) come \
                from the learned candidate L's fill of every gap instead of straight lines, then bone-projected; on \
                the probes its seeds are L's probe fill (without its mirror average, as L probes) of every gap of the \
-               probe take, one more run a round (default nolearnedseeds; docs/auto_learned_seeds_notes.md)",
+               probe take, one more run a round (default learnedseeds, adopted by its rule on people the learned \
+               candidate never saw; not with tune: docs/auto_learned_seeds_notes.md)",
     },
     OptionDoc {
         syntax: "seedshare=S",
         what: "with learnedseeds, a marker is the PCA's neighbour if observed in at least the share S of the \
-               target's missing frames (default 0.5, seeded PCA's rule; 0: every marker; implies learnedseeds)",
+               target's missing frames (default 0: every marker, chosen by the same rule; 0.5 is seeded PCA's \
+               rule; implies learnedseeds)",
     },
     OptionDoc { syntax: "nolearned", what: "leave the learned fill out of the candidates" },
     OptionDoc { syntax: "learned=DIR", what: "the learned candidate from model folder DIR instead of rgn-tpr-plus" },
@@ -601,7 +603,8 @@ pub static METHODS: &[MethodInfo] = &[
     MethodInfo {
         name: "auto",
         summary: "per gap, the candidate (rgn-tpr-plus where the layout fits, seeded PCA, \
-                  seeded PCA with bone projection where the bones are known, linear, spline; on a marker take with a \
+                  seeded PCA with bone projection where the bones are known, and where they are the same seeded from \
+                  rgn-tpr-plus's fill, linear, spline; on a marker take with a \
                   marker-set template, rgn-tpr-plus through its solved skeleton, the default there) with the lowest error on \
                   stretches of the same length hidden where the track is observed; that error, calibrated on the training \
                   people (on marker captures for a marker take), is the gap's expected error (measured before the whole result is moved to the take's bone \
@@ -667,7 +670,8 @@ pub static METHODS: &[MethodInfo] = &[
                 Some(false) if seed_share.is_some() => {
                     return Err("nolearnedseeds with seedshare=: give one".into());
                 }
-                asked => asked.unwrap_or(seed_share.is_some()),
+                // docs/auto_learned_seeds_notes.md: adopted by its rule (where a learned candidate is)
+                asked => asked.unwrap_or(seed_share.is_some() || (learned && !tune)),
             };
             if seed_share.is_some_and(|s| !(0.0..=1.0).contains(&s)) {
                 return Err(format!(
@@ -744,7 +748,7 @@ pub static METHODS: &[MethodInfo] = &[
             // seeded PCA seeded by the layout's learned candidate, where that was built (its own copy,
             // for the final fill; on the probes it is made from the learned candidate's fills)
             let seeds_pca = learned_seeds.then(|| auto::SeedsPca {
-                pca: fill::pca::Pca { seed_observed: seed_share.unwrap_or(0.5), ..fill::pca::Pca::seeded() },
+                pca: fill::pca::Pca { seed_observed: seed_share.unwrap_or(0.0), ..fill::pca::Pca::seeded() },
                 share,
             });
             if let Some(with) = &seeds_pca {
