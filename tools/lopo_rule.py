@@ -991,35 +991,31 @@ def learned_seeds(report='auto_learned_seeds'):
           f'{rand[best] / rand[""]:.4f} x on the random ones: ' + ('adopted' if ok else 'stays an option'))
 
 
-def learned_seeds2(report='auto_learned_seeds2'):
-    """The fixed candidate of docs/auto_learned_seeds_notes.md, form B only: adopted if its mean ratio to seeded
-    PCA over the six long-gap levels and both people is at most 0.98 x auto's without it, in the same run, and
-    its mean ratio to linear over the four random levels at most 1.01 x auto's."""
+def seeds_rule(report, col, base, variant, name, verdict):
+    """`col(variant)` against `col(base)` on the width-1.5 networks left without each training person: adopted
+    if its mean ratio to seeded PCA over the six long-gap levels and both people is at most 0.98 x the base's
+    and its mean ratio to linear over the four random levels at most 1.01 x the base's."""
     wide = lambda net: net.replace('/without_', '/width1.5_without_')
-    col = lambda x: (lambda net: f'auto:learned={wide(net)}{x}')
-    long = {x: mean_ratio(report, col(x), LONG) for x in ['', '+seedshare=0']}
-    rand = {x: mean_ratio(report, col(x), RANDOM, to='linear') for x in ['', '+seedshare=0']}
+    long = {x: mean_ratio(report, lambda net, x=x: col(wide(net), x), LONG) for x in [base, variant]}
+    rand = {x: mean_ratio(report, lambda net, x=x: col(wide(net), x), RANDOM, to='linear') for x in [base, variant]}
     for x in long:
-        print(f'auto{x}: six long-gap levels {long[x]:.4f} x seeded PCA, four random levels {rand[x]:.4f} x linear')
-    a, b = long['+seedshare=0'] / long[''], rand['+seedshare=0'] / rand['']
-    print(f'auto+seedshare=0: {a:.4f} x on the long-gap levels, {b:.4f} x on the random ones: '
-          + ('adopted' if a <= 0.98 and b <= 1.01 else 'stays an option'))
+        print(f'{name}{x}: six long-gap levels {long[x]:.4f} x seeded PCA, four random levels {rand[x]:.4f} x linear')
+    a, b = long[variant] / long[base], rand[variant] / rand[base]
+    print(f'{name}{variant}: {a:.4f} x on the long-gap levels, {b:.4f} x on the random ones: '
+          + (verdict if a <= 0.98 and b <= 1.01 else 'stays an option'))
+
+
+def learned_seeds2(report='auto_learned_seeds2'):
+    """The fixed candidate of docs/auto_learned_seeds_notes.md, form B only, against auto without it in the same
+    run (the rule of seeds_rule)."""
+    seeds_rule(report, lambda net, x: f'auto:learned={net}{x}', '', '+seedshare=0', 'auto', 'adopted')
 
 
 def net_seeds(report='plus_net_seeds'):
-    """The plus network's PCA share seeded by its own estimate (docs/plus_net_seeds_notes.md): adopted if its
-    mean ratio to seeded PCA over the six long-gap levels and both people is at most 0.98 x the folder's
-    settings' and its mean ratio to linear over the four random levels at most 1.01 x theirs."""
-    wide = lambda net: net.replace('/without_', '/width1.5_without_')
-    col = lambda x: (lambda net: f'rgn-tpr@{wide(net)}{x}')
-    long = {x: mean_ratio(report, col(x), LONG) for x in ['', ':netseeds']}
-    rand = {x: mean_ratio(report, col(x), RANDOM, to='linear') for x in ['', ':netseeds']}
-    for x in long:
-        print(f'rgn-tpr{x}: six long-gap levels {long[x]:.4f} x seeded PCA, four random levels {rand[x]:.4f} x linear')
-    a, b = long[':netseeds'] / long[''], rand[':netseeds'] / rand['']
-    ok = a <= 0.98 and b <= 1.01
-    print(f'netseeds: {a:.4f} x on the long-gap levels, {b:.4f} x on the random ones: '
-          + ('adopted (if auto with it does no harm)' if ok else 'stays an option'))
+    """The plus network's PCA share seeded by its own estimate (docs/plus_net_seeds_notes.md), against the
+    folder's settings (the rule of seeds_rule)."""
+    seeds_rule(report, lambda net, x: f'rgn-tpr@{net}{x}', '', ':netseeds', 'rgn-tpr',
+               'adopted (if auto with it does no harm)')
 
 
 if __name__ == '__main__':
