@@ -104,19 +104,24 @@ fn fills_untuned_saying(take: &gapless::domain::Take, plain: &str, tuned: &str, 
     }
 }
 
+/// Each method name fails to build, with an error that says the text given.
+fn refused(cases: &[(&str, &str)]) {
+    for (name, says) in cases {
+        let e = MethodSpec::parse(name).unwrap().build(&Default::default()).err().map(|e| e.to_string());
+        assert!(e.as_deref().is_some_and(|e| e.contains(says)), "{name}: {e:?}");
+    }
+}
+
 /// `tune` asked for where it cannot act is an error, not a silent untuned fill.
 #[test]
 fn tune_where_it_cannot_act_is_refused() {
-    for (name, says) in [
+    refused(&[
         ("auto:tune+nolearned", "no learned candidate"),
         ("auto:tune+mean", "mean"),
         ("auto:notune+tunesteps=5", "give one"),
         ("auto:tunesteps=0", "tunesteps=0"),
         ("auto:tunelr=0", "tunelr=0"),
-    ] {
-        let e = MethodSpec::parse(name).unwrap().build(&Default::default()).err().map(|e| e.to_string());
-        assert!(e.as_deref().is_some_and(|e| e.contains(says)), "{name}: {e:?}");
-    }
+    ]);
 }
 
 /// A take shorter than one window (here 200 frames at 120 Hz: 50 at the
@@ -169,13 +174,10 @@ fn learned_seeds_is_a_candidate_where_the_bones_are_known_and_says_why_not_elsew
 /// `learnedseeds` asked for where it cannot act, or with a share out of range, is an error.
 #[test]
 fn learned_seeds_where_it_cannot_act_is_refused() {
-    for (name, says) in [
+    refused(&[
         ("auto:learnedseeds+nolearned", "no learned candidate"),
         ("auto:nolearnedseeds+seedshare=0", "give one"),
         ("auto:seedshare=1.5", "from 0 to 1"),
         ("auto:seedshare=0+tune", "give one"),
-    ] {
-        let e = MethodSpec::parse(name).unwrap().build(&Default::default()).err().map(|e| e.to_string());
-        assert!(e.as_deref().is_some_and(|e| e.contains(says)), "{name}: {e:?}");
-    }
+    ]);
 }

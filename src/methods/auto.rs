@@ -358,14 +358,8 @@ pub struct SeedsPca {
 
 impl SeedsPca {
     /// The fill of `gaps` from `seeds`, a fill of the take's gaps, projected.
-    fn fill(
-        &self,
-        take: &Take,
-        seeds: &FillResult,
-        gaps: &[Gap],
-        progress: &Progress,
-    ) -> Result<FillResult, FillError> {
-        let mut r = self.pca.fill_seeded_by(take, seeds, gaps, progress)?;
+    fn fill(&self, take: &Take, seeds: &FillResult, gaps: &[Gap], p: &Progress) -> Result<FillResult, FillError> {
+        let mut r = self.pca.fill_seeded_by(take, seeds, gaps, p)?;
         crate::fill::bones::project_bones_shared(take, &mut r.fills, crate::fill::bones::SWEEPS, self.share);
         Ok(r)
     }
