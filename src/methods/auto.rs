@@ -346,6 +346,10 @@ pub struct LearnedSeeds {
     /// The fill the seeds come from, and its name among the candidates.
     pub seed: (String, Box<dyn FillMethod>),
     pub with: SeedsPca,
+    /// The candidate for marker takes (bones not known, so not projected:
+    /// `auto:markerseeds`, docs/auto_marker_seeds_notes.md) rather than for
+    /// takes whose bones are known.
+    pub on_markers: bool,
 }
 
 /// What [`LearnedSeeds`] does with its seeds; `auto` does the same on the
@@ -366,14 +370,15 @@ impl SeedsPca {
 }
 
 impl LearnedSeeds {
-    /// The name `auto` gives it: `pca-seeded(A)+bones`.
-    pub fn name_of(a: &str) -> String {
-        format!("pca-seeded({a})+bones")
+    /// The name `auto` gives it: `pca-seeded(A)+bones`, or on marker takes `pca-seeded(A)`.
+    pub fn name_of(a: &str, on_markers: bool) -> String {
+        format!("pca-seeded({a}){}", if on_markers { "" } else { "+bones" })
     }
 
     /// The seed's name in a name made by [`LearnedSeeds::name_of`].
     fn seed_of(name: &str) -> Option<&str> {
-        name.strip_prefix("pca-seeded(")?.strip_suffix(")+bones")
+        let inner = name.strip_prefix("pca-seeded(")?;
+        inner.strip_suffix(")+bones").or_else(|| inner.strip_suffix(')'))
     }
 }
 
@@ -392,8 +397,10 @@ impl FillMethod for LearnedSeeds {
     }
 
     fn unsuited(&self, take: &Take) -> Option<String> {
-        if crate::fill::bones::bone_parents(take).is_none() {
-            return Some("the take's bones are not known".into());
+        match (crate::fill::bones::bone_parents(take).is_some(), self.on_markers) {
+            (false, false) => return Some("the take's bones are not known".into()),
+            (true, true) => return Some("the take's bones are known (its bone-projected twin applies)".into()),
+            _ => {}
         }
         self.seed.1.unsuited(take).map(|why| format!("{}: {why}", self.seed.0))
     }
@@ -1434,19 +1441,23 @@ mod tests {
             sweeps: crate::fill::bones::SWEEPS,
             share: crate::fill::bones::Share::ByDistance,
         };
-        let by_lines =
-            LearnedSeeds { seed: ("linear".into(), Box::new(crate::fill::interp::Linear)), with: seeds_pca(0.5) };
+        let by_lines = LearnedSeeds {
+            seed: ("linear".into(), Box::new(crate::fill::interp::Linear)),
+            with: seeds_pca(0.5),
+            on_markers: false,
+        };
         let (r, p) = (fill_quiet(&by_lines, &take, &gaps).unwrap(), fill_quiet(&projected(), &take, &gaps).unwrap());
         assert_eq!(r.fills.len(), 2);
         assert_eq!(r.fills, p.fills);
         // on the probes it is made from the linear candidate's fills of them, not run itself (its
         // own seed fails here): the same scores as projected seeded PCA
         let mut a = auto();
-        let failing = LearnedSeeds { seed: ("linear".into(), Box::new(Failing)), with: seeds_pca(0.5) };
+        let failing =
+            LearnedSeeds { seed: ("linear".into(), Box::new(Failing)), with: seeds_pca(0.5), on_markers: false };
         a.candidates = vec![
             ("linear".into(), Box::new(crate::fill::interp::Linear)),
             ("pca-seeded+bones".into(), Box::new(projected())),
-            (LearnedSeeds::name_of("linear"), Box::new(failing)),
+            (LearnedSeeds::name_of("linear", false), Box::new(failing)),
         ];
         a.learned_seeds = Some(seeds_pca(0.5));
         let r = fill_quiet(&a, &take, &gaps).unwrap();
@@ -1474,9 +1485,16 @@ mod tests {
             (sq / n).sqrt()
         };
         for share in [0.5, 0.0] {
-            let lines =
-                LearnedSeeds { seed: ("linear".into(), Box::new(crate::fill::interp::Linear)), with: seeds_pca(share) };
-            let known = LearnedSeeds { seed: ("truth".into(), Box::new(Truth(truth.clone()))), with: seeds_pca(share) };
+            let lines = LearnedSeeds {
+                seed: ("linear".into(), Box::new(crate::fill::interp::Linear)),
+                with: seeds_pca(share),
+                on_markers: false,
+            };
+            let known = LearnedSeeds {
+                seed: ("truth".into(), Box::new(Truth(truth.clone()))),
+                with: seeds_pca(share),
+                on_markers: false,
+            };
             let (l, k) = (fill_quiet(&lines, &take, &gaps).unwrap(), fill_quiet(&known, &take, &gaps).unwrap());
             assert!(rmse(&k) < 0.8 * rmse(&l), "seedshare {share}: {} against {} mm", rmse(&k), rmse(&l));
             // only the gaps are filled

@@ -276,6 +276,13 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
                candidate never saw; not with tune: docs/auto_learned_seeds_notes.md)",
     },
     OptionDoc {
+        syntax: "markerseeds / nomarkerseeds",
+        what: "on a marker take with a marker-set template, one more candidate, pca-seeded(L): seeded PCA whose \
+               seeds come from the learned fill on marker takes L (through the solved skeleton), every marker a \
+               neighbour unless seedshare= says otherwise, not projected (default nomarkerseeds; \
+               docs/auto_marker_seeds_notes.md)",
+    },
+    OptionDoc {
         syntax: "seedshare=S",
         what: "with learnedseeds, a marker is the PCA's neighbour if observed in at least the share S of the \
                target's missing frames (default 0: every marker, chosen by the same rule; 0.5 is seeded PCA's \
@@ -684,6 +691,12 @@ pub static METHODS: &[MethodInfo] = &[
                             probes and from the untuned one on the take; give one"
                     .into());
             }
+            let marker_seeds = o.switch("markerseeds", "nomarkerseeds").unwrap_or(false);
+            if marker_seeds && (!learned || !on_markers) {
+                return Err(
+                    "markerseeds needs the learned fill on marker takes (not with nolearned or nomarkers)".into()
+                );
+            }
             if learned_seeds && !learned {
                 return Err("learnedseeds with nolearned: there is no learned candidate to seed PCA".into());
             }
@@ -747,18 +760,30 @@ pub static METHODS: &[MethodInfo] = &[
             }
             // seeded PCA seeded by the layout's learned candidate, where that was built (its own copy,
             // for the final fill; on the probes it is made from the learned candidate's fills)
-            let seeds_pca = learned_seeds.then(|| auto::SeedsPca {
+            let seeds_pca = (learned_seeds || marker_seeds).then(|| auto::SeedsPca {
                 pca: fill::pca::Pca { seed_observed: seed_share.unwrap_or(0.0), ..fill::pca::Pca::seeded() },
                 share,
             });
-            if let Some(with) = &seeds_pca {
+            if let Some(with) = seeds_pca.as_ref().filter(|_| learned_seeds) {
                 let a = &names[0];
                 if candidates.iter().any(|(c, _)| c == a) {
                     let seed = (a.clone(), build(a)?);
-                    let m = auto::LearnedSeeds { seed, with: with.clone() };
-                    candidates.push((auto::LearnedSeeds::name_of(a), Box::new(m)));
+                    let m = auto::LearnedSeeds { seed, with: with.clone(), on_markers: false };
+                    candidates.push((auto::LearnedSeeds::name_of(a, false), Box::new(m)));
                 } else {
                     skipped.push(format!("auto: learnedseeds: {a} is not a candidate, so nothing seeds PCA"));
+                }
+            }
+            // on marker takes, seeded by the learned path through the solved skeleton, where it was built
+            if let Some(with) = seeds_pca.as_ref().filter(|_| marker_seeds) {
+                let a = &names[0];
+                match build_named(a, c) {
+                    Ok(m) => {
+                        let seed = (a.clone(), Box::new(OnlyWhere { fill: m, unless: no_marker_template }) as _);
+                        let m = auto::LearnedSeeds { seed, with: with.clone(), on_markers: true };
+                        candidates.push((auto::LearnedSeeds::name_of(a, true), Box::new(m)));
+                    }
+                    Err(e) => skipped.push(format!("auto: markerseeds: {a} on marker takes is not built ({e})")),
                 }
             }
             // the layout's learned candidate (the first, where it was built) on the probes without
