@@ -181,3 +181,32 @@ fn learned_seeds_where_it_cannot_act_is_refused() {
         ("auto:seedshare=0+tune", "give one"),
     ]);
 }
+
+/// `auto:markerseeds` probes its candidate, seeded PCA seeded by the learned
+/// path, on a marker take with a template (the bundled walk); on a skeleton
+/// take its bone-projected twin applies instead, and it says so.
+#[test]
+fn marker_seeds_is_a_candidate_on_marker_takes_and_says_why_not_on_skeletons() {
+    let build = |name: &str| MethodSpec::parse(name).unwrap().build(&Default::default()).unwrap();
+    let mut take = read_take(&gapless::samples::c3d(), &ReadOptions::default()).unwrap();
+    gapless::domain::corrupt::corrupt(&mut take, "occlusion:10".parse().unwrap(), 3);
+    let gaps = gapless::fill::select_gaps(&take, &Default::default());
+    let seeded = gapless::fill::fill_quiet(build("auto:rounds=1+markerseeds").as_ref(), &take, &gaps).unwrap();
+    let probed: Vec<_> = seeded
+        .choices
+        .iter()
+        .filter_map(|c| c.candidates.iter().find(|x| x.0 == "pca-seeded(rgn-tpr-plus)").map(|x| x.1))
+        .collect();
+    assert!(!probed.is_empty() && probed.iter().all(|e| e.is_finite()), "{:?}", seeded.choices);
+
+    let mut take = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
+    gapless::domain::corrupt::corrupt(&mut take, "occlusion:10".parse().unwrap(), 3);
+    let gaps = gapless::fill::select_gaps(&take, &Default::default());
+    let seeded = gapless::fill::fill_quiet(build("auto:rounds=1+markerseeds").as_ref(), &take, &gaps).unwrap();
+    let why = "pca-seeded(rgn-tpr-plus) is not a candidate here: the take's bones are known";
+    assert!(seeded.notes.iter().any(|n| n.contains(why)), "{:?}", seeded.notes);
+    refused(&[
+        ("auto:markerseeds+nolearned", "markerseeds needs"),
+        ("auto:markerseeds+nomarkers", "markerseeds needs"),
+    ]);
+}

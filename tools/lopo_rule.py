@@ -61,6 +61,7 @@ person its network never saw). Run from the repository root:
     python3 tools/lopo_rule.py auto_tune # auto with its learned candidate fine-tuned on the take (docs/auto_tune_notes.md)
     python3 tools/lopo_rule.py learned_seeds # auto with seeded PCA seeded by the learned fill (docs/auto_learned_seeds_notes.md)
     python3 tools/lopo_rule.py learned_seeds2 # that candidate with its probes seeded as the take is (the same notes)
+    python3 tools/lopo_rule.py marker_seeds # the same on marker takes, seeded by the learned path (docs/auto_marker_seeds_notes.md)
     python3 tools/lopo_rule.py net_seeds # the plus network's PCA share seeded by its own estimate (docs/plus_net_seeds_notes.md)
 """
 import sys
@@ -593,6 +594,18 @@ def auto_markers_first(sample26='docs/auto_markers_first_sample26.md', markerset
     two_columns(markersets, cols, 'markersfirst', 1.005, 1.005)
 
 
+def marker_seeds(sample26='docs/auto_marker_seeds_sample26.md', markersets='docs/auto_marker_seeds_markersets.md'):
+    """auto with seeded PCA seeded by the learned path on marker takes: adopted if on the sample-26 captures it is
+    at most 0.98 x auto over the long-gap levels and 1.01 x under random masks, and on the markerset files at most
+    1.01 x over the long-gap levels (docs/auto_marker_seeds_notes.md)."""
+    cols = ['auto', 'auto:markerseeds']
+    print('-- the sample-26 captures:')
+    ok = two_columns(sample26, cols, 'markerseeds', 0.98, 1.01)
+    print('-- the markerset files (a guard on the long-gap levels):')
+    ok = two_columns(markersets, cols, 'markerseeds', 1.01, float('inf')) and ok
+    print('markerseeds: ' + ('adopted' if ok else 'stays an option'))
+
+
 def auto_measured(report='docs/auto_measured_markersets.md'):
     """auto with a gap class whose default handed most probe samples to its fallback counted as unprobed, on the three
     markerset files: adopted if at most 1.005 x auto as now over the long-gap levels and under random masks (do no
@@ -1037,5 +1050,5 @@ if __name__ == '__main__':
      'width': width, 'narrow': lambda: width('lopo_narrow', '0.5'), 'calibration_fit': calibration_fit,
      'calibration': calibration, 'calibration_markers': calibration_markers, 'calibration_lopo': calibration_lopo, 'auto_guard': auto_guard, 'auto_guard_lopo': auto_guard_lopo, 'auto_mirror_probes': auto_mirror_probes, 'auto_leave': auto_leave,
      'adapt_strict': adapt_strict, 'adapt_prefill': adapt_prefill, 'adapt_shaped': adapt_shaped, 'adapt_margin': adapt_margin, 'adapt_shaped_margin': adapt_shaped_margin, 'adapt_guard': adapt_guard,
-     'learned_shape': learned_shape, 'adapt_person': adapt_person, 'auto_tune': auto_tune, 'learned_seeds': learned_seeds, 'net_seeds': net_seeds, 'learned_seeds2': learned_seeds2, 'learned_patch': learned_patch, 'steps60': steps60, 'masks': masks, 'masks_sparse': lambda: masks('lopo_masks_sparse', 'sparse'),
+     'learned_shape': learned_shape, 'adapt_person': adapt_person, 'auto_tune': auto_tune, 'learned_seeds': learned_seeds, 'net_seeds': net_seeds, 'learned_seeds2': learned_seeds2, 'marker_seeds': marker_seeds, 'learned_patch': learned_patch, 'steps60': steps60, 'masks': masks, 'masks_sparse': lambda: masks('lopo_masks_sparse', 'sparse'),
      }.get(sys.argv[1] if sys.argv[1:] else '', settings)(*sys.argv[2:])
