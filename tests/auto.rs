@@ -140,19 +140,24 @@ fn tune_on_a_take_too_short_for_a_window_says_so_and_fills_untuned() {
     );
 }
 
+/// `method`'s fill of `sample` (a bundled take) with an occlusion:10 mask (seed 3).
+fn occluded_and_filled(sample: std::path::PathBuf, method: &str) -> gapless::fill::FillResult {
+    let mut take = read_take(&sample, &ReadOptions::default()).unwrap();
+    gapless::domain::corrupt::corrupt(&mut take, "occlusion:10".parse().unwrap(), 3);
+    let gaps = gapless::fill::select_gaps(&take, &Default::default());
+    let fill = MethodSpec::parse(method).unwrap().build(&Default::default()).unwrap();
+    gapless::fill::fill_quiet(fill.as_ref(), &take, &gaps).unwrap()
+}
+
 /// `auto` (`learnedseeds`, its default) probes its seeded-PCA candidate on a skeleton take of
 /// the shipped weights' layout (the bundled CMU walk) and may choose it; on a
 /// marker take, whose bones are not known, it says why it is not a
 /// candidate there and fills as `auto` does, to the bit.
 #[test]
 fn learned_seeds_is_a_candidate_where_the_bones_are_known_and_says_why_not_elsewhere() {
-    let build = |name: &str| MethodSpec::parse(name).unwrap().build(&Default::default()).unwrap();
-    let mut take = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
-    gapless::domain::corrupt::corrupt(&mut take, "occlusion:10".parse().unwrap(), 3);
-    let gaps = gapless::fill::select_gaps(&take, &Default::default());
     // (the default since docs/auto_learned_seeds_notes.md)
-    let seeded = gapless::fill::fill_quiet(build("auto:rounds=1").as_ref(), &take, &gaps).unwrap();
-    let without = gapless::fill::fill_quiet(build("auto:rounds=1+nolearnedseeds").as_ref(), &take, &gaps).unwrap();
+    let seeded = occluded_and_filled(gapless::samples::cmu_amc(), "auto:rounds=1");
+    let without = occluded_and_filled(gapless::samples::cmu_amc(), "auto:rounds=1+nolearnedseeds");
     assert!(without.choices.iter().all(|c| c.candidates.iter().all(|x| !x.0.starts_with("pca-seeded("))));
     let name = "pca-seeded(rgn-tpr-plus)+bones";
     let long = seeded.choices.iter().filter(|c| c.gap.len > 16 && c.expected_error_cm.is_some());
@@ -161,11 +166,8 @@ fn learned_seeds_is_a_candidate_where_the_bones_are_known_and_says_why_not_elsew
         assert!(c.candidates.iter().any(|x| x.0 == name && x.1.is_finite()), "{c:?}");
     }
 
-    let mut take = read_take(&gapless::samples::c3d(), &ReadOptions::default()).unwrap();
-    gapless::domain::corrupt::corrupt(&mut take, "occlusion:10".parse().unwrap(), 3);
-    let gaps = gapless::fill::select_gaps(&take, &Default::default());
-    let plain = gapless::fill::fill_quiet(build("auto:rounds=1+nolearnedseeds").as_ref(), &take, &gaps).unwrap();
-    let seeded = gapless::fill::fill_quiet(build("auto:rounds=1").as_ref(), &take, &gaps).unwrap();
+    let plain = occluded_and_filled(gapless::samples::c3d(), "auto:rounds=1+nolearnedseeds");
+    let seeded = occluded_and_filled(gapless::samples::c3d(), "auto:rounds=1");
     let why = format!("{name} is not a candidate here: the take's bones are not known");
     assert!(seeded.notes.iter().any(|n| n.contains(&why)), "{:?}", seeded.notes);
     assert_eq!(plain.fills, seeded.fills);
@@ -187,11 +189,7 @@ fn learned_seeds_where_it_cannot_act_is_refused() {
 /// take its bone-projected twin applies instead, and it says so.
 #[test]
 fn marker_seeds_is_a_candidate_on_marker_takes_and_says_why_not_on_skeletons() {
-    let build = |name: &str| MethodSpec::parse(name).unwrap().build(&Default::default()).unwrap();
-    let mut take = read_take(&gapless::samples::c3d(), &ReadOptions::default()).unwrap();
-    gapless::domain::corrupt::corrupt(&mut take, "occlusion:10".parse().unwrap(), 3);
-    let gaps = gapless::fill::select_gaps(&take, &Default::default());
-    let seeded = gapless::fill::fill_quiet(build("auto:rounds=1+markerseeds").as_ref(), &take, &gaps).unwrap();
+    let seeded = occluded_and_filled(gapless::samples::c3d(), "auto:rounds=1+markerseeds");
     let probed: Vec<_> = seeded
         .choices
         .iter()
@@ -199,10 +197,7 @@ fn marker_seeds_is_a_candidate_on_marker_takes_and_says_why_not_on_skeletons() {
         .collect();
     assert!(!probed.is_empty() && probed.iter().all(|e| e.is_finite()), "{:?}", seeded.choices);
 
-    let mut take = read_take(&gapless::samples::cmu_amc(), &ReadOptions::default()).unwrap();
-    gapless::domain::corrupt::corrupt(&mut take, "occlusion:10".parse().unwrap(), 3);
-    let gaps = gapless::fill::select_gaps(&take, &Default::default());
-    let seeded = gapless::fill::fill_quiet(build("auto:rounds=1+markerseeds").as_ref(), &take, &gaps).unwrap();
+    let seeded = occluded_and_filled(gapless::samples::cmu_amc(), "auto:rounds=1+markerseeds");
     let why = "pca-seeded(rgn-tpr-plus) is not a candidate here: the take's bones are known";
     assert!(seeded.notes.iter().any(|n| n.contains(why)), "{:?}", seeded.notes);
     refused(&[
