@@ -53,6 +53,9 @@ fn the_editor_window_draws_the_skeleton() {
             .arg(gapless::samples::cmu_amc())
             .env("DISPLAY", &display)
             .env("XDG_RUNTIME_DIR", runtime.path())
+            // its own data folder: a recovery file left by the user's last session would open the
+            // recovery prompt over the view
+            .env("XDG_DATA_HOME", runtime.path())
             .env_remove("WAYLAND_DISPLAY")
             .stdout(Stdio::null())
             .stderr(Stdio::null())
