@@ -1146,7 +1146,7 @@ fn model_description(spec: &methods::MethodSpec, dir: &Path) -> String {
         changes.push(format!(
             "(5) the network's estimate of each long gap averaged with the take's own seeded-PCA fill (weight {}){}",
             fill.pca_weight,
-            if fill.net_seeds && fill.pca_weight < 1.0 && !c.prior_input() {
+            if fill.seeds_pca_from_network(c.prior_input()) {
                 ", its seeds the network's own estimate, every marker a neighbour"
             } else {
                 ""

@@ -1466,7 +1466,6 @@ mod tests {
             let score = |name: &str| ch.candidates.iter().find(|c| c.0 == name).unwrap().1;
             assert_eq!(score("pca-seeded(linear)+bones"), score("pca-seeded+bones"), "{:?}", ch.candidates);
         }
-        drop(by_lines);
     }
 
     #[test]

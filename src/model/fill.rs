@@ -341,6 +341,10 @@ impl FillMethod for RgnTprFill {
         let map = self.joint_map(take)?;
         let n = take.frames();
         let short_gap = self.meta.fill.short_gap;
+        // a long gap's network fill: the estimate of its joint blended into the observed ends
+        let j = map.len();
+        let joint_of = |g: &Gap| map.iter().position(|&t| t == Some(g.track));
+        let blended = |est: &[DVec3], g: &Gap, jj: usize| blend_boundaries(take, g, &|f| est[f * j + jj], self.smooth);
         let long: Vec<&Gap> = gaps.iter().filter(|g| g.len > short_gap).collect();
         let need_of = |gaps: &[&Gap]| {
             let mut need = vec![false; n];
@@ -385,7 +389,7 @@ impl FillMethod for RgnTprFill {
             crate::fill::apply(&mut p, &res);
             let est = network(Some(&p))?;
             (Some(res), est)
-        } else if w_pca > 0.0 && self.meta.fill.net_seeds {
+        } else if self.meta.fill.seeds_pca_from_network(with_prior) {
             // the network first, over every long gap of the take (each a neighbour's seed), blended
             // into its ends as below; then PCA from those seeds, every marker a neighbour
             let all: Vec<Gap> = crate::domain::find_gaps(take)
@@ -393,18 +397,8 @@ impl FillMethod for RgnTprFill {
                 .filter(|g| g.len > short_gap && map.contains(&Some(g.track)))
                 .collect();
             let est = self.estimates(take, None, &map, &need_of(&all.iter().collect::<Vec<_>>()), progress)?;
-            let j = map.len();
-            let seeds = FillResult {
-                fills: all
-                    .iter()
-                    .filter_map(|g| {
-                        let jj = map.iter().position(|&t| t == Some(g.track))?;
-                        let positions = blend_boundaries(take, g, &|f| est[f * j + jj], self.smooth);
-                        Some(GapFill { gap: *g, positions })
-                    })
-                    .collect(),
-                ..Default::default()
-            };
+            let fills = all.iter().filter_map(|g| Some(GapFill { gap: *g, positions: blended(&est, g, joint_of(g)?) }));
+            let seeds = FillResult { fills: fills.collect(), ..Default::default() };
             let pca = crate::fill::pca::Pca { seed_observed: 0.0, ..crate::fill::pca::Pca::seeded() };
             let quiet = Progress { report: &|_| {}, cancel: progress.cancel };
             (Some(pca.fill_seeded_by(take, &seeds, &owned, &quiet)?), est)
@@ -425,7 +419,6 @@ impl FillMethod for RgnTprFill {
         for f in res.into_iter().flat_map(|r| r.fills) {
             pca.insert((f.gap.track, f.gap.start), f.positions);
         }
-        let j = map.len();
         let mut fills = Vec::with_capacity(gaps.len());
         for g in gaps {
             let positions = if g.len <= short_gap {
@@ -437,14 +430,13 @@ impl FillMethod for RgnTprFill {
                         None => continue,
                     },
                 }
-            } else if let Some(jj) = map.iter().position(|&t| t == Some(g.track)) {
+            } else if let Some(jj) = joint_of(g) {
                 if let Some(q) = pca.get(&(g.track, g.start)).filter(|_| w_pca >= 1.0) {
                     // what the blend below gives at weight 1, to the bit (x·0 + y·1 = y)
                     fills.push(GapFill { gap: *g, positions: q.clone() });
                     continue;
                 }
-                let e = |f: usize| est[f * j + jj];
-                let mut p = blend_boundaries(take, g, &e, self.smooth);
+                let mut p = blended(&est, g, jj);
                 if let Some(q) = pca.get(&(g.track, g.start)).filter(|_| w_pca > 0.0) {
                     for (a, b) in p.iter_mut().zip(q) {
                         *a = a.lerp(*b, w_pca);

@@ -151,6 +151,13 @@ impl Default for FillSettings {
 }
 
 impl FillSettings {
+    /// Whether `net_seeds` acts: only for a seeded-PCA share between 0 and 1
+    /// (at 1 seeded PCA fills alone) and without the prior input (whose PCA
+    /// fill is the network's input, made before it).
+    pub fn seeds_pca_from_network(&self, prior_input: bool) -> bool {
+        self.net_seeds && self.pca_weight > 0.0 && self.pca_weight < 1.0 && !prior_input
+    }
+
     /// What `gapless train` writes into a new model folder, chosen on the
     /// training takes (docs/fill_settings.md): gaps of up to 16 native frames
     /// (0.13 s at 120 Hz) go to interpolation for both networks, where it
