@@ -173,6 +173,21 @@ fn learned_seeds_is_a_candidate_where_the_bones_are_known_and_says_why_not_elsew
     assert_eq!(plain.fills, seeded.fills);
 }
 
+/// With `protectseeds` and a margin no candidate can beat, every probed gap longer than
+/// `short` on a skeleton take goes to the learned-seeds candidate; on a marker take (no such
+/// candidate) the default is protected as without it, to the bit.
+#[test]
+fn protectseeds_keeps_the_learned_seeds_candidate_on_long_gaps() {
+    let protected = occluded_and_filled(gapless::samples::cmu_amc(), "auto:rounds=1+margin=1000+protectseeds");
+    let long: Vec<_> = protected.choices.iter().filter(|c| c.gap.len > 16 && c.expected_error_cm.is_some()).collect();
+    assert!(!long.is_empty(), "{:?}", protected.choices);
+    assert!(long.iter().all(|c| c.method == "pca-seeded(rgn-tpr-plus)+bones"), "{long:?}");
+    let plain = occluded_and_filled(gapless::samples::c3d(), "auto:rounds=1+margin=1000");
+    let marker = occluded_and_filled(gapless::samples::c3d(), "auto:rounds=1+margin=1000+protectseeds");
+    assert_eq!(plain.fills, marker.fills);
+    refused(&[("auto:protectseeds+nolearnedseeds", "no learned-seeds candidate")]);
+}
+
 /// `learnedseeds` asked for where it cannot act, or with a share out of range, is an error.
 #[test]
 fn learned_seeds_where_it_cannot_act_is_refused() {

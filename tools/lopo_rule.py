@@ -1004,10 +1004,10 @@ def learned_seeds(report='auto_learned_seeds'):
           f'{rand[best] / rand[""]:.4f} x on the random ones: ' + ('adopted' if ok else 'stays an option'))
 
 
-def seeds_rule(report, col, base, variant, name, verdict):
+def seeds_rule(report, col, base, variant, name, verdict, bar=0.98):
     """`col(variant)` against `col(base)` on the width-1.5 networks left without each training person: adopted
-    if its mean ratio to seeded PCA over the six long-gap levels and both people is at most 0.98 x the base's
-    and its mean ratio to linear over the four random levels at most 1.01 x the base's."""
+    if its mean ratio to seeded PCA over the six long-gap levels and both people is at most `bar` (0.98) x the
+    base's and its mean ratio to linear over the four random levels at most 1.01 x the base's."""
     wide = lambda net: net.replace('/without_', '/width1.5_without_')
     long = {x: mean_ratio(report, lambda net, x=x: col(wide(net), x), LONG) for x in [base, variant]}
     rand = {x: mean_ratio(report, lambda net, x=x: col(wide(net), x), RANDOM, to='linear') for x in [base, variant]}
@@ -1015,13 +1015,19 @@ def seeds_rule(report, col, base, variant, name, verdict):
         print(f'{name}{x}: six long-gap levels {long[x]:.4f} x seeded PCA, four random levels {rand[x]:.4f} x linear')
     a, b = long[variant] / long[base], rand[variant] / rand[base]
     print(f'{name}{variant}: {a:.4f} x on the long-gap levels, {b:.4f} x on the random ones: '
-          + (verdict if a <= 0.98 and b <= 1.01 else 'stays an option'))
+          + (verdict if a <= bar and b <= 1.01 else 'stays an option'))
 
 
 def learned_seeds2(report='auto_learned_seeds2'):
     """The fixed candidate of docs/auto_learned_seeds_notes.md, form B only, against auto without it in the same
     run (the rule of seeds_rule)."""
     seeds_rule(report, lambda net, x: f'auto:learned={net}{x}', '', '+seedshare=0', 'auto', 'adopted')
+
+
+def protect_seeds(report='auto_protect_seeds'):
+    """auto's margin protecting the learned-seeds candidate (docs/auto_protect_seeds_notes.md), against auto in
+    the same run: the rule of seeds_rule at 0.99, one form tried."""
+    seeds_rule(report, lambda net, x: f'auto:learned={net}{x}', '', '+protectseeds', 'auto', 'adopted', 0.99)
 
 
 def net_seeds(report='plus_net_seeds'):
@@ -1050,5 +1056,5 @@ if __name__ == '__main__':
      'width': width, 'narrow': lambda: width('lopo_narrow', '0.5'), 'calibration_fit': calibration_fit,
      'calibration': calibration, 'calibration_markers': calibration_markers, 'calibration_lopo': calibration_lopo, 'auto_guard': auto_guard, 'auto_guard_lopo': auto_guard_lopo, 'auto_mirror_probes': auto_mirror_probes, 'auto_leave': auto_leave,
      'adapt_strict': adapt_strict, 'adapt_prefill': adapt_prefill, 'adapt_shaped': adapt_shaped, 'adapt_margin': adapt_margin, 'adapt_shaped_margin': adapt_shaped_margin, 'adapt_guard': adapt_guard,
-     'learned_shape': learned_shape, 'adapt_person': adapt_person, 'auto_tune': auto_tune, 'learned_seeds': learned_seeds, 'net_seeds': net_seeds, 'learned_seeds2': learned_seeds2, 'marker_seeds': marker_seeds, 'learned_patch': learned_patch, 'steps60': steps60, 'masks': masks, 'masks_sparse': lambda: masks('lopo_masks_sparse', 'sparse'),
+     'learned_shape': learned_shape, 'adapt_person': adapt_person, 'auto_tune': auto_tune, 'learned_seeds': learned_seeds, 'net_seeds': net_seeds, 'learned_seeds2': learned_seeds2, 'protect_seeds': protect_seeds, 'marker_seeds': marker_seeds, 'learned_patch': learned_patch, 'steps60': steps60, 'masks': masks, 'masks_sparse': lambda: masks('lopo_masks_sparse', 'sparse'),
      }.get(sys.argv[1] if sys.argv[1:] else '', settings)(*sys.argv[2:])

@@ -92,6 +92,11 @@ pub struct Auto {
     /// differs between takes (the learned fill on long whole-joint gaps,
     /// projected PCA under occlusion), and a track's own probes are few.
     pub length_default: bool,
+    /// On gaps longer than `short`, the margin protects the candidate of
+    /// this name instead of the default wherever it was scored on the gap's probes
+    /// (`protectseeds`: the learned-seeds candidate, which already holds the
+    /// learned fill's estimate; docs/auto_protect_seeds_notes.md).
+    pub protect: Option<String>,
     /// A gap class most of whose probe samples the protected candidate
     /// (the default, on long gaps) handed to its fallback counts as
     /// unprobed: those probes measured the fallback, not the candidate, so
@@ -872,7 +877,8 @@ impl Auto {
             }
         }
         // the candidate the margin protects: the default (with length_default, the best on the
-        // take's probes of gaps that long), or for short gaps linear interpolation
+        // take's probes of gaps that long; with protect, that candidate), or for short gaps linear
+        // interpolation
         let short = crate::fill::frames_at(self.short, take.frame_rate);
         let linear = candidates.iter().position(|(name, _)| name == "linear");
         let take_best = |g: &Gap| {
@@ -880,9 +886,11 @@ impl Auto {
             (0..k).filter(|&c| errors[c].is_finite()).min_by(|&a, &b| errors[a].total_cmp(&errors[b]))
         };
         // (the default where linear was not scored on the probes: it then protects nothing)
+        let protect = self.protect.as_deref().and_then(find);
+        let long_kept = |errors: &[f64]| protect.filter(|&c| errors[c].is_finite()).unwrap_or(0);
         let protected = |g: &Gap, errors: &[f64]| match linear {
             Some(l) if g.len <= short && errors[l].is_finite() => l,
-            _ if g.len > short => take_best(g).filter(|&c| errors[c].is_finite()).unwrap_or(0),
+            _ if g.len > short => take_best(g).filter(|&c| errors[c].is_finite()).unwrap_or_else(|| long_kept(errors)),
             _ => 0,
         };
         // with measured_default, a class whose default (where it is the protected candidate)
@@ -1052,6 +1060,7 @@ mod tests {
             places: 1,
             leave: 0.0,
             length_default: false,
+            protect: None,
             measured_default: false,
             measured_where_placed: false,
             guard: false,
@@ -1118,6 +1127,28 @@ mod tests {
         assert_eq!(chosen(&a, &take), [(40, "spline".to_string()), (4, "spline".to_string())]);
         a.short = 8;
         assert_eq!(chosen(&a, &take), [(40, "spline".to_string()), (4, "linear".to_string())]);
+    }
+
+    #[test]
+    fn protect_keeps_its_candidate_on_long_gaps_and_the_default_on_short_ones() {
+        // spline first (the default), linear second, and a margin no fill can beat: with linear
+        // protected, it fills every gap longer than short= (0: both); with short=16 the short one
+        // protects linear whatever is protected, and a candidate that was not scored protects nothing
+        let mut take = wave_missing(600, 1, 200..240);
+        take.tracks[1].valid[400..404].fill(false);
+        let gaps = find_gaps(&take);
+        let mut a = auto();
+        a.candidates.reverse();
+        a.margin = 1e9;
+        let chosen = |a: &Auto| chosen(a, &take, &gaps);
+        assert_eq!(chosen(&a), [(40, "spline".to_string()), (4, "spline".to_string())]);
+        a.protect = Some("linear".into());
+        assert_eq!(chosen(&a), [(40, "linear".to_string()), (4, "linear".to_string())]);
+        a.short = 16;
+        a.protect = Some("spline".into());
+        assert_eq!(chosen(&a), [(40, "spline".to_string()), (4, "linear".to_string())]);
+        a.protect = Some("pca".into());
+        assert_eq!(chosen(&a), [(40, "spline".to_string()), (4, "linear".to_string())]);
     }
 
     #[test]

@@ -217,6 +217,12 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
                which fill suits gaps that long; default nolengthdefault; docs/auto_length_default_notes.md)",
     },
     OptionDoc {
+        syntax: "protectseeds / noprotectseeds",
+        what: "on gaps longer than short=, the margin protects the learnedseeds candidate instead of the default \
+               wherever it was scored on the gap's probes; the default still fills unprobed gaps (default \
+               noprotectseeds; docs/auto_protect_seeds_notes.md)",
+    },
+    OptionDoc {
         syntax: "markersfirst / nomarkersfirst",
         what: "on marker takes with a marker-set template, the learned path (through the solved skeleton) is the \
                default that the margin protects and unprobed gaps get, instead of seeded PCA (default markersfirst, \
@@ -691,6 +697,11 @@ pub static METHODS: &[MethodInfo] = &[
                             probes and from the untuned one on the take; give one"
                     .into());
             }
+            // docs/auto_protect_seeds_notes.md
+            let protect_seeds = o.switch("protectseeds", "noprotectseeds").unwrap_or(false);
+            if protect_seeds && !learned_seeds {
+                return Err("protectseeds without learnedseeds: there is no learned-seeds candidate to protect".into());
+            }
             let marker_seeds = o.switch("markerseeds", "nomarkerseeds").unwrap_or(false);
             if marker_seeds && (!learned || !on_markers) {
                 return Err(
@@ -786,6 +797,7 @@ pub static METHODS: &[MethodInfo] = &[
                     Err(e) => skipped.push(format!("auto: markerseeds: {a} on marker takes is not built ({e})")),
                 }
             }
+            let protect = protect_seeds.then(|| auto::LearnedSeeds::name_of(&names[0], false));
             // the layout's learned candidate (the first, where it was built) on the probes without
             // its mirror average, where asked: half its network's work there
             let probe_fills = match candidates.first() {
@@ -828,6 +840,7 @@ pub static METHODS: &[MethodInfo] = &[
                 places,
                 leave,
                 length_default,
+                protect,
                 measured_default,
                 measured_where_placed,
                 guard,
