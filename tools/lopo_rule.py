@@ -812,6 +812,31 @@ def calibration(held_out='docs/expected_calibration_held_out.md', markersets='do
     print('calibrated by default' if ok else 'calibrated stays an option')
 
 
+def calibration2(column='auto:learned=assets/lso/rgn_tpr_plus_wide_30k', current=(0.6471, 0.9651),
+                 fit='docs/expected_calibration2_fit.md', runs=('docs/auto_protect_seeds_held_out_cmu02.md',
+                                                               'docs/auto_protect_seeds_held_out_hdm05dg.md')):
+    """docs/expected_calibration2_notes.md: the map fitted on the validation run `fit` replaces `current` if its
+    calibration error (map_error) is lower over the bins of `column`+uncalibrated pooled over the held-out `runs`
+    by gap count. `column` is given as in the runs (with +protectseeds where that was adopted)."""
+    a, b = fit_map(counted(expected_bins(fit)[1]))
+    import re
+    pooled = {}
+    for path in runs:
+        secs = open(path).read().split('### Expected against actual error: ')[1:]
+        sec = next(x for x in secs if x.split('\n', 1)[0] == column + '+uncalibrated')
+        for label, n, e, m in re.findall(r'\n\| ([^|]+) \| (\d+) \| ([0-9.]+) \| ([0-9.]+) \| [0-9.]+ \|', sec):
+            t = pooled.setdefault(label, [0, 0.0, 0.0])
+            t[0] += int(n)
+            t[1] += int(n) * float(e)
+            t[2] += int(n) * float(m)
+    bins = [(n, e / n, m / n) for n, e, m in pooled.values() if n > 0]
+    kept = counted(bins)
+    e_new, e_now = map_error(kept, a, b), map_error(kept, *current)
+    print(f'{len(kept)} pooled bins of 10 gaps or more; the fitted map a = {a:.4f}, b = {b:.4f}: {e_new:.3f}; '
+          f'the current a = {current[0]}, b = {current[1]}: {e_now:.3f}; uncalibrated {map_error(kept, 1.0, 1.0):.3f}')
+    print('the fitted map replaces the current one' if e_new < e_now else 'the current map stays')
+
+
 def calibration_markers(report='docs/expected_calibration_markers_markersets.md',
                         before='docs/expected_calibration_markersets.md'):
     """docs/expected_calibration_markers_notes.md: on the markerset files the columns with and without
@@ -1054,7 +1079,7 @@ if __name__ == '__main__':
      'expected_mix': lambda: expected_rule('auto_expected_mix'), 'auto_weighted': auto_weighted,
      'bones_weighted': bones_weighted, 'bones_weighted_auto': bones_weighted_auto, 'margin4': margin4, 'mean2': mean2, 'settings2': settings2,
      'width': width, 'narrow': lambda: width('lopo_narrow', '0.5'), 'calibration_fit': calibration_fit,
-     'calibration': calibration, 'calibration_markers': calibration_markers, 'calibration_lopo': calibration_lopo, 'auto_guard': auto_guard, 'auto_guard_lopo': auto_guard_lopo, 'auto_mirror_probes': auto_mirror_probes, 'auto_leave': auto_leave,
+     'calibration': calibration, 'calibration2': calibration2, 'calibration_markers': calibration_markers, 'calibration_lopo': calibration_lopo, 'auto_guard': auto_guard, 'auto_guard_lopo': auto_guard_lopo, 'auto_mirror_probes': auto_mirror_probes, 'auto_leave': auto_leave,
      'adapt_strict': adapt_strict, 'adapt_prefill': adapt_prefill, 'adapt_shaped': adapt_shaped, 'adapt_margin': adapt_margin, 'adapt_shaped_margin': adapt_shaped_margin, 'adapt_guard': adapt_guard,
      'learned_shape': learned_shape, 'adapt_person': adapt_person, 'auto_tune': auto_tune, 'learned_seeds': learned_seeds, 'net_seeds': net_seeds, 'learned_seeds2': learned_seeds2, 'protect_seeds': protect_seeds, 'marker_seeds': marker_seeds, 'learned_patch': learned_patch, 'steps60': steps60, 'masks': masks, 'masks_sparse': lambda: masks('lopo_masks_sparse', 'sparse'),
      }.get(sys.argv[1] if sys.argv[1:] else '', settings)(*sys.argv[2:])
