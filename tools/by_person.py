@@ -3,6 +3,9 @@ weighted by its interior entries, as the report pools them). Run from the reposi
     python3 tools/by_person.py docs/accuracy.csv
 It prints a markdown table per person: the long-gap levels, seeded PCA, seeded PCA with bone projection, and
 the width-1.5 held-out network and `auto` with it, each with its ratio to the best of the two classical fills.
+    python3 tools/by_person.py --runs CMU02.csv HDM05DG.csv
+does the same for two reports of one person each (CMU 02, then HDM05 dg), over every column they share, and
+adds the two people pooled, as a report of both would pool them.
 """
 import collections
 import csv
@@ -30,6 +33,33 @@ def pooled(path):
     return {k: math.sqrt(s / n) for k, (s, n) in acc.items() if n}, takes
 
 
+def runs(paths):
+    """pooled() over reports of one person each, in the order of PEOPLE, with the two people pooled too."""
+    acc = collections.defaultdict(lambda: [0.0, 0])
+    takes = collections.defaultdict(set)
+    for person, path in zip(list(PEOPLE) + [None], paths):
+        for r in csv.DictReader(open(path)):
+            if r['rmse_cm'] == 'NaN':
+                continue
+            n = int(r['entries']) - int(r['edge_entries'])
+            for who in [person, 'both']:
+                a = acc[(who, r['protocol'], r['method'])]
+                a[0] += float(r['rmse_cm']) ** 2 * n
+                a[1] += n
+                takes[who].add((person, r['take']))
+    rmse = {k: math.sqrt(s / n) for k, (s, n) in acc.items() if n}
+    columns = list(dict.fromkeys(m for (_, _, m) in rmse))
+    for who in list(PEOPLE) + ['both']:
+        print(f'\n{who} ({len(takes[who])} takes): RMSE in cm, and in brackets over the lower of seeded PCA '
+              f'and seeded PCA with bone projection\n')
+        print('| level | ' + ' | '.join(columns) + ' |')
+        print('|---' * (len(columns) + 1) + '|')
+        for lv in LONG:
+            best = min(rmse[(who, lv, c)] for c in COLUMNS[:2])
+            cells = [f'{rmse[(who, lv, c)]:.3f} ({rmse[(who, lv, c)] / best:.2f} ×)' for c in columns]
+            print(f'| {lv} | ' + ' | '.join(cells) + ' |')
+
+
 def main(path):
     rmse, takes = pooled(path)
     for person in PEOPLE:
@@ -44,4 +74,7 @@ def main(path):
 
 
 if __name__ == '__main__':
-    main(sys.argv[1] if sys.argv[1:] else 'docs/accuracy.csv')
+    if sys.argv[1:2] == ['--runs']:
+        runs(sys.argv[2:4])
+    else:
+        main(sys.argv[1] if sys.argv[1:] else 'docs/accuracy.csv')

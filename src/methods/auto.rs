@@ -152,9 +152,10 @@ pub struct Calibration {
 }
 
 impl Calibration {
-    /// Fitted on the training people's validation takes
-    /// (docs/expected_calibration_notes.md; `python3 tools/lopo_rule.py calibration_fit`).
-    pub const FITTED: Calibration = Calibration { scale: 0.6471, power: 0.9651 };
+    /// Fitted on the training people's validation takes with `auto` as it is
+    /// (docs/expected_calibration2_notes.md; `python3 tools/lopo_rule.py calibration_fit
+    /// docs/expected_calibration2_fit.md`; first docs/expected_calibration_notes.md).
+    pub const FITTED: Calibration = Calibration { scale: 0.6059, power: 0.9588 };
 
     /// Fitted on the sample-26 marker captures
     /// (docs/expected_calibration_markers_notes.md; `python3 tools/lopo_rule.py calibration_fit
