@@ -3,9 +3,9 @@ weighted by its interior entries, as the report pools them). Run from the reposi
     python3 tools/by_person.py docs/accuracy.csv
 It prints a markdown table per person: the long-gap levels, seeded PCA, seeded PCA with bone projection, and
 the width-1.5 held-out network and `auto` with it, each with its ratio to the best of the two classical fills.
-    python3 tools/by_person.py --runs CMU02.csv HDM05DG.csv
-does the same for two reports of one person each (CMU 02, then HDM05 dg), over every column they share, and
-adds the two people pooled, as a report of both would pool them.
+    python3 tools/by_person.py --runs CMU02.csv HDM05DG.csv [COLUMN ...]
+does the same for two reports of one person each (CMU 02, then HDM05 dg), over the columns named (every
+column, if none is), and adds the two people pooled, as a report of both would pool them.
 """
 import collections
 import csv
@@ -33,7 +33,7 @@ def pooled(path):
     return {k: math.sqrt(s / n) for k, (s, n) in acc.items() if n}, takes
 
 
-def runs(paths):
+def runs(paths, shown=()):
     """pooled() over reports of one person each, in the order of PEOPLE, with the two people pooled too."""
     acc = collections.defaultdict(lambda: [0.0, 0])
     takes = collections.defaultdict(set)
@@ -48,7 +48,7 @@ def runs(paths):
                 a[1] += n
                 takes[who].add((person, r['take']))
     rmse = {k: math.sqrt(s / n) for k, (s, n) in acc.items() if n}
-    columns = list(dict.fromkeys(m for (_, _, m) in rmse))
+    columns = list(shown) or list(dict.fromkeys(m for (_, _, m) in rmse))
     for who in list(PEOPLE) + ['both']:
         print(f'\n{who} ({len(takes[who])} takes): RMSE in cm, and in brackets over the lower of seeded PCA '
               f'and seeded PCA with bone projection\n')
@@ -75,6 +75,6 @@ def main(path):
 
 if __name__ == '__main__':
     if sys.argv[1:2] == ['--runs']:
-        runs(sys.argv[2:4])
+        runs(sys.argv[2:4], sys.argv[4:])
     else:
         main(sys.argv[1] if sys.argv[1:] else 'docs/accuracy.csv')

@@ -812,29 +812,44 @@ def calibration(held_out='docs/expected_calibration_held_out.md', markersets='do
     print('calibrated by default' if ok else 'calibrated stays an option')
 
 
-def calibration2(column='auto:learned=assets/lso/rgn_tpr_plus_wide_30k', current=(0.6471, 0.9651),
-                 fit='docs/expected_calibration2_fit.md', runs=('docs/auto_protect_seeds_held_out_cmu02.md',
-                                                               'docs/auto_protect_seeds_held_out_hdm05dg.md')):
-    """docs/expected_calibration2_notes.md: the map fitted on the validation run `fit` replaces `current` if its
-    calibration error (map_error) is lower over the bins of `column`+uncalibrated pooled over the held-out `runs`
-    by gap count. `column` is given as in the runs (with +protectseeds where that was adopted)."""
-    a, b = fit_map(counted(expected_bins(fit)[1]))
+def pooled_bins(column, runs):
+    """The bins (gaps, mean expected, mean actual) of `column`'s expected-error tables in the reports `runs`,
+    pooled by gap count, bin by bin."""
     import re
     pooled = {}
     for path in runs:
         secs = open(path).read().split('### Expected against actual error: ')[1:]
-        sec = next(x for x in secs if x.split('\n', 1)[0] == column + '+uncalibrated')
+        sec = next(x for x in secs if x.split('\n', 1)[0] == column)
         for label, n, e, m in re.findall(r'\n\| ([^|]+) \| (\d+) \| ([0-9.]+) \| ([0-9.]+) \| [0-9.]+ \|', sec):
             t = pooled.setdefault(label, [0, 0.0, 0.0])
             t[0] += int(n)
             t[1] += int(n) * float(e)
             t[2] += int(n) * float(m)
-    bins = [(n, e / n, m / n) for n, e, m in pooled.values() if n > 0]
-    kept = counted(bins)
+    return {label: (n, e / n, m / n) for label, (n, e, m) in pooled.items() if n > 0}
+
+
+def calibration2(column='auto:learned=assets/lso/rgn_tpr_plus_wide_30k', current=(0.6471, 0.9651),
+                 fit='docs/expected_calibration2_fit.md', runs=('docs/auto_protect_seeds_held_out_cmu02.md',
+                                                               'docs/auto_protect_seeds_held_out_hdm05dg.md'),
+                 after=('docs/expected_calibration2_held_out_cmu02.md',
+                        'docs/expected_calibration2_held_out_hdm05dg.md')):
+    """docs/expected_calibration2_notes.md: the map fitted on the validation run `fit` replaces `current` if its
+    calibration error (map_error) is lower over the bins of `column`+uncalibrated pooled over the held-out `runs`
+    by gap count. `column` is given as in the runs (with +protectseeds where that was adopted). Then, where the
+    runs `after` (the same column with the fitted map in the build) exist, their pooled bins, as a report."""
+    import os
+    a, b = fit_map(counted(expected_bins(fit)[1]))
+    kept = counted(pooled_bins(column + '+uncalibrated', runs).values())
     e_new, e_now = map_error(kept, a, b), map_error(kept, *current)
     print(f'{len(kept)} pooled bins of 10 gaps or more; the fitted map a = {a:.4f}, b = {b:.4f}: {e_new:.3f}; '
           f'the current a = {current[0]}, b = {current[1]}: {e_now:.3f}; uncalibrated {map_error(kept, 1.0, 1.0):.3f}')
     print('the fitted map replaces the current one' if e_new < e_now else 'the current map stays')
+    if all(os.path.exists(p) for p in after):
+        bins = pooled_bins(column, after)
+        print(f'with the fitted map in the build ({", ".join(after)}), pooled:')
+        for label, (n, e, m) in bins.items():
+            print(f'  {label} cm: {n} gaps, mean expected {e:.2f}, mean actual {m:.2f} ({e / m:.2f} x)')
+        print(f'  calibration error {map_error(counted(bins.values()), 1.0, 1.0):.3f}')
 
 
 def calibration_markers(report='docs/expected_calibration_markers_markersets.md',
