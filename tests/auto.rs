@@ -185,7 +185,13 @@ fn protectseeds_keeps_the_learned_seeds_candidate_on_long_gaps() {
     let plain = occluded_and_filled(gapless::samples::c3d(), "auto:rounds=1+margin=1000");
     let marker = occluded_and_filled(gapless::samples::c3d(), "auto:rounds=1+margin=1000+protectseeds");
     assert_eq!(plain.fills, marker.fills);
-    refused(&[("auto:protectseeds+nolearnedseeds", "no learned-seeds candidate")]);
+    let unprotected = occluded_and_filled(gapless::samples::cmu_amc(), "auto:rounds=1+margin=1000");
+    assert!(unprotected.choices.iter().any(|c| c.gap.len > 16 && c.method != "pca-seeded(rgn-tpr-plus)+bones"));
+    refused(&[
+        ("auto:protectseeds+nolearnedseeds", "no learned-seeds candidate"),
+        ("auto:protectseeds+lengthdefault", "give one"),
+        ("auto:protectseeds+placed", "give one"),
+    ]);
 }
 
 /// `learnedseeds` asked for where it cannot act, or with a share out of range, is an error.

@@ -23,7 +23,8 @@
 //! expected errors are the probes' before that projection (measured after
 //! it, they were no better calibrated: docs/auto_expected_kept_notes.md),
 //! mapped by a [`Calibration`] for the kind of take, as the probes overstate:
-//! fitted on the training people's skeleton takes (docs/expected_calibration_notes.md)
+//! fitted on the training people's skeleton takes (docs/expected_calibration_notes.md,
+//! docs/expected_calibration2_notes.md)
 //! or on marker captures (docs/expected_calibration_markers_notes.md).
 //! A candidate may be the [`Mean`] of two others (`auto:mean`): on the
 //! probes it averages their fills rather than running them again. Where the
@@ -93,7 +94,8 @@ pub struct Auto {
     /// projected PCA under occlusion), and a track's own probes are few.
     pub length_default: bool,
     /// On gaps longer than `short`, the margin protects the candidate of
-    /// this name instead of the default wherever it was scored on the gap's probes
+    /// this name instead of the default wherever it was scored on the probes
+    /// of the gap's class
     /// (`protectseeds`: the learned-seeds candidate, which already holds the
     /// learned fill's estimate; docs/auto_protect_seeds_notes.md).
     pub protect: Option<String>,
@@ -1130,25 +1132,50 @@ mod tests {
         assert_eq!(chosen(&a, &take), [(40, "spline".to_string()), (4, "linear".to_string())]);
     }
 
+    /// A candidate that fits no take (as a learned fill on another layout), or
+    /// one that fits and fails on every fill.
+    struct Never(bool);
+
+    impl FillMethod for Never {
+        fn name(&self) -> &'static str {
+            "never"
+        }
+        fn fill(&self, _: &Take, _: &[Gap], _: &Progress) -> Result<FillResult, FillError> {
+            Err(FillError::Failed("never fills".into()))
+        }
+        fn unsuited(&self, _: &Take) -> Option<String> {
+            self.0.then(|| "fits no take".into())
+        }
+    }
+
     #[test]
     fn protect_keeps_its_candidate_on_long_gaps_and_the_default_on_short_ones() {
-        // spline first (the default), linear second, and a margin no fill can beat: with linear
-        // protected, it fills every gap longer than short= (0: both); with short=16 the short one
-        // protects linear whatever is protected, and a candidate that was not scored protects nothing
+        // spline first (the default), then a candidate that fits no take (so the candidates that
+        // fit are not the list), then one that fails, then linear; a margin no fill can beat
         let mut take = wave_missing(600, 1, 200..240);
         take.tracks[1].valid[400..404].fill(false);
         let gaps = find_gaps(&take);
         let mut a = auto();
         a.candidates.reverse();
+        a.candidates.insert(1, ("unsuited".into(), Box::new(Never(true))));
+        a.candidates.insert(2, ("failing".into(), Box::new(Never(false))));
         a.margin = 1e9;
         let chosen = |a: &Auto| chosen(a, &take, &gaps);
-        assert_eq!(chosen(&a), [(40, "spline".to_string()), (4, "spline".to_string())]);
+        let both = |m: &str| [(40, m.to_string()), (4, m.to_string())];
+        assert_eq!(chosen(&a), both("spline"));
+        // linear protected: it fills every gap longer than short= (0: both)
         a.protect = Some("linear".into());
-        assert_eq!(chosen(&a), [(40, "linear".to_string()), (4, "linear".to_string())]);
+        assert_eq!(chosen(&a), both("linear"));
+        // a protected candidate that was not scored (failed on every probe), or is not one here,
+        // protects nothing: the default is protected
+        for name in ["failing", "unsuited", "pca"] {
+            a.protect = Some(name.into());
+            assert_eq!(chosen(&a), both("spline"), "{name}");
+        }
+        // with short=16 the 4-frame gap protects linear whatever is protected
         a.short = 16;
         a.protect = Some("spline".into());
-        assert_eq!(chosen(&a), [(40, "spline".to_string()), (4, "linear".to_string())]);
-        a.protect = Some("pca".into());
+        a.candidates.swap(0, 3);
         assert_eq!(chosen(&a), [(40, "spline".to_string()), (4, "linear".to_string())]);
     }
 

@@ -192,7 +192,7 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
         what: "gaps of up to N frames at 120 Hz are protected for linear interpolation rather than the default: \
                another candidate must beat linear by the margin there (default 16, the learned fills' threshold, \
                chosen on people the learned candidate never saw and the markerset files: docs/auto_short_notes.md; \
-               short=0 protects the default on every gap)",
+               short=0 protects the default, or what protectseeds protects, on every gap)",
     },
     OptionDoc {
         syntax: "places=N",
@@ -219,8 +219,9 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
     OptionDoc {
         syntax: "protectseeds / noprotectseeds",
         what: "on gaps longer than short=, the margin protects the learnedseeds candidate instead of the default \
-               wherever it was scored on the gap's probes; the default still fills unprobed gaps (default \
-               noprotectseeds; docs/auto_protect_seeds_notes.md)",
+               wherever it was scored on the probes of the gap's class; the default still fills unprobed gaps; not \
+               with lengthdefault, measured or placed (default noprotectseeds, by its rule: \
+               docs/auto_protect_seeds_notes.md)",
     },
     OptionDoc {
         syntax: "markersfirst / nomarkersfirst",
@@ -260,7 +261,8 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
     OptionDoc {
         syntax: "calibrated / uncalibrated",
         what: "report each probe error e (cm) as the expected error a × e^b, fitted on the training people's \
-               validation takes for a take whose bones are known (docs/expected_calibration_notes.md) and on the \
+               validation takes for a take whose bones are known (docs/expected_calibration_notes.md, fitted again for \
+               auto as it is: docs/expected_calibration2_notes.md) and on the \
                sample-26 captures for any other, a marker take (docs/expected_calibration_markers_notes.md); or as \
                it is; the choice is made on the probe errors either way (default calibrated)",
     },
@@ -701,6 +703,11 @@ pub static METHODS: &[MethodInfo] = &[
             let protect_seeds = o.switch("protectseeds", "noprotectseeds").unwrap_or(false);
             if protect_seeds && !learned_seeds {
                 return Err("protectseeds without learnedseeds: there is no learned-seeds candidate to protect".into());
+            }
+            if protect_seeds && (length_default || measured_default) {
+                return Err("protectseeds with lengthdefault, measured or placed: each says which candidate the \
+                            margin protects; give one"
+                    .into());
             }
             let marker_seeds = o.switch("markerseeds", "nomarkerseeds").unwrap_or(false);
             if marker_seeds && (!learned || !on_markers) {
