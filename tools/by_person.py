@@ -35,10 +35,17 @@ def pooled(path):
 
 def runs(paths, shown=()):
     """pooled() over reports of one person each, in the order of PEOPLE, with the two people pooled too."""
+    if len(paths) != len(PEOPLE):
+        sys.exit(f'--runs needs {len(PEOPLE)} reports, one per person in this order: {", ".join(PEOPLE)}')
     acc = collections.defaultdict(lambda: [0.0, 0])
     takes = collections.defaultdict(set)
-    for person, path in zip(list(PEOPLE) + [None], paths):
-        for r in csv.DictReader(open(path)):
+    for person, path in zip(PEOPLE, paths):
+        rows = list(csv.DictReader(open(path)))
+        # the takes say whose they are (CMU 02's are 02_NN.amc, HDM05 dg's HDM_dg_*.amc)
+        own = {'CMU 02': '02_', 'HDM05 dg': 'HDM_dg_'}[person]
+        if not all(r['take'].startswith(own) for r in rows):
+            sys.exit(f'{path}: not every take is {person}\'s; give the reports in this order: {", ".join(PEOPLE)}')
+        for r in rows:
             if r['rmse_cm'] == 'NaN':
                 continue
             n = int(r['entries']) - int(r['edge_entries'])

@@ -828,28 +828,32 @@ def pooled_bins(column, runs):
     return {label: (n, e / n, m / n) for label, (n, e, m) in pooled.items() if n > 0}
 
 
-def calibration2(column='auto:learned=assets/lso/rgn_tpr_plus_wide_30k', current=(0.6471, 0.9651),
+def calibration2(column='auto:learned=assets/lso/rgn_tpr_plus_wide_30k', before=(0.6471, 0.9651),
                  fit='docs/expected_calibration2_fit.md', runs=('docs/auto_protect_seeds_held_out_cmu02.md',
                                                                'docs/auto_protect_seeds_held_out_hdm05dg.md'),
                  after=('docs/expected_calibration2_held_out_cmu02.md',
                         'docs/expected_calibration2_held_out_hdm05dg.md')):
-    """docs/expected_calibration2_notes.md: the map fitted on the validation run `fit` replaces `current` if its
+    """docs/expected_calibration2_notes.md: the map fitted on the validation run `fit` replaces `before` if its
     calibration error (map_error) is lower over the bins of `column`+uncalibrated pooled over the held-out `runs`
     by gap count. `column` is given as in the runs (with +protectseeds where that was adopted). Then, where the
     runs `after` (the same column with the fitted map in the build) exist, their pooled bins, as a report."""
     import os
     a, b = fit_map(counted(expected_bins(fit)[1]))
     kept = counted(pooled_bins(column + '+uncalibrated', runs).values())
-    e_new, e_now = map_error(kept, a, b), map_error(kept, *current)
+    e_new, e_now = map_error(kept, a, b), map_error(kept, *before)
     print(f'{len(kept)} pooled bins of 10 gaps or more; the fitted map a = {a:.4f}, b = {b:.4f}: {e_new:.3f}; '
-          f'the current a = {current[0]}, b = {current[1]}: {e_now:.3f}; uncalibrated {map_error(kept, 1.0, 1.0):.3f}')
-    print('the fitted map replaces the current one' if e_new < e_now else 'the current map stays')
-    if all(os.path.exists(p) for p in after):
-        bins = pooled_bins(column, after)
-        print(f'with the fitted map in the build ({", ".join(after)}), pooled:')
+          f'the map before, a = {before[0]}, b = {before[1]}: {e_now:.3f}; uncalibrated {map_error(kept, 1.0, 1.0):.3f}')
+    print('the fitted map replaces the one before' if e_new < e_now else 'the map before stays')
+
+    def show(title, bins):
+        print(title)
         for label, (n, e, m) in bins.items():
             print(f'  {label} cm: {n} gaps, mean expected {e:.2f}, mean actual {m:.2f} ({e / m:.2f} x)')
         print(f'  calibration error {map_error(counted(bins.values()), 1.0, 1.0):.3f}')
+    show(f'{column}+uncalibrated in {", ".join(runs)}, pooled:', pooled_bins(column + '+uncalibrated', runs))
+    show(f'{column} with the map before, in the same runs, pooled:', pooled_bins(column, runs))
+    if all(os.path.exists(p) for p in after):
+        show(f'with the fitted map in the build ({", ".join(after)}), pooled:', pooled_bins(column, after))
 
 
 def calibration_markers(report='docs/expected_calibration_markers_markersets.md',
