@@ -339,6 +339,16 @@ def margin4():
     pick_margin({mg: scores[mg] for mg in ['0', '0.1', '0.25']})
 
 
+def margin5():
+    """auto's margin again with the learned-seeds candidate (docs/lopo_auto_margin5_notes.md): 0 and 0.1 from
+    docs/lopo_auto_margin5_*.md, 0.25 from the auto column of docs/auto_protect_seeds_*.md (the same auto)."""
+    wide = lambda net: net.replace('/without_', '/width1.5_without_')
+    scores = {mg: mean_ratio('lopo_auto_margin5', lambda net, mg=mg: f'auto:learned={wide(net)}+margin={mg}', LONG)
+              for mg in ['0', '0.1']}
+    scores['0.25'] = mean_ratio('auto_protect_seeds', lambda net: f'auto:learned={wide(net)}', LONG)
+    pick_margin(scores)
+
+
 def markers():
     """auto with the learned path as a candidate on marker takes, chosen on the three markerset files
     (not on a held-out person: one report, docs/auto_markers_choice.md): adopted if its mean ratio to
@@ -1100,5 +1110,5 @@ if __name__ == '__main__':
      'width': width, 'narrow': lambda: width('lopo_narrow', '0.5'), 'calibration_fit': calibration_fit,
      'calibration': calibration, 'calibration2': calibration2, 'calibration_markers': calibration_markers, 'calibration_lopo': calibration_lopo, 'auto_guard': auto_guard, 'auto_guard_lopo': auto_guard_lopo, 'auto_mirror_probes': auto_mirror_probes, 'auto_leave': auto_leave,
      'adapt_strict': adapt_strict, 'adapt_prefill': adapt_prefill, 'adapt_shaped': adapt_shaped, 'adapt_margin': adapt_margin, 'adapt_shaped_margin': adapt_shaped_margin, 'adapt_guard': adapt_guard,
-     'learned_shape': learned_shape, 'adapt_person': adapt_person, 'auto_tune': auto_tune, 'learned_seeds': learned_seeds, 'net_seeds': net_seeds, 'learned_seeds2': learned_seeds2, 'protect_seeds': protect_seeds, 'marker_seeds': marker_seeds, 'learned_patch': learned_patch, 'steps60': steps60, 'masks': masks, 'masks_sparse': lambda: masks('lopo_masks_sparse', 'sparse'),
+     'learned_shape': learned_shape, 'adapt_person': adapt_person, 'auto_tune': auto_tune, 'learned_seeds': learned_seeds, 'net_seeds': net_seeds, 'learned_seeds2': learned_seeds2, 'protect_seeds': protect_seeds, 'margin5': margin5, 'marker_seeds': marker_seeds, 'learned_patch': learned_patch, 'steps60': steps60, 'masks': masks, 'masks_sparse': lambda: masks('lopo_masks_sparse', 'sparse'),
      }.get(sys.argv[1] if sys.argv[1:] else '', settings)(*sys.argv[2:])
