@@ -57,27 +57,25 @@ def runs(paths, shown=()):
     rmse = {k: math.sqrt(s / n) for k, (s, n) in acc.items() if n}
     columns = list(shown) or list(dict.fromkeys(m for (_, _, m) in rmse))
     for who in list(PEOPLE) + ['both']:
-        print(f'\n{who} ({len(takes[who])} takes): RMSE in cm, and in brackets over the lower of seeded PCA '
-              f'and seeded PCA with bone projection\n')
-        print('| level | ' + ' | '.join(columns) + ' |')
-        print('|---' * (len(columns) + 1) + '|')
-        for lv in LONG:
-            best = min(rmse[(who, lv, c)] for c in COLUMNS[:2])
-            cells = [f'{rmse[(who, lv, c)]:.3f} ({rmse[(who, lv, c)] / best:.2f} ×)' for c in columns]
-            print(f'| {lv} | ' + ' | '.join(cells) + ' |')
+        print_table(rmse, who, len(takes[who]), columns)
+
+
+def print_table(rmse, who, takes, columns):
+    """One person's (or `both`'s) markdown table of the long-gap levels over `columns`."""
+    print(f'\n{who} ({takes} takes): RMSE in cm, and in brackets over the lower of seeded PCA '
+          f'and seeded PCA with bone projection\n')
+    print('| level | ' + ' | '.join(columns) + ' |')
+    print('|---' * (len(columns) + 1) + '|')
+    for lv in LONG:
+        best = min(rmse[(who, lv, c)] for c in COLUMNS[:2])
+        cells = [f'{rmse[(who, lv, c)]:.3f} ({rmse[(who, lv, c)] / best:.2f} ×)' for c in columns]
+        print(f'| {lv} | ' + ' | '.join(cells) + ' |')
 
 
 def main(path):
     rmse, takes = pooled(path)
     for person in PEOPLE:
-        print(f'\n{person} ({len(takes[person])} takes): RMSE in cm, and in brackets over the lower of seeded PCA '
-              f'and seeded PCA with bone projection\n')
-        print('| level | ' + ' | '.join(COLUMNS) + ' |')
-        print('|---' * (len(COLUMNS) + 1) + '|')
-        for lv in LONG:
-            best = min(rmse[(person, lv, c)] for c in COLUMNS[:2])
-            cells = [f'{rmse[(person, lv, c)]:.3f} ({rmse[(person, lv, c)] / best:.2f} ×)' for c in COLUMNS]
-            print(f'| {lv} | ' + ' | '.join(cells) + ' |')
+        print_table(rmse, person, len(takes[person]), COLUMNS)
 
 
 if __name__ == '__main__':

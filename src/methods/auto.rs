@@ -1109,16 +1109,22 @@ mod tests {
         assert_eq!(places(&[], 10), 0);
     }
 
-    #[test]
-    fn short_gaps_protect_linear_interpolation_rather_than_the_default() {
-        // spline first (the default), linear second, and a margin no fill can beat: the default
-        // fills a long gap, and linear a short one only when short gaps protect it
+    /// A take with a 40-frame and a 4-frame gap on one track, and `auto()` with spline first (the
+    /// default), linear second, and a margin no fill can beat.
+    fn long_and_short_gap() -> (Take, Vec<Gap>, Auto) {
         let mut take = wave_missing(600, 1, 200..240);
         take.tracks[1].valid[400..404].fill(false);
         let gaps = find_gaps(&take);
         let mut a = auto();
         a.candidates.reverse();
         a.margin = 1e9;
+        (take, gaps, a)
+    }
+
+    #[test]
+    fn short_gaps_protect_linear_interpolation_rather_than_the_default() {
+        // the default fills a long gap, and linear a short one only when short gaps protect it
+        let (mut take, gaps, mut a) = long_and_short_gap();
         let chosen = |a: &Auto, take: &Take| chosen(a, take, &gaps);
         assert_eq!(chosen(&a, &take), [(40, "spline".to_string()), (4, "spline".to_string())]);
         a.short = 16;
@@ -1150,16 +1156,11 @@ mod tests {
 
     #[test]
     fn protect_keeps_its_candidate_on_long_gaps_and_the_default_on_short_ones() {
-        // spline first (the default), then a candidate that fits no take (so the candidates that
-        // fit are not the list), then one that fails, then linear; a margin no fill can beat
-        let mut take = wave_missing(600, 1, 200..240);
-        take.tracks[1].valid[400..404].fill(false);
-        let gaps = find_gaps(&take);
-        let mut a = auto();
-        a.candidates.reverse();
+        // between spline and linear, a candidate that fits no take (so the candidates that fit
+        // are not the list) and one that fails
+        let (take, gaps, mut a) = long_and_short_gap();
         a.candidates.insert(1, ("unsuited".into(), Box::new(Never(true))));
         a.candidates.insert(2, ("failing".into(), Box::new(Never(false))));
-        a.margin = 1e9;
         let chosen = |a: &Auto| chosen(a, &take, &gaps);
         let both = |m: &str| [(40, m.to_string()), (4, m.to_string())];
         assert_eq!(chosen(&a), both("spline"));
