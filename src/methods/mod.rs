@@ -139,7 +139,8 @@ const AUTO_OPTIONS: &[OptionDoc] = &[
     OptionDoc {
         syntax: "margin=M",
         what: "share by which a candidate must beat the default (the first that fits) on the probes (default 0.25, \
-               chosen on people the learned candidate never saw: docs/lopo_auto_margin3_notes.md)",
+               chosen on people the learned candidate never saw: docs/lopo_auto_margin3_notes.md; again with the \
+               learned-seeds candidate: docs/lopo_auto_margin5_notes.md)",
     },
     OptionDoc {
         syntax: "prefill / noprefill",
