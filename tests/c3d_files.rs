@@ -249,6 +249,7 @@ fn synthetic(frames: usize, points: usize) -> gapless::domain::Take {
             c3d: None,
             first_frame: 1,
             start_time: 0.0,
+            up: None,
         },
     }
 }

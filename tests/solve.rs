@@ -757,3 +757,38 @@ fn kinematic_pinned_leaves_out_a_segment_whose_turn_nothing_measures() {
     eprintln!("LMM with no shank marker seen: {w0:.1} mm off at worst from the skeleton, {w1:.1} mm pinned");
     assert!(w1 < w0, "{w1:.1} mm pinned, {w0:.1} mm from the skeleton");
 }
+
+/// A TRC says nothing of its vertical axis. The bundled walk (a Z-up C3D)
+/// turned Y-up, as OpenSim writes TRC, and written as TRC reads back as Y-up
+/// (and says so), and solves to the same bones and residuals as the C3D; the
+/// walk written as TRC as it is reads back as Z-up, and so does a take with
+/// too few markers to tell.
+#[test]
+fn a_y_up_trc_reads_as_y_up_and_solves_as_its_z_up_c3d_does() {
+    let (walk, _) = bundled_walk();
+    let d = tempfile::tempdir().unwrap();
+    let mut turned = walk.clone();
+    for t in &mut turned.tracks {
+        t.positions.iter_mut().for_each(|p| *p = glam::DVec3::new(p.x, p.z, -p.y));
+    }
+    let (z_path, y_path) = (d.path().join("z_up.trc"), d.path().join("y_up.trc"));
+    gapless::io::write_take(&z_path, &walk).unwrap();
+    gapless::io::write_take(&y_path, &turned).unwrap();
+    let (z_up, y_up) =
+        (read_take(&z_path, &Default::default()).unwrap(), read_take(&y_path, &Default::default()).unwrap());
+    assert_eq!((walk.up_axis(), z_up.up_axis(), y_up.up_axis()), (2, 2, 1));
+    assert!(y_up.provenance.notes.iter().any(|n| n.contains("read as Y-up")), "{:?}", y_up.provenance.notes);
+    let opts = SolveOptions::default();
+    let (a, b) = (solve(&walk, &opts).unwrap().report, solve(&y_up, &opts).unwrap().report);
+    for ((name, x), (_, y)) in a.bones.iter().zip(&b.bones) {
+        assert!((x - y).abs() < 0.1, "{name}: {x} mm from the C3D, {y} from the Y-up TRC");
+    }
+    let rms = |r: &gapless::domain::solve::Residual| (r.sum_sq / r.count as f64).sqrt();
+    assert!((rms(&a.overall) - rms(&b.overall)).abs() < 0.1, "{:?} against {:?}", a.overall, b.overall);
+    // two markers cannot tell: the format's convention holds
+    let mut few = walk.clone();
+    few.tracks.truncate(2);
+    let few_path = d.path().join("few.trc");
+    gapless::io::write_take(&few_path, &few).unwrap();
+    assert_eq!(read_take(&few_path, &Default::default()).unwrap().up_axis(), 2);
+}

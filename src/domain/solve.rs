@@ -1155,6 +1155,7 @@ fn solve_onto(take: &Take, opts: &SolveOptions) -> Result<Solved, String> {
             c3d: None,
             first_frame: take.provenance.first_frame,
             start_time: take.provenance.start_time,
+            up: None,
         },
     };
     // the root placed by every marker and centre below it, not held at the pelvis centre

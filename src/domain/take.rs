@@ -149,6 +149,12 @@ pub struct Provenance {
     /// back, so the take stays in step with force data beside it (OpenSim).
     #[serde(default)]
     pub start_time: f64,
+    /// The vertical axis (1 y, 2 z) where the reader found it in the file's
+    /// data rather than its format's convention (a TRC, which has none:
+    /// OpenSim's and a skeleton's are Y-up, a lab's Z-up); `None`: the
+    /// format's (see [`Take::up_axis`]).
+    #[serde(default)]
+    pub up: Option<usize>,
 }
 
 fn first_frame_one() -> usize {
@@ -207,6 +213,7 @@ impl Provenance {
             c3d: None,
             first_frame: 1,
             start_time: 0.0,
+            up: None,
         }
     }
 }
@@ -307,6 +314,42 @@ pub struct Track {
     pub residual: Option<Vec<f32>>,
 }
 
+/// The vertical axis of a capture whose file does not say (1 y, 2 z): the
+/// one along which the observed markers of a frame spread the most, by the
+/// median over up to 400 frames with 3 or more markers seen. A person
+/// standing, walking or running is taller than deep or wide, lower-body sets
+/// too (pelvis to toes against one stride). `None` where neither axis leads
+/// by a quarter (a take lying down, markers on the floor around it, or too
+/// few markers): the format's convention holds there.
+pub fn vertical_of(tracks: &[Track]) -> Option<usize> {
+    let frames = tracks.first().map_or(0, |t| t.positions.len());
+    let step = frames.div_ceil(400).max(1);
+    let mut spread: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
+    for f in (0..frames).step_by(step) {
+        let seen: Vec<DVec3> =
+            tracks.iter().filter(|t| t.kind.is_marker() && t.valid[f]).map(|t| t.positions[f]).collect();
+        if seen.len() < 3 {
+            continue;
+        }
+        for (k, axis) in [1, 2].into_iter().enumerate() {
+            let (lo, hi) = seen.iter().fold((f64::MAX, f64::MIN), |(lo, hi), p| (lo.min(p[axis]), hi.max(p[axis])));
+            spread[k].push(hi - lo);
+        }
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v.get(v.len() / 2).copied()
+    };
+    let (y, z) = (median(&mut spread[0])?, median(&mut spread[1])?);
+    if y > 1.25 * z {
+        Some(1)
+    } else if z > 1.25 * y {
+        Some(2)
+    } else {
+        None
+    }
+}
+
 impl Track {
     pub fn new(name: impl Into<String>, frames: usize) -> Track {
         Track {
@@ -357,13 +400,14 @@ impl Take {
         self.tracks.iter().map(Track::missing_count).sum()
     }
 
-    /// The vertical axis (0 x, 1 y, 2 z): BVH and ASF/AMC are Y-up, C3D and
-    /// TRC captures Z-up (the lab floor is the XY plane).
+    /// The vertical axis (0 x, 1 y, 2 z): what the reader found (a TRC's
+    /// markers), else the format's: BVH and ASF/AMC are Y-up, C3D and TRC
+    /// captures Z-up (the lab floor is the XY plane).
     pub fn up_axis(&self) -> usize {
-        match self.provenance.format {
+        self.provenance.up.unwrap_or(match self.provenance.format {
             Format::Bvh | Format::AsfAmc => 1,
             Format::C3d | Format::Trc => 2,
-        }
+        })
     }
 
     pub fn track_index(&self, name: &str) -> Option<usize> {

@@ -373,6 +373,7 @@ pub fn read(asf_path: &Path, asf_bytes: &[u8], amc_path: &Path, amc_bytes: &[u8]
             c3d: None,
             first_frame: 1,
             start_time: 0.0,
+            up: None,
         },
     })
 }

@@ -302,6 +302,7 @@ pub fn read(path: &Path, bytes: &[u8], unit: LengthUnit) -> IoResult<Take> {
             c3d: None,
             first_frame: 1,
             start_time: 0.0,
+            up: None,
         },
     })
 }

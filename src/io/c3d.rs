@@ -535,6 +535,7 @@ pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
             first_frame: first,
             // frame 1 is time 0, as the events' times count
             start_time: first.saturating_sub(1) as f64 / rate,
+            up: None,
         },
     })
 }

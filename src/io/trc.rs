@@ -107,6 +107,12 @@ pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
     {
         return Err(IoError::new(path, format!("NumFrames says {d} but the file has {frames} rows (truncated?)")));
     }
+    // a TRC says nothing of its vertical: OpenSim's, and ours of a skeleton take, are Y-up
+    let up = crate::domain::take::vertical_of(&tracks);
+    let notes = match up {
+        Some(1) => vec!["read as Y-up: its markers spread more along Y than along Z".to_string()],
+        _ => vec![],
+    };
     Ok(Take {
         frame_rate: rate,
         tracks,
@@ -115,13 +121,14 @@ pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
             path: path.display().to_string(),
             format: Format::Trc,
             unit,
-            notes: vec![],
+            notes,
             warnings: vec![],
             subject: Default::default(),
             filled: vec![],
             c3d: None,
             first_frame: first.map_or(1, |f| f.0),
             start_time: first.map_or(0.0, |f| f.1),
+            up,
         },
     })
 }
