@@ -315,13 +315,19 @@ pub struct Track {
 }
 
 /// The vertical axis of a capture whose file does not say (1 y, 2 z): the
-/// one along which the observed markers of a frame spread the most, by the
-/// median over up to 400 frames with 3 or more markers seen. A person
-/// standing, walking or running is taller than deep or wide, lower-body sets
-/// too (pelvis to toes against one stride). `None` where neither axis leads
-/// by a quarter (a take lying down, markers on the floor around it, or too
-/// few markers): the format's convention holds there.
+/// one along which the observed markers of a frame spread the most (their
+/// median absolute deviation, which a point left at the origin, a root
+/// joint or a static marker, hardly moves), by the median over up to 400
+/// frames with 3 or more markers seen. A person standing, walking or
+/// running is taller than deep or wide, lower-body sets too (pelvis to toes
+/// against one stride). `None` where neither axis leads by a quarter (a
+/// take lying down, or too few markers): the format's convention holds
+/// there.
 pub fn vertical_of(tracks: &[Track]) -> Option<usize> {
+    fn median(v: &mut [f64]) -> Option<f64> {
+        v.sort_by(f64::total_cmp);
+        v.get(v.len() / 2).copied()
+    }
     let frames = tracks.first().map_or(0, |t| t.positions.len());
     let step = frames.div_ceil(400).max(1);
     let mut spread: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
@@ -332,14 +338,12 @@ pub fn vertical_of(tracks: &[Track]) -> Option<usize> {
             continue;
         }
         for (k, axis) in [1, 2].into_iter().enumerate() {
-            let (lo, hi) = seen.iter().fold((f64::MAX, f64::MIN), |(lo, hi), p| (lo.min(p[axis]), hi.max(p[axis])));
-            spread[k].push(hi - lo);
+            let mut along: Vec<f64> = seen.iter().map(|p| p[axis]).collect();
+            let centre = median(&mut along).unwrap_or_default();
+            let mut off: Vec<f64> = along.iter().map(|x| (x - centre).abs()).collect();
+            spread[k].extend(median(&mut off));
         }
     }
-    let median = |v: &mut Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v.get(v.len() / 2).copied()
-    };
     let (y, z) = (median(&mut spread[0])?, median(&mut spread[1])?);
     if y > 1.25 * z {
         Some(1)

@@ -8,7 +8,7 @@ pub mod c3d;
 pub mod force_plates;
 pub mod trc;
 
-use crate::domain::{Format, LengthUnit, Take};
+use crate::domain::{Format, LengthUnit, Take, TrackKind};
 use std::fmt;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -135,7 +135,27 @@ pub fn write_take(path: &Path, take: &Take) -> IoResult<Vec<String>> {
     let mut warnings = Vec::new();
     let bytes = match format {
         Format::C3d => c3d::write(take, &mut warnings),
-        Format::Trc => trc::write(take, path),
+        Format::Trc => {
+            // a TRC holds marker positions: a model's outputs (angles, forces, moments, powers)
+            // stored as points in a C3D are not written as if they were markers
+            let outputs = take.tracks.iter().filter(|t| matches!(t.kind, TrackKind::Output(_))).count();
+            if outputs == 0 {
+                trc::write(take, path)
+            } else if outputs == take.tracks.len() {
+                return Err(IoError::new(
+                    path,
+                    "not written: the take holds no marker positions, only a model's outputs",
+                ));
+            } else {
+                warnings.push(format!(
+                    "{outputs} model outputs (angles, forces, moments, powers) are not marker positions: not written \
+                     to the TRC"
+                ));
+                let mut markers = take.clone();
+                markers.tracks.retain(|t| !matches!(t.kind, TrackKind::Output(_)));
+                trc::write(&markers, path)
+            }
+        }
         Format::Bvh => bvh::write(take).map_err(|m| IoError::new(path, m))?,
         Format::AsfAmc => asf_amc::write_amc(take).map_err(|m| IoError::new(path, m))?,
     };
