@@ -777,7 +777,7 @@ fn a_y_up_trc_reads_as_y_up_and_solves_as_its_z_up_c3d_does() {
     let (z_up, y_up) =
         (read_take(&z_path, &Default::default()).unwrap(), read_take(&y_path, &Default::default()).unwrap());
     assert_eq!((walk.up_axis(), z_up.up_axis(), y_up.up_axis()), (2, 2, 1));
-    assert!(y_up.provenance.notes.iter().any(|n| n.contains("read as Y-up")), "{:?}", y_up.provenance.notes);
+    assert!(y_up.provenance.warnings.iter().any(|n| n.contains("read as Y-up")), "{:?}", y_up.provenance.warnings);
     let opts = SolveOptions::default();
     let (a, b) = (solve(&walk, &opts).unwrap().report, solve(&y_up, &opts).unwrap().report);
     for ((name, x), (_, y)) in a.bones.iter().zip(&b.bones) {
@@ -809,4 +809,14 @@ fn a_trc_of_a_c3d_with_model_outputs_holds_its_markers_and_stays_z_up() {
     let back = read_take(&path, &ReadOptions::default()).unwrap();
     assert_eq!(back.tracks.len(), take.tracks.len() - outputs);
     assert_eq!(back.up_axis(), 2);
+    // a TRC an older writer made, with the outputs among the markers, reads Z-up too (they are
+    // left out of the reading by their names); taken as positions, they would read it Y-up
+    let mut old = take.clone();
+    old.tracks.iter_mut().for_each(|t| t.kind = gapless::domain::TrackKind::Marker);
+    let old_path = d.path().join("old.trc");
+    gapless::io::write_take(&old_path, &old).unwrap();
+    let old = read_take(&old_path, &ReadOptions::default()).unwrap();
+    assert_eq!((old.tracks.len(), old.up_axis()), (take.tracks.len(), 2));
+    let every: Vec<&gapless::domain::Track> = old.tracks.iter().collect();
+    assert_eq!(gapless::domain::take::vertical_of(&every), Some(1));
 }

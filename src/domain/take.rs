@@ -323,17 +323,20 @@ pub struct Track {
 /// against one stride). `None` where neither axis leads by a quarter (a
 /// take lying down, or too few markers): the format's convention holds
 /// there.
-pub fn vertical_of(tracks: &[Track]) -> Option<usize> {
+pub fn vertical_of(tracks: &[&Track]) -> Option<usize> {
     fn median(v: &mut [f64]) -> Option<f64> {
         v.sort_by(f64::total_cmp);
         v.get(v.len() / 2).copied()
     }
-    let frames = tracks.first().map_or(0, |t| t.positions.len());
+    let frames = tracks.iter().map(|t| t.positions.len().min(t.valid.len())).max().unwrap_or(0);
     let step = frames.div_ceil(400).max(1);
     let mut spread: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
     for f in (0..frames).step_by(step) {
-        let seen: Vec<DVec3> =
-            tracks.iter().filter(|t| t.kind.is_marker() && t.valid[f]).map(|t| t.positions[f]).collect();
+        let seen: Vec<DVec3> = tracks
+            .iter()
+            .filter(|t| t.kind.is_marker() && t.valid.get(f) == Some(&true))
+            .filter_map(|t| t.positions.get(f).copied())
+            .collect();
         if seen.len() < 3 {
             continue;
         }

@@ -107,9 +107,16 @@ pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
     {
         return Err(IoError::new(path, format!("NumFrames says {d} but the file has {frames} rows (truncated?)")));
     }
-    // a TRC says nothing of its vertical: OpenSim's, and ours of a skeleton take, are Y-up
-    let up = crate::domain::take::vertical_of(&tracks);
-    let notes = match up {
+    // a TRC says nothing of its vertical: OpenSim's, and ours of a skeleton take, are Y-up. A
+    // model's outputs (angles, forces, moments, powers) that an older writer put in as if they
+    // were markers are no positions, and are left out of the reading by their names
+    let output = |t: &Track| {
+        let n = t.name.to_ascii_lowercase();
+        ["angle", "force", "moment", "power", "grf"].iter().any(|w| n.contains(w))
+    };
+    let positions: Vec<&Track> = tracks.iter().filter(|t| !output(t)).collect();
+    let up = crate::domain::take::vertical_of(&positions);
+    let warnings = match up {
         Some(1) => vec!["read as Y-up: its markers spread more along Y than along Z".to_string()],
         _ => vec![],
     };
@@ -121,8 +128,8 @@ pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
             path: path.display().to_string(),
             format: Format::Trc,
             unit,
-            notes,
-            warnings: vec![],
+            notes: vec![],
+            warnings,
             subject: Default::default(),
             filled: vec![],
             c3d: None,
