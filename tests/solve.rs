@@ -785,6 +785,15 @@ fn a_y_up_trc_reads_as_y_up_and_solves_as_its_z_up_c3d_does() {
     }
     let rms = |r: &gapless::domain::solve::Residual| (r.sum_sq / r.count as f64).sqrt();
     assert!((rms(&a.overall) - rms(&b.overall)).abs() < 0.1, "{:?} against {:?}", a.overall, b.overall);
+    // written as C3D, the Y-up take says so in POINT:Y_SCREEN and reads back Y-up; the Z-up walk,
+    // and a skeleton take (Y-up) too
+    let (zc, yc, sc) = (d.path().join("z.c3d"), d.path().join("y.c3d"), d.path().join("s.c3d"));
+    gapless::io::write_take(&zc, &walk).unwrap();
+    gapless::io::write_take(&yc, &y_up).unwrap();
+    let skeleton = read_take(&gapless::samples::cmu_amc(), &Default::default()).unwrap();
+    gapless::io::write_take(&sc, &skeleton).unwrap();
+    let up = |p: &std::path::Path| read_take(p, &Default::default()).unwrap().up_axis();
+    assert_eq!((up(&zc), up(&yc), up(&sc)), (2, 1, 1));
     // two markers cannot tell: the format's convention holds
     let mut few = walk.clone();
     few.tracks.truncate(2);

@@ -315,6 +315,13 @@ pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
             LengthUnit::Millimetre
         }
     };
+    // the vertical: the axis POINT:Y_SCREEN puts up on the screen where it is Y (a C3D is Z-up
+    // by convention, which a Z there or no Y_SCREEN leaves as it is)
+    let up = get("POINT:Y_SCREEN")
+        .map(Param::strings)
+        .and_then(|v| v.into_iter().next())
+        .filter(|s| s.trim().trim_start_matches(['+', '-']).eq_ignore_ascii_case("Y"))
+        .map(|_| 1);
     // analog samples per frame: ANALOG:USED × rate ratio, or the header's count
     let word = if float { 4 } else { 2 };
     let point_bytes = points * 4 * word;
@@ -535,7 +542,7 @@ pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
             first_frame: first,
             // frame 1 is time 0, as the events' times count
             start_time: first.saturating_sub(1) as f64 / rate,
-            up: None,
+            up,
         },
     })
 }
@@ -764,6 +771,13 @@ pub fn write(take: &Take, warnings: &mut Vec<String>) -> Vec<u8> {
         p.param(1, "SCALE", Value::F32(&[scale], vec![]));
         p.param(1, "RATE", Value::F32(&[rate], vec![]));
         p.param(1, "UNITS", Value::Strings(&[unit.label()]));
+        // a Y-up take (a skeleton's, a Y-up TRC's) says so, as the screen axes C3D readers show;
+        // a source's own screen axes are written back below
+        let screen = |name: &str| stored("POINT").any(|sp| sp.name.eq_ignore_ascii_case(name));
+        if take.up_axis() == 1 && !screen("X_SCREEN") && !screen("Y_SCREEN") {
+            p.param(1, "X_SCREEN", Value::Strings(&["+X".to_string()]));
+            p.param(1, "Y_SCREEN", Value::Strings(&["+Y".to_string()]));
+        }
         for (k, chunk) in labels.chunks(255).enumerate() {
             let name = if k == 0 { "LABELS".to_string() } else { format!("LABELS{}", k + 1) };
             p.param(1, &name, Value::Strings(chunk));
