@@ -439,3 +439,28 @@ fn the_gap_report_gives_the_files_frame_numbers() {
     }
     assert!(rows >= 30, "{rows} rows:\n{text}");
 }
+
+/// `corrupt` of a C3D with model outputs to TRC: the mask's tracks are the
+/// TRC's, one for one, and every sample it says was removed is missing there.
+#[test]
+fn corrupt_to_trc_writes_a_mask_of_the_trcs_own_tracks() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("t.trc");
+    let o = common::gapless()
+        .args(["corrupt", gapless::samples::treadmill().to_str().unwrap(), "-o", out.to_str().unwrap()])
+        .args(["--protocol", "occlusion:10", "--seed", "1"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let take = gapless::io::read_take(&out, &Default::default()).unwrap();
+    let mask: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(gapless::cli::mask_path(&out)).unwrap()).unwrap();
+    let names: Vec<String> = take.tracks.iter().map(|t| t.name.clone()).collect();
+    assert_eq!(mask["tracks"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect::<Vec<_>>(), names);
+    let removed = mask["removed"].as_array().unwrap();
+    assert!(!removed.is_empty());
+    for r in removed {
+        let [t, s, n] = [0, 1, 2].map(|i| r[i].as_u64().unwrap() as usize);
+        assert!(take.tracks[t].valid[s..s + n].iter().all(|v| !v), "{}: {s}+{n}", names[t]);
+    }
+}

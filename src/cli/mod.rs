@@ -765,6 +765,10 @@ fn corrupt_cmd(input: &Path, output: &Path, protocol: Protocol, seed: u64, read:
         _ => return Err(file_err(output, "missing data can only be written to .c3d or .trc")),
     }
     let mut take = read_take(input, read)?;
+    // a TRC holds no model outputs (the writer leaves them out): neither does the mask's track list
+    if crate::domain::Format::from_path(output) == Some(crate::domain::Format::Trc) {
+        take.tracks.retain(|t| !matches!(t.kind, crate::domain::TrackKind::Output(_)));
+    }
     let before = take.missing_samples();
     let gaps = corrupt(&mut take, protocol, seed);
     let mask_path = mask_path(output);
