@@ -36,7 +36,7 @@ fn figure(
             s.primitives.push(Primitive::line(v(p), v(q), line_width, colour));
         }
     }
-    for t in tracks.iter().filter(|t| !matches!(t.kind, crate::domain::TrackKind::Output(_))) {
+    for t in tracks.iter().filter(|t| !t.kind.is_output()) {
         if let Some(p) = at(t) {
             s.primitives.push(Primitive::point(v(p), point_size, colour));
         }
@@ -89,7 +89,7 @@ impl Viewport {
         self.camera.up = if take.up_axis() == 1 { Vec3::Y } else { Vec3::Z };
         let f = frame.min(take.frames().saturating_sub(1));
         let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
-        for t in take.tracks.iter().filter(|t| !matches!(t.kind, crate::domain::TrackKind::Output(_))) {
+        for t in take.tracks.iter().filter(|t| !t.kind.is_output()) {
             if t.valid[f] {
                 lo = lo.min(v(t.positions[f]));
                 hi = hi.max(v(t.positions[f]));
@@ -148,7 +148,7 @@ impl Viewport {
             .enumerate()
             .map(|(i, t)| {
                 // a model's outputs (angles, forces) are not positions; virtual markers are
-                if matches!(t.kind, crate::domain::TrackKind::Output(_)) {
+                if t.kind.is_output() {
                     None
                 } else if let Some(p) = doc.preview_at(i, frame) {
                     Some((p, PREVIEW))
@@ -240,9 +240,7 @@ impl Viewport {
         let pointer = resp.hover_pos();
         let mut nearest: Option<(usize, f32, egui::Pos2)> = None;
         if let Some(ptr) = pointer {
-            for (i, t) in
-                take.tracks.iter().enumerate().filter(|(_, t)| !matches!(t.kind, crate::domain::TrackKind::Output(_)))
-            {
+            for (i, t) in take.tracks.iter().enumerate().filter(|(_, t)| !t.kind.is_output()) {
                 let p = doc.preview_at(i, frame).or(t.valid[frame].then(|| t.positions[frame]));
                 if let Some(p) = p
                     && let Some((x, y)) = self.camera.project(v(p), rect.width(), rect.height())

@@ -767,7 +767,7 @@ fn corrupt_cmd(input: &Path, output: &Path, protocol: Protocol, seed: u64, read:
     let mut take = read_take(input, read)?;
     // a TRC holds no model outputs (the writer leaves them out): neither does the mask's track list
     if crate::domain::Format::from_path(output) == Some(crate::domain::Format::Trc) {
-        take.tracks.retain(|t| !matches!(t.kind, crate::domain::TrackKind::Output(_)));
+        take.drop_outputs();
     }
     let before = take.missing_samples();
     let gaps = corrupt(&mut take, protocol, seed);

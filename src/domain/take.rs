@@ -275,6 +275,11 @@ impl TrackKind {
         self == TrackKind::Marker
     }
 
+    /// A model's output stored as a point (an angle, force, …): not a position.
+    pub fn is_output(self) -> bool {
+        matches!(self, TrackKind::Output(_))
+    }
+
     /// The C3D `POINT` parameter that lists tracks of this kind, if any.
     pub fn c3d_list(self) -> Option<&'static str> {
         match self {
@@ -415,6 +420,14 @@ impl Take {
             Format::Bvh | Format::AsfAmc => 1,
             Format::C3d | Format::Trc => 2,
         })
+    }
+
+    /// Leave out a model's outputs (a TRC holds positions only: see
+    /// [`crate::io::write_take`]); how many there were.
+    pub fn drop_outputs(&mut self) -> usize {
+        let before = self.tracks.len();
+        self.tracks.retain(|t| !t.kind.is_output());
+        before - self.tracks.len()
     }
 
     pub fn track_index(&self, name: &str) -> Option<usize> {

@@ -445,7 +445,7 @@ pub fn read(path: &Path, bytes: &[u8]) -> IoResult<Take> {
         .collect();
     let to_mm = unit.to_mm();
     // model outputs are not lengths: kept as stored
-    let factor = |k: TrackKind| if matches!(k, TrackKind::Output(_)) { 1.0 } else { to_mm };
+    let factor = |k: TrackKind| if k.is_output() { 1.0 } else { to_mm };
     let int_scale = scale.abs();
     for t in tracks.iter_mut() {
         t.residual = Some(vec![0.0; frames]);
@@ -873,7 +873,7 @@ pub fn write(take: &Take, warnings: &mut Vec<String>) -> Vec<u8> {
     #[allow(clippy::needless_range_loop)]
     for f in 0..frames {
         for (j, t) in take.tracks[..n].iter().enumerate() {
-            let k = if matches!(t.kind, TrackKind::Output(_)) { 1.0 } else { s };
+            let k = if t.kind.is_output() { 1.0 } else { s };
             // the fourth word: camera mask (high byte) and residual (low byte, in mm: see `scale`).
             // A filled sample is 0, "not a measured point" in the C3D User Guide; a measured one
             // keeps its residual, at least 1, and a camera bit (which cameras saw it is not

@@ -8,7 +8,7 @@ pub mod c3d;
 pub mod force_plates;
 pub mod trc;
 
-use crate::domain::{Format, LengthUnit, Take, TrackKind};
+use crate::domain::{Format, LengthUnit, Take};
 use std::fmt;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -138,21 +138,21 @@ pub fn write_take(path: &Path, take: &Take) -> IoResult<Vec<String>> {
         Format::Trc => {
             // a TRC holds marker positions: a model's outputs (angles, forces, moments, powers)
             // stored as points in a C3D are not written as if they were markers
-            let outputs = take.tracks.iter().filter(|t| matches!(t.kind, TrackKind::Output(_))).count();
-            if outputs == 0 {
+            if !take.tracks.iter().any(|t| t.kind.is_output()) {
                 trc::write(take, path)
-            } else if outputs == take.tracks.len() {
-                return Err(IoError::new(
-                    path,
-                    "not written: the take holds no marker positions, only a model's outputs",
-                ));
             } else {
+                let mut markers = take.clone();
+                let outputs = markers.drop_outputs();
+                if markers.tracks.is_empty() {
+                    return Err(IoError::new(
+                        path,
+                        "not written: the take holds no marker positions, only a model's outputs",
+                    ));
+                }
                 warnings.push(format!(
                     "{outputs} model outputs (angles, forces, moments, powers) are not marker positions: not written \
                      to the TRC"
                 ));
-                let mut markers = take.clone();
-                markers.tracks.retain(|t| !matches!(t.kind, TrackKind::Output(_)));
                 trc::write(&markers, path)
             }
         }

@@ -1138,19 +1138,18 @@ mod tests {
         assert_eq!(chosen(&a, &take), [(40, "spline".to_string()), (4, "linear".to_string())]);
     }
 
-    /// A candidate that fits no take (as a learned fill on another layout), or
-    /// one that fits and fails on every fill.
-    struct Never(bool);
+    /// A candidate that fits no take (as a learned fill on another layout).
+    struct Unsuited;
 
-    impl FillMethod for Never {
+    impl FillMethod for Unsuited {
         fn name(&self) -> &'static str {
-            "never"
+            "unsuited"
         }
         fn fill(&self, _: &Take, _: &[Gap], _: &Progress) -> Result<FillResult, FillError> {
-            Err(FillError::Failed("never fills".into()))
+            unreachable!("auto leaves a candidate that fits no take out")
         }
         fn unsuited(&self, _: &Take) -> Option<String> {
-            self.0.then(|| "fits no take".into())
+            Some("fits no take".into())
         }
     }
 
@@ -1159,8 +1158,8 @@ mod tests {
         // between spline and linear, a candidate that fits no take (so the candidates that fit
         // are not the list) and one that fails
         let (take, gaps, mut a) = long_and_short_gap();
-        a.candidates.insert(1, ("unsuited".into(), Box::new(Never(true))));
-        a.candidates.insert(2, ("failing".into(), Box::new(Never(false))));
+        a.candidates.insert(1, ("unsuited".into(), Box::new(Unsuited)));
+        a.candidates.insert(2, ("failing".into(), Box::new(Failing)));
         let chosen = |a: &Auto| chosen(a, &take, &gaps);
         let both = |m: &str| [(40, m.to_string()), (4, m.to_string())];
         assert_eq!(chosen(&a), both("spline"));

@@ -783,12 +783,13 @@ pub static METHODS: &[MethodInfo] = &[
                 pca: fill::pca::Pca { seed_observed: seed_share.unwrap_or(0.0), ..fill::pca::Pca::seeded() },
                 share,
             });
+            let seeds_name = auto::LearnedSeeds::name_of(&names[0], false);
             if let Some(with) = seeds_pca.as_ref().filter(|_| learned_seeds) {
                 let a = &names[0];
                 if candidates.iter().any(|(c, _)| c == a) {
                     let seed = (a.clone(), build(a)?);
                     let m = auto::LearnedSeeds { seed, with: with.clone(), on_markers: false };
-                    candidates.push((auto::LearnedSeeds::name_of(a, false), Box::new(m)));
+                    candidates.push((seeds_name.clone(), Box::new(m)));
                 } else {
                     skipped.push(format!("auto: learnedseeds: {a} is not a candidate, so nothing seeds PCA"));
                 }
@@ -805,7 +806,7 @@ pub static METHODS: &[MethodInfo] = &[
                     Err(e) => skipped.push(format!("auto: markerseeds: {a} on marker takes is not built ({e})")),
                 }
             }
-            let protect = protect_seeds.then(|| auto::LearnedSeeds::name_of(&names[0], false));
+            let protect = protect_seeds.then_some(seeds_name);
             // the layout's learned candidate (the first, where it was built) on the probes without
             // its mirror average, where asked: half its network's work there
             let probe_fills = match candidates.first() {
